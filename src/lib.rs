@@ -1,0 +1,16 @@
+//! pulsar-nav: relativistic positioning from the arrival times of pulses.
+//!
+//! The pure core (no ROS, no I/O, no clock reads):
+//! [`dd`], [`dd_matrix`], [`time`], [`phase`], [`source`], [`frame`],
+//! [`tracker`], [`solver`], [`engine`], [`sim`].
+//!
+//! Thin adapters around it: [`timing`] (tempo2 text), [`plot`], and the CLI
+//! in `main.rs`.
+
+pub mod arrival;
+pub mod dd;
+pub mod dd_matrix;
+pub mod frame;
+pub mod phase;
+pub mod source;
+pub mod time;
