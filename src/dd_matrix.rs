@@ -70,8 +70,8 @@ impl Dd4 {
                     continue;
                 }
                 for j in 0..4 {
-                    a[i][j] = a[i][j] - f * a[col][j];
-                    inv[i][j] = inv[i][j] - f * inv[col][j];
+                    a[i][j] -= f * a[col][j];
+                    inv[i][j] -= f * inv[col][j];
                 }
             }
         }

@@ -1,3 +1,5 @@
+// Index loops mirror the tensor notation of the paper (eta_MN, f^N).
+#![allow(clippy::needless_range_loop)]
 //! pulsar-nav: relativistic positioning from the arrival times of pulses.
 //!
 //! The pure core (no ROS, no I/O, no clock reads):
@@ -10,7 +12,10 @@
 pub mod arrival;
 pub mod dd;
 pub mod dd_matrix;
+pub mod engine;
 pub mod frame;
 pub mod phase;
+pub mod solver;
 pub mod source;
 pub mod time;
+pub mod tracker;

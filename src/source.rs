@@ -160,7 +160,7 @@ impl Source {
             return Err(SourceError::EmptyName);
         }
         let f0 = spin.f0_hz.to_f64();
-        if !(f0.is_finite() && f0 > 0.0) || !spin.f0_hz.is_finite() {
+        if !(f0.is_finite() && f0 > 0.0 && spin.f0_hz.is_finite()) {
             return Err(SourceError::BadFrequency { name, f0_hz: f0 });
         }
         if !spin.f1_hz_per_s.is_finite() {

@@ -60,8 +60,13 @@ fn seconds_dd_to_attos(s: Dd) -> Result<i128, TimeError> {
     if s.hi.abs() >= 1.0e18 {
         return Err(TimeError::OutOfRange(s.hi));
     }
-    let (whole, frac) = s.floor_split();
-    let frac_as = (frac * AS_PER_S as f64).round() as i128;
+    // Whole seconds, then the remainder scaled to attoseconds in
+    // double-double, so that the conversion itself is exact to < 1e-3 as.
+    let fh = s.hi.floor();
+    let rem = Dd::sum(s.hi - fh, s.lo) * Dd::from_f64(AS_PER_S as f64);
+    let (rem_as, frac) = rem.floor_split();
+    let frac_as = rem_as + i128::from(frac >= 0.5);
+    let whole = fh as i128;
     Ok(whole * AS_PER_S + frac_as)
 }
 

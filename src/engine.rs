@@ -1,0 +1,528 @@
+//! The navigator: arrivals in, fixes out. It owns the null frame, one tracker
+//! per source and a solver, schedules fixes on a regular grid of receiver
+//! clock readings, and emits each fix as soon as the data it needs are in.
+//!
+//! The same `Navigator` runs offline (bags, `.tim` files, the simulator) and
+//! live (the ROS node), which is why both give the same numbers.
+
+use thiserror::Error;
+
+use crate::arrival::Arrival;
+use crate::frame::{NullFrame, MIN_SOURCES};
+use crate::solver::octet::OctetSolver;
+use crate::solver::window::WindowSolver;
+use crate::solver::{Alignment, CombineConfig, Fix, Prior, SolveError, Solver};
+use crate::time::{ClockDuration, ClockTime};
+use crate::tracker::{SourceTracker, TrackOutcome, TrackerConfig};
+
+/// Which solver, with its settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Method {
+    /// The paper's octet: linear interpolation between bracketing receptions.
+    Octet,
+    /// Sliding-window polynomial least squares.
+    Window {
+        /// Full window width, s.
+        width_s: f64,
+        /// Polynomial degree.
+        degree: usize,
+        /// Centred (offline) or trailing (real time).
+        alignment: Alignment,
+    },
+}
+
+/// Where the event coordinates have their origin.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OriginMode {
+    /// Absolute when every source's first arrival carries a pulse number,
+    /// else the first reception.
+    Auto,
+    /// Pulse numbers are absolute phases of the timing model: r is absolute.
+    Absolute,
+    /// Self-positioning: the origin is the first reception event (the paper).
+    FirstReception,
+}
+
+/// Everything the navigator needs to know, validated in one place.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NavConfig {
+    /// Solver and its settings.
+    pub method: Method,
+    /// Spacing of the fix grid, s (grid points are multiples of it on the
+    /// receiver clock).
+    pub fix_interval_s: f64,
+    /// Origin of the coordinates.
+    pub origin: OriginMode,
+    /// Pulse counting.
+    pub tracker: TrackerConfig,
+    /// Fix acceptance.
+    pub combine: CombineConfig,
+    /// A source silent this long (relative to the newest arrival of any
+    /// source) no longer holds fixes back.
+    pub stale_after_s: f64,
+}
+
+impl Default for NavConfig {
+    fn default() -> Self {
+        NavConfig {
+            method: Method::Window {
+                width_s: 10.0,
+                degree: 2,
+                alignment: Alignment::Trailing,
+            },
+            fix_interval_s: 1.0,
+            origin: OriginMode::Auto,
+            tracker: TrackerConfig::default(),
+            combine: CombineConfig::default(),
+            stale_after_s: 30.0,
+        }
+    }
+}
+
+/// A configuration value that cannot work.
+#[derive(Debug, Error, PartialEq)]
+pub enum ConfigError {
+    /// Some setting is out of range.
+    #[error("{name} = {value} is invalid: {why}")]
+    Invalid {
+        /// Setting name.
+        name: &'static str,
+        /// Its value, as text.
+        value: String,
+        /// What it must be.
+        why: &'static str,
+    },
+}
+
+fn invalid(name: &'static str, value: impl ToString, why: &'static str) -> ConfigError {
+    ConfigError::Invalid {
+        name,
+        value: value.to_string(),
+        why,
+    }
+}
+
+impl NavConfig {
+    /// Checks every setting.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let pos = |x: f64| x.is_finite() && x > 0.0;
+        if !pos(self.fix_interval_s) || self.fix_interval_s < 1e-6 {
+            return Err(invalid(
+                "fix_interval_s",
+                self.fix_interval_s,
+                "must be a finite number of seconds >= 1e-6",
+            ));
+        }
+        if let Method::Window {
+            width_s, degree, ..
+        } = self.method
+        {
+            if !pos(width_s) {
+                return Err(invalid("window_s", width_s, "must be positive and finite"));
+            }
+            if degree > crate::solver::polyfit::MAX_DEGREE {
+                return Err(invalid("degree", degree, "must be 0..=8"));
+            }
+        }
+        if !pos(self.stale_after_s) {
+            return Err(invalid(
+                "stale_after_s",
+                self.stale_after_s,
+                "must be positive",
+            ));
+        }
+        let c = &self.combine;
+        if !pos(c.max_gdop) || !pos(c.warn_gdop) {
+            return Err(invalid("max_gdop", c.max_gdop, "must be positive"));
+        }
+        if !(c.chi2_alpha > 0.0 && c.chi2_alpha < 1.0) {
+            return Err(invalid("chi2_alpha", c.chi2_alpha, "must lie in (0, 1)"));
+        }
+        let t = &self.tracker;
+        if !(t.max_doppler > 0.0 && t.max_doppler < 0.1) {
+            return Err(invalid(
+                "max_doppler",
+                t.max_doppler,
+                "must lie in (0, 0.1)",
+            ));
+        }
+        if !(t.grid_tolerance > 0.0 && t.grid_tolerance < 0.5) {
+            return Err(invalid(
+                "grid_tolerance",
+                t.grid_tolerance,
+                "must lie in (0, 0.5)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The solver this configuration asks for.
+    pub fn solver(&self) -> Box<dyn Solver> {
+        match self.method {
+            Method::Octet => Box::new(OctetSolver { extrapolate: false }),
+            Method::Window {
+                width_s,
+                degree,
+                alignment,
+            } => Box::new(WindowSolver {
+                width: ClockDuration::from_seconds_f64(width_s).unwrap_or(ClockDuration::ZERO),
+                degree,
+                alignment,
+            }),
+        }
+    }
+}
+
+/// An arrival that cannot be used at all.
+#[derive(Debug, Error, PartialEq)]
+pub enum ArrivalError {
+    /// Source index outside the frame.
+    #[error("arrival for source #{0}, but the frame has only {1} sources")]
+    UnknownSource(usize, usize),
+    /// Sigma not positive and finite.
+    #[error("arrival sigma {0} s must be positive and finite")]
+    BadSigma(f64),
+    /// Arrived after the fixes it belonged to were made.
+    #[error("arrival at {0} s is older than the data already solved; it was dropped")]
+    Late(f64),
+}
+
+/// Counters for diagnostics.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SourceStats {
+    /// Arrivals accepted.
+    pub accepted: u64,
+    /// Arrivals rejected (duplicates, off-grid, out of order).
+    pub rejected: u64,
+    /// Pulses missing between accepted ones.
+    pub missing: u64,
+    /// Cycle slips / tracking resets.
+    pub slips: u64,
+    /// Late arrivals dropped.
+    pub late: u64,
+    /// Newest arrival clock.
+    pub newest: Option<ClockTime>,
+}
+
+/// One scheduled fix: its epoch and what came of it.
+#[derive(Debug)]
+pub struct FixAttempt {
+    /// The grid epoch.
+    pub epoch: ClockTime,
+    /// The fix, or why there is none.
+    pub result: Result<Fix, SolveError>,
+}
+
+/// The navigator.
+pub struct Navigator {
+    frame: NullFrame,
+    cfg: NavConfig,
+    solver: Box<dyn Solver>,
+    trackers: Vec<SourceTracker>,
+    stats: Vec<SourceStats>,
+    newest_any: Option<ClockTime>,
+    first_reception: Option<ClockTime>,
+    next_epoch: Option<ClockTime>,
+    interval: ClockDuration,
+    absolute: Option<bool>,
+    origin: Option<Vec<f64>>,
+    prior: Option<Prior>,
+    solved_until: Option<ClockTime>,
+}
+
+impl Navigator {
+    /// A navigator for `frame` with `cfg` (validated).
+    pub fn new(frame: NullFrame, cfg: NavConfig) -> Result<Navigator, ConfigError> {
+        cfg.validate()?;
+        let trackers = frame
+            .sources()
+            .iter()
+            .map(|s| SourceTracker::new(s.period_s(), cfg.tracker))
+            .collect();
+        let interval = ClockDuration::from_seconds_f64(cfg.fix_interval_s)
+            .map_err(|_| invalid("fix_interval_s", cfg.fix_interval_s, "must be finite"))?;
+        Ok(Navigator {
+            stats: vec![SourceStats::default(); frame.len()],
+            solver: cfg.solver(),
+            frame,
+            cfg,
+            trackers,
+            newest_any: None,
+            first_reception: None,
+            next_epoch: None,
+            interval,
+            absolute: None,
+            origin: None,
+            prior: None,
+            solved_until: None,
+        })
+    }
+
+    /// The frame in use.
+    pub fn frame(&self) -> &NullFrame {
+        &self.frame
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &NavConfig {
+        &self.cfg
+    }
+
+    /// Per-source counters.
+    pub fn stats(&self) -> &[SourceStats] {
+        &self.stats
+    }
+
+    /// The trackers (for inspection).
+    pub fn trackers(&self) -> &[SourceTracker] {
+        &self.trackers
+    }
+
+    /// Whether fixes are absolute (pulse numbers) or relative to the first
+    /// reception; `None` until decided.
+    pub fn is_absolute(&self) -> Option<bool> {
+        self.absolute
+    }
+
+    /// Feeds one arrival.
+    pub fn push(&mut self, a: Arrival) -> Result<TrackOutcome, ArrivalError> {
+        let n = self.frame.len();
+        let i = a.source.0;
+        if i >= n {
+            return Err(ArrivalError::UnknownSource(i, n));
+        }
+        if !(a.sigma_s.is_finite() && a.sigma_s > 0.0) {
+            return Err(ArrivalError::BadSigma(a.sigma_s));
+        }
+        if let Some(done) = self.solved_until {
+            if a.clock + self.solver.lookback() < done {
+                self.stats[i].late += 1;
+                return Err(ArrivalError::Late(a.clock.seconds_f64()));
+            }
+        }
+        if self.first_reception.is_none() {
+            self.first_reception = Some(a.clock);
+        }
+        let out = self.trackers[i].push(a.clock, a.pulse, a.sigma_s);
+        let st = &mut self.stats[i];
+        match &out {
+            TrackOutcome::Accepted { missing, .. } => {
+                st.accepted += 1;
+                st.missing += (*missing).max(0) as u64;
+            }
+            TrackOutcome::Rejected(_) => st.rejected += 1,
+            TrackOutcome::Slip(_) => {
+                st.slips += 1;
+                st.accepted += 1;
+            }
+        }
+        if !matches!(out, TrackOutcome::Rejected(_)) {
+            st.newest = Some(st.newest.map_or(a.clock, |t| t.max(a.clock)));
+            self.newest_any = Some(self.newest_any.map_or(a.clock, |t| t.max(a.clock)));
+        }
+        Ok(out)
+    }
+
+    /// The first grid epoch: a multiple of the interval at or after the first
+    /// moment every source can have a full window.
+    fn first_epoch(&self) -> Option<ClockTime> {
+        let t0 = self.first_reception?;
+        let start = t0 + self.solver.lookback();
+        let k = start.attos().div_euclid(self.interval.attos().max(1));
+        let mut e = ClockTime::from_attos(k * self.interval.attos());
+        if e < start {
+            e += self.interval;
+        }
+        Some(e)
+    }
+
+    fn is_ready(&self, epoch: ClockTime) -> bool {
+        let Some(newest_any) = self.newest_any else {
+            return false;
+        };
+        let need = epoch + self.solver.lookahead();
+        let stale =
+            ClockDuration::from_seconds_f64(self.cfg.stale_after_s).unwrap_or(ClockDuration::ZERO);
+        let mut live = 0;
+        for st in &self.stats {
+            match st.newest {
+                Some(t) if newest_any - t <= stale => {
+                    live += 1;
+                    if t <= need {
+                        return false;
+                    }
+                }
+                _ => {}
+            }
+        }
+        live >= MIN_SOURCES || newest_any > need + stale
+    }
+
+    /// Fixes whose data are complete, in epoch order.
+    pub fn drain_ready(&mut self) -> Vec<FixAttempt> {
+        let mut out = Vec::new();
+        if self.next_epoch.is_none() {
+            self.next_epoch = self.first_epoch();
+        }
+        while let Some(e) = self.next_epoch {
+            if !self.is_ready(e) {
+                break;
+            }
+            out.push(self.attempt(e));
+            self.next_epoch = Some(e + self.interval);
+        }
+        out
+    }
+
+    /// At the end of the data: the remaining grid epochs up to the newest
+    /// arrival, with whatever data there is (centred windows shrink to one
+    /// side, and their covariance says so).
+    pub fn finish(&mut self) -> Vec<FixAttempt> {
+        let mut out = self.drain_ready();
+        let Some(end) = self.newest_any else {
+            return out;
+        };
+        while let Some(e) = self.next_epoch {
+            if e > end {
+                break;
+            }
+            out.push(self.attempt(e));
+            self.next_epoch = Some(e + self.interval);
+        }
+        out
+    }
+
+    fn decide_mode(&mut self) -> bool {
+        if let Some(a) = self.absolute {
+            return a;
+        }
+        let a = match self.cfg.origin {
+            OriginMode::Absolute => true,
+            OriginMode::FirstReception => false,
+            OriginMode::Auto => self.trackers.iter().all(|t| t.is_explicit()),
+        };
+        self.absolute = Some(a);
+        a
+    }
+
+    /// Phase of each source at the first reception (relative origin).
+    fn determine_origin(&mut self) -> Result<(), SolveError> {
+        let Some(t0) = self.first_reception else {
+            return Err(SolveError::TooFewSources {
+                usable: 0,
+                total: self.frame.len(),
+                why: "no arrivals yet".into(),
+            });
+        };
+        let extrap = OctetSolver { extrapolate: true };
+        let est: &dyn Solver = match self.cfg.method {
+            Method::Octet => &extrap,
+            Method::Window { .. } => self.solver.as_ref(),
+        };
+        let mut off = Vec::with_capacity(self.frame.len());
+        let mut why = Vec::new();
+        for (i, t) in self.trackers.iter().enumerate() {
+            match est.estimate(t.history(), t0) {
+                Ok(e) => off.push(e.phase.to_f64()),
+                Err(err) => {
+                    why.push(format!("{}: {err}", self.frame.sources()[i].name));
+                    off.push(f64::NAN);
+                }
+            }
+        }
+        if !why.is_empty() {
+            return Err(SolveError::TooFewSources {
+                usable: off.iter().filter(|x| x.is_finite()).count(),
+                total: self.frame.len(),
+                why: format!(
+                    "origin at the first reception not yet determined: {}",
+                    why.join("; ")
+                ),
+            });
+        }
+        self.origin = Some(off);
+        Ok(())
+    }
+
+    /// Solves at one epoch now, with the data at hand.
+    pub fn solve_at(&mut self, epoch: ClockTime) -> Result<Fix, SolveError> {
+        let absolute = self.decide_mode();
+        if !absolute && self.origin.is_none() {
+            self.determine_origin()?;
+        }
+        let n = self.frame.len();
+        let offsets = self.origin.clone().unwrap_or_else(|| vec![0.0; n]);
+        let newest_any = self.newest_any.unwrap_or(epoch);
+        let stale =
+            ClockDuration::from_seconds_f64(self.cfg.stale_after_s).unwrap_or(ClockDuration::ZERO);
+        let usable: Vec<bool> = (0..n)
+            .map(|i| {
+                self.trackers[i].is_anchored()
+                    && self.stats[i]
+                        .newest
+                        .is_some_and(|t| newest_any - t <= stale)
+            })
+            .collect();
+        let hist: Vec<_> = self.trackers.iter().map(|t| t.history()).collect();
+        let fix = self.solver.solve(
+            &self.frame,
+            &hist,
+            &usable,
+            &offsets,
+            absolute,
+            epoch,
+            self.prior.as_ref(),
+            &self.cfg.combine,
+        )?;
+        self.reanchor(&fix, &offsets);
+        Ok(fix)
+    }
+
+    /// After a slip, a counted source's new segment gets its integer offset
+    /// from a fix of the other sources, when the prediction is sure to well
+    /// under a cycle; until then it stays out of the solution.
+    fn reanchor(&mut self, fix: &Fix, offsets: &[f64]) {
+        for i in 0..self.frame.len() {
+            if self.trackers[i].is_anchored() {
+                continue;
+            }
+            let Some(p) = self.trackers[i].history().back().copied() else {
+                continue;
+            };
+            let id = crate::source::SourceId(i);
+            let prior = Prior::from_fix(fix);
+            let ev = prior.propagate(p.clock);
+            let h = self.frame.unit_row(id);
+            let lam = self.frame.wavelength(id);
+            let rho = ev
+                .ct_m
+                .add_f64(h[1] * ev.pos_m.x + h[2] * ev.pos_m.y + h[3] * ev.pos_m.z);
+            let x_pred = (rho / lam).to_f64() + offsets[i];
+            let dt = (p.clock - fix.epoch).seconds_f64();
+            let hv = nalgebra::Vector4::new(h[0], h[1], h[2], h[3]);
+            let var_m = (hv.transpose() * fix.covariance * hv)[(0, 0)]
+                + (hv.transpose() * fix.velocity_covariance * hv)[(0, 0)] * dt * dt;
+            let sigma_cycles =
+                var_m.max(0.0).sqrt() / lam.to_f64() + p.sigma_s / self.frame.source(id).period_s();
+            if sigma_cycles < 0.1 {
+                let shift = (x_pred - p.count as f64).round() as i64;
+                self.trackers[i].shift_counts(shift);
+            }
+        }
+    }
+
+    fn attempt(&mut self, epoch: ClockTime) -> FixAttempt {
+        let result = self.solve_at(epoch);
+        if let Ok(f) = &result {
+            self.prior = Some(Prior::from_fix(f));
+        }
+        self.solved_until = Some(epoch);
+        if self.origin.is_some() || self.absolute == Some(true) {
+            let keep_from = epoch - self.solver.lookback();
+            for t in &mut self.trackers {
+                t.prune_before(keep_from, self.cfg.tracker.period_fit_pulses + 2);
+            }
+        }
+        FixAttempt { epoch, result }
+    }
+}

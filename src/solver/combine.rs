@@ -1,0 +1,305 @@
+//! The step shared by every solver: N per-source phases -> event, 4-velocity,
+//! covariance, residuals, chi-square and status, with RTKLIB-style fault
+//! exclusion.
+
+use nalgebra::{Matrix4, Vector3, Vector4};
+
+use super::chi2::chi2_threshold;
+use super::fix::{Fix, FixStatus, SourceResidual};
+use super::{PhaseEstimate, SolveError};
+use crate::dd::Dd;
+use crate::frame::{Event, NullFrame, WeightedDual, MIN_SOURCES};
+use crate::source::{SourceId, C_M_PER_S};
+use crate::time::ClockTime;
+
+/// Acceptance settings for a fix.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CombineConfig {
+    /// Above this GDOP a fix is invalid.
+    pub max_gdop: f64,
+    /// Above this GDOP a fix is degraded.
+    pub warn_gdop: f64,
+    /// False-alarm probability of the chi-square tests.
+    pub chi2_alpha: f64,
+    /// Exclude a source whose own fit fails, or the one whose removal best
+    /// repairs a failing geometric test (needs >= 6 sources to identify).
+    pub fault_exclusion: bool,
+}
+
+impl Default for CombineConfig {
+    fn default() -> Self {
+        CombineConfig {
+            max_gdop: 1.0e4,
+            warn_gdop: 1.0e3,
+            chi2_alpha: 1e-3,
+            fault_exclusion: true,
+        }
+    }
+}
+
+/// The a-priori state for pre-fit residuals: the previous fix.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prior {
+    /// Its epoch.
+    pub epoch: ClockTime,
+    /// Its event.
+    pub event: Event,
+    /// Its 4-velocity, m/s of receiver clock.
+    pub four_velocity: Vector4<f64>,
+}
+
+impl Prior {
+    /// The prior carried from a fix.
+    pub fn from_fix(f: &Fix) -> Prior {
+        Prior {
+            epoch: f.epoch,
+            event: f.event,
+            four_velocity: f.four_velocity,
+        }
+    }
+
+    /// The prior event carried forward to `epoch` along the 4-velocity.
+    pub fn propagate(&self, epoch: ClockTime) -> Event {
+        let dt = (epoch - self.epoch).seconds_f64();
+        let u = self.four_velocity;
+        Event {
+            ct_m: self.event.ct_m.add_f64(u[0] * dt),
+            pos_m: self.event.pos_m + Vector3::new(u[1], u[2], u[3]) * dt,
+        }
+    }
+}
+
+/// Range residual rho - h·r, computed without losing the ~1e15 m terms.
+fn range_residual(frame: &NullFrame, id: SourceId, rho: Dd, r: &Event) -> f64 {
+    let h = frame.unit_row(id);
+    let spatial = h[1] * r.pos_m.x + h[2] * r.pos_m.y + h[3] * r.pos_m.z;
+    (rho - r.ct_m).to_f64() - spatial
+}
+
+struct Solution {
+    event: Event,
+    cov: Matrix4<f64>,
+    u: Vector4<f64>,
+    u_cov: Matrix4<f64>,
+    post: Vec<f64>,
+    chi2_geom: f64,
+}
+
+fn solve_subset(
+    frame: &NullFrame,
+    phase: &[Dd],
+    rho: &[Dd],
+    sig: &[f64],
+    rate: &[f64],
+    rate_sig: &[f64],
+    used: &[bool],
+) -> Result<Solution, SolveError> {
+    let w: Vec<f64> = (0..frame.len())
+        .map(|i| {
+            if used[i] {
+                1.0 / (sig[i] * sig[i])
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let dual = WeightedDual::new(frame, &w)?;
+    let event = dual.event(phase);
+    let cov = dual.unit_covariance();
+    let rates: Vec<f64> = (0..frame.len())
+        .map(|i| if used[i] { rate[i] } else { 0.0 })
+        .collect();
+    let u = dual.apply_f64(&rates);
+    let mut u_cov = Matrix4::zeros();
+    for i in 0..frame.len() {
+        if used[i] {
+            let c = dual.column(SourceId(i));
+            u_cov += c * c.transpose() * (rate_sig[i] * rate_sig[i]);
+        }
+    }
+    let post: Vec<f64> = (0..frame.len())
+        .map(|i| range_residual(frame, SourceId(i), rho[i], &event))
+        .collect();
+    let chi2_geom = (0..frame.len())
+        .filter(|&i| used[i])
+        .map(|i| (post[i] / sig[i]).powi(2))
+        .sum();
+    Ok(Solution {
+        event,
+        cov,
+        u,
+        u_cov,
+        post,
+        chi2_geom,
+    })
+}
+
+/// Combines per-source phase estimates into a fix.
+pub fn combine(
+    frame: &NullFrame,
+    ests: &[Option<PhaseEstimate>],
+    notes: &[String],
+    epoch: ClockTime,
+    prior: Option<&Prior>,
+    cfg: &CombineConfig,
+    method: &'static str,
+) -> Result<Fix, SolveError> {
+    let n = frame.len();
+    let mut used: Vec<bool> = ests.iter().map(Option::is_some).collect();
+    let mut note: Vec<String> = notes.to_vec();
+    let lam: Vec<Dd> = (0..n).map(|i| frame.wavelength(SourceId(i))).collect();
+    let mut rho = vec![Dd::ZERO; n];
+    let mut phase = vec![Dd::ZERO; n];
+    let mut sig = vec![1.0; n];
+    let mut rate = vec![0.0; n];
+    let mut rate_sig = vec![0.0; n];
+    for (i, e) in ests.iter().enumerate() {
+        if let Some(e) = e {
+            phase[i] = e.phase;
+            rho[i] = e.phase * lam[i];
+            let l = lam[i].to_f64();
+            sig[i] = (l * e.var.max(0.0).sqrt()).max(1e-9);
+            rate[i] = l * e.rate;
+            rate_sig[i] = l * e.rate_var.max(0.0).sqrt();
+        }
+    }
+    let mut reasons: Vec<String> = Vec::new();
+    // Per-source fit test: a source whose own fit is inconsistent (outliers
+    // or a miscount inside its window) is excluded when enough remain.
+    if cfg.fault_exclusion {
+        for i in 0..n {
+            if let Some(e) = &ests[i] {
+                let thr = chi2_threshold(e.fit_dof, cfg.chi2_alpha);
+                let others = used.iter().filter(|&&u| u).count() - 1;
+                if e.fit_chi2 > thr && others >= MIN_SOURCES {
+                    used[i] = false;
+                    note[i] = format!(
+                        "excluded: its phase fit chi2 {:.1} exceeds {:.1} (dof {})",
+                        e.fit_chi2, thr, e.fit_dof
+                    );
+                    reasons.push(format!("{} excluded (fit chi2)", frame.sources()[i].name));
+                }
+            }
+        }
+    }
+    let usable = used.iter().filter(|&&u| u).count();
+    if usable < MIN_SOURCES {
+        let why = (0..n)
+            .filter(|&i| !used[i])
+            .map(|i| format!("{}: {}", frame.sources()[i].name, note[i]))
+            .collect::<Vec<_>>()
+            .join("; ");
+        return Err(SolveError::TooFewSources {
+            usable,
+            total: n,
+            why,
+        });
+    }
+    let mut sol = solve_subset(frame, &phase, &rho, &sig, &rate, &rate_sig, &used)?;
+    // Geometric test with leave-one-out exclusion.
+    let geom_dof = usable - MIN_SOURCES;
+    let thr = chi2_threshold(geom_dof, cfg.chi2_alpha);
+    if sol.chi2_geom > thr && cfg.fault_exclusion && geom_dof >= 2 {
+        let mut best: Option<(usize, Solution)> = None;
+        for k in (0..n).filter(|&k| used[k]) {
+            let mut u2 = used.clone();
+            u2[k] = false;
+            if let Ok(s) = solve_subset(frame, &phase, &rho, &sig, &rate, &rate_sig, &u2) {
+                if best.as_ref().is_none_or(|(_, b)| s.chi2_geom < b.chi2_geom) {
+                    best = Some((k, s));
+                }
+            }
+        }
+        if let Some((k, s)) = best {
+            if s.chi2_geom <= chi2_threshold(geom_dof - 1, cfg.chi2_alpha) {
+                used[k] = false;
+                note[k] = format!(
+                    "excluded: leaving it out brings the geometric chi2 from {:.1} to {:.1}",
+                    sol.chi2_geom, s.chi2_geom
+                );
+                reasons.push(format!("{} excluded (chi2)", frame.sources()[k].name));
+                sol = s;
+            }
+        }
+    }
+    let used_n = used.iter().filter(|&&u| u).count();
+    let dops = frame.dops(&used)?;
+    let mut chi2 = sol.chi2_geom;
+    let mut dof = used_n - MIN_SOURCES;
+    for i in 0..n {
+        if used[i] {
+            if let Some(e) = &ests[i] {
+                chi2 += e.fit_chi2;
+                dof += e.fit_dof;
+            }
+        }
+    }
+    let prior_event = prior.map(|p| p.propagate(epoch));
+    let sources = (0..n)
+        .map(|i| {
+            let e = ests[i].as_ref();
+            SourceResidual {
+                source: SourceId(i),
+                used: used[i],
+                note: note[i].clone(),
+                prefit_m: match (e, &prior_event) {
+                    (Some(_), Some(pe)) => Some(range_residual(frame, SourceId(i), rho[i], pe)),
+                    _ => None,
+                },
+                postfit_m: if e.is_some() { sol.post[i] } else { f64::NAN },
+                normalized: if e.is_some() {
+                    sol.post[i] / sig[i]
+                } else {
+                    f64::NAN
+                },
+                sigma_m: if e.is_some() { sig[i] } else { f64::NAN },
+                pulses_in_window: e.map_or(0, |e| e.pulses),
+                fit_chi2: e.map_or(0.0, |e| e.fit_chi2),
+                fit_dof: e.map_or(0, |e| e.fit_dof),
+            }
+        })
+        .collect::<Vec<_>>();
+    for (i, s) in sources.iter().enumerate() {
+        if ests[i].is_none() {
+            reasons.push(format!("{} missing ({})", frame.sources()[i].name, s.note));
+        }
+    }
+    let total_thr = chi2_threshold(dof, cfg.chi2_alpha);
+    if chi2 > total_thr {
+        reasons.push(format!(
+            "chi2 {chi2:.1} exceeds {total_thr:.1} for {dof} dof: the data do not fit the model"
+        ));
+    }
+    if dops.gdop > cfg.warn_gdop {
+        reasons.push(format!("weak geometry: GDOP {:.0}", dops.gdop));
+    }
+    let status = if dops.gdop > cfg.max_gdop {
+        FixStatus::Invalid(format!(
+            "GDOP {:.0} above the limit {:.0}",
+            dops.gdop, cfg.max_gdop
+        ))
+    } else if reasons.is_empty() {
+        FixStatus::Ok
+    } else {
+        FixStatus::Degraded(reasons.join("; "))
+    };
+    let u = sol.u;
+    let speed_norm2 = u[0] * u[0] - u[1] * u[1] - u[2] * u[2] - u[3] * u[3];
+    let clock_rate = speed_norm2.max(0.0).sqrt() / C_M_PER_S - 1.0;
+    let velocity_mps = Vector3::new(u[1], u[2], u[3]) * (C_M_PER_S / u[0]);
+    Ok(Fix {
+        epoch,
+        event: sol.event,
+        four_velocity: u,
+        velocity_mps,
+        clock_rate,
+        covariance: sol.cov,
+        velocity_covariance: sol.u_cov,
+        dops,
+        sources,
+        chi2,
+        dof,
+        status,
+        method,
+    })
+}

@@ -1,0 +1,108 @@
+//! Beyond the paper: per source, a weighted least-squares polynomial of phase
+//! versus receiver clock over a sliding window, evaluated at the fix epoch.
+//! With white timing noise this is the minimum-variance unbiased estimator of
+//! the polynomial motion model, so its covariance is the Cramér–Rao bound.
+
+use std::collections::VecDeque;
+
+use super::polyfit::PolyFit;
+use super::{Alignment, EstimateError, PhaseEstimate, Solver};
+use crate::dd::Dd;
+use crate::time::{ClockDuration, ClockTime};
+use crate::tracker::{pulses_between, TrackedPulse};
+
+/// The sliding-window least-squares solver.
+#[derive(Clone, Copy, Debug)]
+pub struct WindowSolver {
+    /// Full width of the window.
+    pub width: ClockDuration,
+    /// Polynomial degree of phase versus time.
+    pub degree: usize,
+    /// Where the epoch sits in the window.
+    pub alignment: Alignment,
+}
+
+impl WindowSolver {
+    /// The window `[from, to]` around an epoch.
+    pub fn window(&self, epoch: ClockTime) -> (ClockTime, ClockTime) {
+        match self.alignment {
+            Alignment::Centred => {
+                let half = ClockDuration::from_attos(self.width.attos() / 2);
+                (epoch - half, epoch + half)
+            }
+            Alignment::Trailing => (epoch - self.width, epoch),
+        }
+    }
+}
+
+impl Solver for WindowSolver {
+    fn name(&self) -> &'static str {
+        "window"
+    }
+
+    fn lookahead(&self) -> ClockDuration {
+        match self.alignment {
+            Alignment::Centred => ClockDuration::from_attos(self.width.attos() / 2),
+            Alignment::Trailing => ClockDuration::ZERO,
+        }
+    }
+
+    fn lookback(&self) -> ClockDuration {
+        match self.alignment {
+            Alignment::Centred => ClockDuration::from_attos(self.width.attos() / 2),
+            Alignment::Trailing => self.width,
+        }
+    }
+
+    fn estimate(
+        &self,
+        h: &VecDeque<TrackedPulse>,
+        epoch: ClockTime,
+    ) -> Result<PhaseEstimate, EstimateError> {
+        let (from, to) = self.window(epoch);
+        let pts: Vec<&TrackedPulse> = pulses_between(h, from, to).collect();
+        if pts.len() < self.degree + 2 {
+            return Err(EstimateError::Fit(format!(
+                "{} pulses in the window, need {} for degree {}",
+                pts.len(),
+                self.degree + 2,
+                self.degree
+            )));
+        }
+        let first = pts[0];
+        let last = pts[pts.len() - 1];
+        let span = (last.clock - first.clock).seconds_f64();
+        if span <= 0.0 {
+            return Err(EstimateError::Fit("all pulses at one time".into()));
+        }
+        // Detrend with the end-to-end rate nu0, in double-double, so that the
+        // fitted ordinate is small (the counts themselves reach 1e9).
+        let nu0 = (last.count - first.count) as f64 / span;
+        let scale = match self.alignment {
+            Alignment::Centred => 0.5 * self.width.seconds_f64(),
+            Alignment::Trailing => self.width.seconds_f64(),
+        }
+        .max(span * 0.5);
+        let mut fit_pts = Vec::with_capacity(pts.len());
+        for p in &pts {
+            let dt_first = (p.clock - first.clock).seconds_dd();
+            let z = (Dd::from_i64(p.count - first.count) - dt_first.mul_f64(nu0)).to_f64();
+            let u = (p.clock - epoch).seconds_f64() / scale;
+            let sig_cycles = nu0 * p.sigma_s;
+            fit_pts.push((u, z, 1.0 / (sig_cycles * sig_cycles)));
+        }
+        let fit =
+            PolyFit::fit(&fit_pts, self.degree).map_err(|e| EstimateError::Fit(e.to_string()))?;
+        let trend = (epoch - first.clock).seconds_dd().mul_f64(nu0);
+        let phase = (Dd::from_i64(first.count) + trend).add_f64(fit.value(0.0));
+        Ok(PhaseEstimate {
+            phase,
+            var: fit.value_var(0.0),
+            rate: nu0 + fit.slope(0.0) / scale,
+            rate_var: fit.slope_var(0.0) / (scale * scale),
+            pulses: pts.len(),
+            fit_chi2: fit.chi2,
+            fit_dof: fit.dof,
+        })
+    }
+}

@@ -1,0 +1,456 @@
+//! Per-source phase tracking: turns a source's arrivals into (clock reading,
+//! pulse count) pairs, counting pulses when the input has no pulse numbers,
+//! and keeps the sliding history the solvers read.
+//!
+//! Arrivals are ordered by pulse number *within* a source, never by time
+//! across sources: with µs noise, receptions of different sources swap order.
+//!
+//! A miscounted pulse moves a fix by about c·T (hundreds of km), so a gap the
+//! Doppler prediction cannot bridge with confidence is never guessed: it is
+//! reported as a cycle slip and the source restarts a new segment whose
+//! integer offset is unknown until the engine re-anchors it.
+
+use std::collections::VecDeque;
+
+use crate::time::{ClockDuration, ClockTime};
+
+/// One counted pulse.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackedPulse {
+    /// Reception clock reading.
+    pub clock: ClockTime,
+    /// Pulse count in this source's continuous numbering.
+    pub count: i64,
+    /// Timing sigma, s.
+    pub sigma_s: f64,
+}
+
+/// Settings of the pulse counter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackerConfig {
+    /// Largest |Doppler| (v/c plus clock-rate error) assumed before the
+    /// observed period has been measured. 2e-4 covers 60 km/s.
+    pub max_doppler: f64,
+    /// An arrival whose predicted count is further than this from an integer
+    /// (cycles) is off the pulse grid: rejected as spurious.
+    pub grid_tolerance: f64,
+    /// A gap is bridged only when the 1-sigma count prediction error is below
+    /// this (cycles); otherwise it is a cycle slip.
+    pub max_count_sigma: f64,
+    /// This many consecutive off-grid arrivals mean the grid is lost: slip.
+    pub max_consecutive_rejects: u32,
+    /// Number of most recent pulses used to measure the observed period.
+    pub period_fit_pulses: usize,
+}
+
+impl Default for TrackerConfig {
+    fn default() -> Self {
+        TrackerConfig {
+            max_doppler: 2e-4,
+            grid_tolerance: 0.25,
+            max_count_sigma: 0.05,
+            max_consecutive_rejects: 8,
+            period_fit_pulses: 64,
+        }
+    }
+}
+
+/// Why an arrival was ignored (the tracker's state is unchanged).
+#[derive(Clone, Debug, PartialEq)]
+pub enum RejectReason {
+    /// The same pulse number was already received.
+    Duplicate(i64),
+    /// The arrival falls between pulses of the predicted grid.
+    OffGrid {
+        /// Distance from the nearest integer count, cycles.
+        fraction: f64,
+    },
+    /// A pulse number inconsistent with the time order of this source.
+    OutOfOrder(i64),
+}
+
+/// Why tracking restarted.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SlipReason {
+    /// The gap is too long for the period prediction to count it safely.
+    GapTooLong {
+        /// The gap, s.
+        gap_s: f64,
+        /// The 1-sigma count uncertainty it would need, cycles.
+        count_sigma: f64,
+    },
+    /// Too many consecutive arrivals off the predicted grid.
+    LostGrid,
+    /// The clock went backwards for this source by more than a period.
+    ClockBackwards {
+        /// How far, s.
+        by_s: f64,
+    },
+}
+
+/// What the tracker did with an arrival.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TrackOutcome {
+    /// Counted; `missing` pulses were skipped since the previous one.
+    Accepted {
+        /// The pulse count assigned.
+        count: i64,
+        /// Pulses missing between this and the previous accepted pulse.
+        missing: i64,
+    },
+    /// Ignored.
+    Rejected(RejectReason),
+    /// Tracking restarted at this arrival; the new segment's integer offset
+    /// is unknown (counted pulses only).
+    Slip(SlipReason),
+}
+
+/// Tracks one source.
+#[derive(Clone, Debug)]
+pub struct SourceTracker {
+    nominal_period_s: f64,
+    cfg: TrackerConfig,
+    history: VecDeque<TrackedPulse>,
+    /// Segment number: bumps at every slip.
+    segment: u32,
+    /// True when the current segment's counts came from explicit pulse
+    /// numbers (absolute) rather than counting.
+    explicit: bool,
+    /// Whether the current segment's integer offset is known.
+    anchored: bool,
+    consecutive_rejects: u32,
+}
+
+impl SourceTracker {
+    /// A tracker for a source of nominal period `period_s`.
+    pub fn new(period_s: f64, cfg: TrackerConfig) -> SourceTracker {
+        SourceTracker {
+            nominal_period_s: period_s,
+            cfg,
+            history: VecDeque::new(),
+            segment: 0,
+            explicit: false,
+            anchored: true,
+            consecutive_rejects: 0,
+        }
+    }
+
+    /// The counted pulses, sorted by count (and so by time).
+    pub fn history(&self) -> &VecDeque<TrackedPulse> {
+        &self.history
+    }
+
+    /// Segment number (number of slips so far).
+    pub fn segment(&self) -> u32 {
+        self.segment
+    }
+
+    /// True when counts come from explicit pulse numbers.
+    pub fn is_explicit(&self) -> bool {
+        self.explicit
+    }
+
+    /// Whether the current segment's integer count offset is known. Segment 0
+    /// of a counted source is anchored by definition (its origin is set by the
+    /// engine); later segments are not until [`SourceTracker::shift_counts`].
+    pub fn is_anchored(&self) -> bool {
+        self.anchored
+    }
+
+    /// Adds an integer to every count of the current segment (re-anchoring
+    /// after a slip) and marks it anchored.
+    pub fn shift_counts(&mut self, by: i64) {
+        for p in self.history.iter_mut() {
+            p.count += by;
+        }
+        self.anchored = true;
+    }
+
+    /// Drops pulses older than `before`, keeping at least `keep_min`.
+    pub fn prune_before(&mut self, before: ClockTime, keep_min: usize) {
+        while self.history.len() > keep_min
+            && self.history.front().is_some_and(|p| p.clock < before)
+        {
+            self.history.pop_front();
+        }
+    }
+
+    /// The observed period (s) and its 1-sigma uncertainty from the recent
+    /// history, or the nominal period with the Doppler bound.
+    pub fn observed_period(&self) -> (f64, f64) {
+        let n = self.history.len();
+        let nominal = (
+            self.nominal_period_s,
+            self.nominal_period_s * self.cfg.max_doppler,
+        );
+        if n < 2 {
+            return nominal;
+        }
+        let k = self.cfg.period_fit_pulses.max(2).min(n);
+        let first = self.history[n - k];
+        let last = self.history[n - 1];
+        let dk = (last.count - first.count) as f64;
+        if dk <= 0.0 {
+            return nominal;
+        }
+        let dt = (last.clock - first.clock).seconds_f64();
+        let p = dt / dk;
+        // Endpoint slope: sigma from the two end timings (conservative).
+        let sig = (first.sigma_s.powi(2) + last.sigma_s.powi(2)).sqrt() / dk;
+        if sig >= nominal.1 {
+            return nominal;
+        }
+        (p, sig)
+    }
+
+    /// Starts a new segment at `pulse`.
+    fn restart(&mut self, clock: ClockTime, count: i64, sigma_s: f64, explicit: bool) {
+        self.history.clear();
+        self.history.push_back(TrackedPulse {
+            clock,
+            count,
+            sigma_s,
+        });
+        self.explicit = explicit;
+        self.consecutive_rejects = 0;
+    }
+
+    /// Processes one arrival of this source.
+    pub fn push(&mut self, clock: ClockTime, pulse: Option<i64>, sigma_s: f64) -> TrackOutcome {
+        let Some(&last) = self.history.back() else {
+            let explicit = pulse.is_some();
+            self.restart(clock, pulse.unwrap_or(0), sigma_s, explicit);
+            self.anchored = explicit || self.segment == 0;
+            return TrackOutcome::Accepted {
+                count: pulse.unwrap_or(0),
+                missing: 0,
+            };
+        };
+        if let Some(k) = pulse {
+            return self.push_explicit(clock, k, sigma_s);
+        }
+        let dt = (clock - last.clock).seconds_f64();
+        let (p, sig_p) = self.observed_period();
+        if dt < -0.5 * p {
+            // Earlier than the last pulse by more than half a period: the
+            // clock or the input order is broken for this source.
+            self.segment += 1;
+            self.anchored = false;
+            self.restart(clock, last.count, sigma_s, false);
+            return TrackOutcome::Slip(SlipReason::ClockBackwards { by_s: -dt });
+        }
+        let n_float = dt / p;
+        let m = n_float.round();
+        let frac = (n_float - m).abs();
+        if m < 1.0 || frac > self.cfg.grid_tolerance {
+            self.consecutive_rejects += 1;
+            if self.consecutive_rejects >= self.cfg.max_consecutive_rejects {
+                self.segment += 1;
+                self.anchored = false;
+                self.restart(clock, last.count + m.max(1.0) as i64, sigma_s, false);
+                return TrackOutcome::Slip(SlipReason::LostGrid);
+            }
+            return TrackOutcome::Rejected(RejectReason::OffGrid {
+                fraction: n_float - m,
+            });
+        }
+        let count_sigma =
+            ((last.sigma_s.powi(2) + sigma_s.powi(2)).sqrt() / p).hypot(m * sig_p / p);
+        let m_i = m as i64;
+        if count_sigma > self.cfg.max_count_sigma {
+            self.segment += 1;
+            self.anchored = false;
+            self.restart(clock, last.count + m_i, sigma_s, false);
+            return TrackOutcome::Slip(SlipReason::GapTooLong {
+                gap_s: dt,
+                count_sigma,
+            });
+        }
+        self.consecutive_rejects = 0;
+        let count = last.count + m_i;
+        self.history.push_back(TrackedPulse {
+            clock,
+            count,
+            sigma_s,
+        });
+        TrackOutcome::Accepted {
+            count,
+            missing: m_i - 1,
+        }
+    }
+
+    fn push_explicit(&mut self, clock: ClockTime, k: i64, sigma_s: f64) -> TrackOutcome {
+        if !self.explicit {
+            // Switching from counted to numbered pulses: numbered wins, as a
+            // new, anchored segment.
+            self.segment += 1;
+            self.restart(clock, k, sigma_s, true);
+            self.anchored = true;
+            return TrackOutcome::Accepted {
+                count: k,
+                missing: 0,
+            };
+        }
+        // Find the insertion point by count (usually the end).
+        let pos = self.history.partition_point(|p| p.count < k);
+        if self.history.get(pos).is_some_and(|p| p.count == k) {
+            return TrackOutcome::Rejected(RejectReason::Duplicate(k));
+        }
+        let before_ok = pos == 0 || self.history[pos - 1].clock < clock;
+        let after_ok = pos == self.history.len() || self.history[pos].clock > clock;
+        if !(before_ok && after_ok) {
+            return TrackOutcome::Rejected(RejectReason::OutOfOrder(k));
+        }
+        let missing = if pos == self.history.len() {
+            k - self.history[pos - 1].count - 1
+        } else {
+            0
+        };
+        self.history.insert(
+            pos,
+            TrackedPulse {
+                clock,
+                count: k,
+                sigma_s,
+            },
+        );
+        self.consecutive_rejects = 0;
+        TrackOutcome::Accepted { count: k, missing }
+    }
+}
+
+/// The pulses of a history whose clock lies in `[from, to]` (a contiguous
+/// slice pair of the deque, found by binary search).
+pub fn pulses_between(
+    h: &VecDeque<TrackedPulse>,
+    from: ClockTime,
+    to: ClockTime,
+) -> impl Iterator<Item = &TrackedPulse> {
+    let a = h.partition_point(|p| p.clock < from);
+    let b = h.partition_point(|p| p.clock <= to);
+    h.range(a..b.max(a))
+}
+
+/// The last pulse at or before `t` and the first after it.
+pub fn bracket(
+    h: &VecDeque<TrackedPulse>,
+    t: ClockTime,
+) -> (Option<&TrackedPulse>, Option<&TrackedPulse>) {
+    let i = h.partition_point(|p| p.clock <= t);
+    (i.checked_sub(1).map(|j| &h[j]), h.get(i))
+}
+
+/// A duration helper for configuration.
+pub fn seconds(s: f64) -> ClockDuration {
+    ClockDuration::from_seconds_f64(s).unwrap_or(ClockDuration::ZERO)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const P: f64 = 1.558e-3;
+
+    fn t(s: f64) -> ClockTime {
+        ClockTime::from_seconds_f64(s).unwrap()
+    }
+
+    #[test]
+    fn counts_consecutive_and_gapped_pulses() {
+        let mut tr = SourceTracker::new(P, TrackerConfig::default());
+        let p_obs = P * (1.0 + 1e-4);
+        let mut outcomes = vec![];
+        for k in [0i64, 1, 2, 3, 4, 6, 7, 8, 12, 13] {
+            outcomes.push(tr.push(t(k as f64 * p_obs), None, 1e-9));
+        }
+        let counts: Vec<i64> = tr.history().iter().map(|p| p.count).collect();
+        assert_eq!(counts, vec![0, 1, 2, 3, 4, 6, 7, 8, 12, 13]);
+        assert_eq!(
+            outcomes[5],
+            TrackOutcome::Accepted {
+                count: 6,
+                missing: 1
+            }
+        );
+        assert_eq!(
+            outcomes[8],
+            TrackOutcome::Accepted {
+                count: 12,
+                missing: 3
+            }
+        );
+    }
+
+    #[test]
+    fn long_gap_is_a_slip_not_a_guess() {
+        let cfg = TrackerConfig::default();
+        let mut tr = SourceTracker::new(P, cfg);
+        for k in 0..3 {
+            tr.push(t(k as f64 * P), None, 1e-6);
+        }
+        // 1 µs noise: period known to ~7e-7 s / 2 pulses... a 10 s gap
+        // (6400 pulses) cannot be bridged.
+        let out = tr.push(t(6400.0 * P), None, 1e-6);
+        assert!(
+            matches!(out, TrackOutcome::Slip(SlipReason::GapTooLong { .. })),
+            "{out:?}"
+        );
+        assert_eq!(tr.segment(), 1);
+        assert!(!tr.is_anchored());
+    }
+
+    #[test]
+    fn spurious_pulse_is_rejected() {
+        let mut tr = SourceTracker::new(P, TrackerConfig::default());
+        tr.push(t(0.0), None, 1e-9);
+        tr.push(t(P), None, 1e-9);
+        let out = tr.push(t(1.5 * P), None, 1e-9);
+        assert!(matches!(
+            out,
+            TrackOutcome::Rejected(RejectReason::OffGrid { .. })
+        ));
+        let out = tr.push(t(2.0 * P), None, 1e-9);
+        assert_eq!(
+            out,
+            TrackOutcome::Accepted {
+                count: 2,
+                missing: 0
+            }
+        );
+    }
+
+    #[test]
+    fn explicit_numbers_sorted_and_deduplicated() {
+        let mut tr = SourceTracker::new(P, TrackerConfig::default());
+        tr.push(t(10.0 * P), Some(10), 1e-6);
+        tr.push(t(12.0 * P), Some(12), 1e-6);
+        // Late arrival of 11 is inserted in order.
+        assert!(matches!(
+            tr.push(t(11.0 * P), Some(11), 1e-6),
+            TrackOutcome::Accepted { count: 11, .. }
+        ));
+        assert_eq!(
+            tr.push(t(12.0 * P), Some(12), 1e-6),
+            TrackOutcome::Rejected(RejectReason::Duplicate(12))
+        );
+        assert_eq!(
+            tr.push(t(9.0 * P), Some(13), 1e-6),
+            TrackOutcome::Rejected(RejectReason::OutOfOrder(13))
+        );
+        let counts: Vec<i64> = tr.history().iter().map(|p| p.count).collect();
+        assert_eq!(counts, vec![10, 11, 12]);
+    }
+
+    #[test]
+    fn bracket_and_range() {
+        let mut tr = SourceTracker::new(P, TrackerConfig::default());
+        for k in 0..10 {
+            tr.push(t(k as f64 * P), Some(k), 1e-9);
+        }
+        let (a, b) = bracket(tr.history(), t(3.5 * P));
+        assert_eq!(a.unwrap().count, 3);
+        assert_eq!(b.unwrap().count, 4);
+        let n = pulses_between(tr.history(), t(2.0 * P), t(5.0 * P)).count();
+        assert_eq!(n, 4);
+    }
+}
