@@ -10,6 +10,7 @@
 //! in `main.rs`.
 
 pub mod arrival;
+pub mod crb;
 pub mod dd;
 pub mod dd_matrix;
 pub mod engine;

@@ -54,9 +54,9 @@ fn run(cfg: NavConfig, arr: &[Arrival], frame: NullFrame) -> Vec<pulsar_nav::sol
 fn absolute_octet_and_window_reproduce_rest_to_a_millimetre() {
     let frame = NullFrame::new(paper_quartet()).unwrap();
     let x0 = Vector3::new(1.2e11, -7.0e10, 3.0e10);
-    // Start at t = 1e6 s (pulse numbers ~1e8..6e8) so that the phases are
+    // Start at day 30 (pulse numbers ~3e8..1.7e9) so that the phases are
     // large, as over days.
-    let arr = arrivals(&frame, x0, 1.0e6, 3.0, true);
+    let arr = arrivals(&frame, x0, 30.0 * 86400.0, 3.0, true);
     for method in [
         Method::Octet,
         Method::Window {
