@@ -26,15 +26,15 @@ pub fn window_crb(
         Alignment::Trailing => (-1.0, 0.0),
     };
     let w: Vec<f64> = (0..frame.len())
-        .map(|i| {
-            match uniform_prediction_factor(pulses[i], degree, u0, u1, 0.0) {
+        .map(
+            |i| match uniform_prediction_factor(pulses[i], degree, u0, u1, 0.0) {
                 Some(g) if g > 0.0 => {
                     let sig = C_M_PER_S * sigma_t_s[i];
                     1.0 / (sig * sig * g)
                 }
                 _ => 0.0,
-            }
-        })
+            },
+        )
         .collect();
     Ok(WeightedDual::new(frame, &w)?.unit_covariance())
 }
@@ -63,11 +63,14 @@ mod tests {
     #[test]
     fn bound_shrinks_as_one_over_root_n() {
         let f = NullFrame::new(paper_quartet()).unwrap();
-        let a = rms_position(&window_crb(&f, &[1e-6; 4], &[100; 4], 2, Alignment::Centred).unwrap());
-        let b = rms_position(&window_crb(&f, &[1e-6; 4], &[400; 4], 2, Alignment::Centred).unwrap());
+        let a =
+            rms_position(&window_crb(&f, &[1e-6; 4], &[100; 4], 2, Alignment::Centred).unwrap());
+        let b =
+            rms_position(&window_crb(&f, &[1e-6; 4], &[400; 4], 2, Alignment::Centred).unwrap());
         assert!((a / b - 2.0).abs() < 0.02, "{}", a / b);
         // Trailing is worse than centred (extrapolation to the window's end).
-        let t = rms_position(&window_crb(&f, &[1e-6; 4], &[100; 4], 2, Alignment::Trailing).unwrap());
+        let t =
+            rms_position(&window_crb(&f, &[1e-6; 4], &[100; 4], 2, Alignment::Trailing).unwrap());
         assert!(t > 1.5 * a, "{t} vs {a}");
     }
 }

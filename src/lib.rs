@@ -10,12 +10,15 @@
 //! in `main.rs`.
 
 pub mod arrival;
+
 pub mod crb;
 pub mod dd;
 pub mod dd_matrix;
 pub mod engine;
+pub mod evaluate;
 pub mod frame;
 pub mod phase;
+pub mod plot;
 pub mod solver;
 pub mod source;
 pub mod time;

@@ -53,7 +53,12 @@ fn exact_event(frame: &NullFrame, phases: &[Dd]) -> [BigRational; 4] {
             }
         }
     }
-    [a[0][4].clone(), a[1][4].clone(), a[2][4].clone(), a[3][4].clone()]
+    [
+        a[0][4].clone(),
+        a[1][4].clone(),
+        a[2][4].clone(),
+        a[3][4].clone(),
+    ]
 }
 
 /// Phases of an event at day 30, 1.2 AU from the origin: X_N ~ 1.7e9 cycles
@@ -84,12 +89,15 @@ fn check(frame: NullFrame) -> (f64, f64) {
     let r = dual.event(&phases);
     // Compare ct in double-double: split it into two f64 terms exactly.
     let ours_ct_err = (qd(r.ct_m) - &exact[0]).to_f64().unwrap();
-    let ours = err_m([0.0, r.pos_m.x, r.pos_m.y, r.pos_m.z], &[
-        BigRational::zero(),
-        exact[1].clone(),
-        exact[2].clone(),
-        exact[3].clone(),
-    ])
+    let ours = err_m(
+        [0.0, r.pos_m.x, r.pos_m.y, r.pos_m.z],
+        &[
+            BigRational::zero(),
+            exact[1].clone(),
+            exact[2].clone(),
+            exact[3].clone(),
+        ],
+    )
     .hypot(ours_ct_err);
     // Plain f64: the same least-squares map in f64, applied to f64 phases.
     let naive = if frame.len() == 4 {
@@ -113,7 +121,10 @@ fn paper_quartet_day_30_loses_under_a_millimetre() {
     let (ours, naive) = check(NullFrame::new(paper_quartet()).unwrap());
     println!("quartet: double-double error {ours:.3e} m, plain f64 {naive:.3e} m");
     assert!(ours < 1e-3, "double-double path lost {ours} m");
-    assert!(naive > 1e-2, "plain f64 should lose centimetres or more, got {naive}");
+    assert!(
+        naive > 1e-2,
+        "plain f64 should lose centimetres or more, got {naive}"
+    );
 }
 
 #[test]
