@@ -19,4 +19,5 @@ pub mod phase;
 pub mod solver;
 pub mod source;
 pub mod time;
+pub mod timing;
 pub mod tracker;
