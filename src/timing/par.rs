@@ -316,6 +316,8 @@ const HARMLESS: &[&str] = &[
     "INFO",
     "DMDATA",
     "NE_SW_IFUNC_NHARMS",
+    "SWM",
+    "DMX",
 ];
 
 /// Binary-model parameter names (also matched with a `_n` companion suffix).
@@ -333,10 +335,11 @@ fn zero_or(key: &str) -> Option<UnmodelledKind> {
         k.strip_prefix(p)
             .is_some_and(|r| !r.is_empty() && r.bytes().all(|b| b.is_ascii_digit()))
     };
-    if k == "DM" || digits_after("DM") || k.starts_with("DMX_") || k == "DMX" {
+    // (DMX itself is the bin width; the DMX_nnnn values are the offsets.)
+    if k == "DM" || digits_after("DM") || k.starts_with("DMX_") {
         return Some(UnmodelledKind::Dispersion);
     }
-    if k == "NE_SW" || k == "NE1AU" || k == "SOLARN0" || k == "SWM" {
+    if k == "NE_SW" || k == "NE1AU" || k == "SOLARN0" {
         return Some(UnmodelledKind::Dispersion);
     }
     if matches!(
@@ -859,7 +862,7 @@ mod tests {
 
     #[test]
     fn fit_flags_uncertainties_and_comments_are_tolerated() {
-        let text = "# a comment\nC another\nPSRJ   J0437-4715\nRAJ 04:37:15.9 1 0.00001\nDECJ -47:15:09 1 1e-4\n\nF0 173.7015806843842278964739 1 1.0D-12\nF1 -1.7D-15 1 2e-18\nPEPOCH 60795.5\nUNITS TDB\nEFAC 1.1\nDM 0 0\nPMRA 0\nPX 0.0\nF2 0\n";
+        let text = "# a comment\nC another\nPSRJ   J0437-4715\nRAJ 04:37:15.9 1 0.00001\nDECJ -47:15:09 1 1e-4\n\nF0 173.7015806843842278964739 1 1.0D-12\nF1 -1.7D-15 1 2e-18\nPEPOCH 60795.5\nUNITS TDB\nEFAC 1.1\nDM 0 0\nPMRA 0\nPX 0.0\nF2 0\nDMX 14.0\nDMX_0001 0\nSWM 1\nNE_SW 0.0\n";
         let p = parse_par(text, "t.par").unwrap();
         assert_eq!(p.name, "J0437-4715");
         assert!((p.f1 + 1.7e-15).abs() < 1e-30);
@@ -936,7 +939,7 @@ mod tests {
 
     #[test]
     fn binary_model_is_an_error_or_a_warning() {
-        let text = format!("{J0437}BINARY DD\nPB 5.741 1 1e-9\nA1 3.36 1\nDM 2.64\nPMRA 121.4\nF2 1e-27\nGLEP_1 55000\n");
+        let text = format!("{J0437}BINARY DD\nPB 5.741 1 1e-9\nA1 3.36 1\nDM 2.64\nPMRA 121.4\nF2 1e-27\nGLEP_1 55000\nDMX_0001 1e-3\nPX 6.4\nJUMP -fe L 1e-6 1\n");
         let e = parse_par(&text, "j0437.par").unwrap_err();
         let ParError::Unmodelled { items, .. } = &e else {
             panic!("{e:?}");
@@ -952,7 +955,10 @@ mod tests {
                 Dispersion,
                 ProperMotion,
                 SpinDerivative,
-                Glitch
+                Glitch,
+                Dispersion,
+                Parallax,
+                Jump,
             ]
         );
         assert_eq!(items[0].line, Some(16));
@@ -968,7 +974,7 @@ mod tests {
             },
         )
         .unwrap();
-        assert_eq!(p.unmodelled.len(), 7);
+        assert_eq!(p.unmodelled.len(), 10);
         assert!(p.to_source().is_ok());
     }
 
