@@ -22,4 +22,5 @@ pub mod plot;
 pub mod solver;
 pub mod source;
 pub mod time;
+pub mod timing;
 pub mod tracker;
