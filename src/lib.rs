@@ -12,5 +12,6 @@ pub mod dd;
 pub mod dd_matrix;
 pub mod frame;
 pub mod phase;
+pub mod sim;
 pub mod source;
 pub mod time;
