@@ -7,7 +7,7 @@
 //! [`ClockModel::tau_of_reading`] maps a reading through the noiseless model.
 
 use crate::dd::Dd;
-use crate::time::ClockTime;
+use crate::time::{ClockTime, TimeError, AS_PER_S};
 
 use super::SimError;
 
@@ -74,9 +74,42 @@ impl ClockModel {
     }
 }
 
+/// Seconds to a clock reading, rounded to the nearest attosecond.
+///
+/// Why not `ClockTime::from_seconds_dd`: it keeps the fraction of a second
+/// as an f64, i.e. to ~1e-16 s; the simulator's readings should be exact.
+pub fn clock_time_of(seconds: Dd) -> Result<ClockTime, SimError> {
+    if !seconds.is_finite() {
+        return Err(TimeError::NotFinite(seconds.to_f64()).into());
+    }
+    if seconds.hi.abs() >= 1.0e15 {
+        return Err(TimeError::OutOfRange(seconds.hi).into());
+    }
+    let whole = seconds.hi.floor();
+    // Exact: whole is an integer within 1 of the value.
+    let frac = seconds - Dd::from_f64(whole);
+    // 1e18 is exact in f64; the product is good to ~1e-14 as.
+    let (n, f) = frac.mul_f64(1.0e18).floor_split();
+    let round = i128::from(f >= 0.5);
+    Ok(ClockTime::from_attos(whole as i128 * AS_PER_S + n + round))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn conversion_is_exact_to_the_attosecond() {
+        let t =
+            Dd::from_f64(2_592_000.0) + Dd::from_f64(0.123_456_789_012_345) + Dd::from_f64(3e-18);
+        let c = clock_time_of(t).unwrap();
+        let back = c.seconds_dd() - t;
+        assert!(back.to_f64().abs() <= 0.5e-18, "{:e}", back.to_f64());
+        let neg = clock_time_of(Dd::from_f64(-1.5).add_f64(-1e-18)).unwrap();
+        assert_eq!(neg.attos(), -1_500_000_000_000_000_001);
+        assert!(clock_time_of(Dd::from_f64(f64::NAN)).is_err());
+        assert!(clock_time_of(Dd::from_f64(1e300)).is_err());
+    }
 
     #[test]
     fn inverts_exactly() {

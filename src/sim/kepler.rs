@@ -188,15 +188,18 @@ impl KeplerOrbit {
         std::f64::consts::TAU / self.n
     }
 
-    /// Eccentric anomaly at time t: (E as f64, its double-double correction).
-    fn eccentric_anomaly(&self, t_s: Dd) -> (f64, f64) {
+    /// Eccentric anomaly at time t: E as f64, its double-double correction,
+    /// and sin E, cos E in double-double.
+    fn eccentric_anomaly(&self, t_s: Dd) -> (f64, f64, Dd, Dd) {
         let m = t_s.mul_f64(self.n).add_f64(self.el.mean_anomaly_rad);
         let k = (m.hi / TWO_PI.hi).round();
         let m = m - TWO_PI.mul_f64(k); // now in [-π, π]
         let e = self.el.e;
         let mf = m.to_f64();
         let mut ea = if e < 0.8 {
-            mf
+            // Second-order start: error ~e³.
+            let (sm, cm) = mf.sin_cos();
+            mf + e * sm * (1.0 + e * cm)
         } else {
             std::f64::consts::PI.copysign(mf)
         };
@@ -204,7 +207,9 @@ impl KeplerOrbit {
             let (s, c) = ea.sin_cos();
             let step = (ea - e * s - mf) / (1.0 - e * c);
             ea -= step;
-            if step.abs() < 1e-15 {
+            // After a 1e-6 step the error is below ~e·1e-12/(1-e): the
+            // double-double Newton polish below squares it away.
+            if step.abs() < 1e-6 {
                 break;
             }
         }
@@ -212,17 +217,17 @@ impl KeplerOrbit {
         let (s, c) = sin_cos_dd(ea);
         let g = Dd::from_f64(ea) - s.mul_f64(e) - m;
         let delta = -g.to_f64() / (1.0 - e * c.to_f64());
-        (ea, delta)
+        (ea, delta, s, c)
     }
 
     /// Position (double-double), velocity and acceleration relative to the
     /// central body at time t.
     pub fn relative_state(&self, t_s: Dd) -> (DdVec3, Vector3<f64>, Vector3<f64>) {
-        let (ea, delta) = self.eccentric_anomaly(t_s);
-        let (s0, c0) = sin_cos_dd(ea);
-        // sin/cos of E + delta, |delta| ~ 1e-16.
-        let sin_e = s0 + c0.mul_f64(delta);
-        let cos_e = c0 - s0.mul_f64(delta);
+        let (_, delta, s0, c0) = self.eccentric_anomaly(t_s);
+        // sin/cos of E + delta, |delta| < ~1e-12.
+        let half_d2 = 0.5 * delta * delta;
+        let sin_e = s0 + (c0.mul_f64(delta) - s0.mul_f64(half_d2));
+        let cos_e = c0 - (s0.mul_f64(delta) + c0.mul_f64(half_d2));
         let (a, b, e) = (self.el.a_m, self.b, self.el.e);
         let xp = cos_e.add_f64(-e).mul_f64(a);
         let yp = sin_e.mul_f64(b);

@@ -132,13 +132,14 @@ fn first_after(wl: &dyn WorldLine, beam: &Beam, t_s: Dd) -> Result<(i64, Dd), Si
     Ok((k, t_s.add_f64(-f / beam.rate(&s)?)))
 }
 
-/// Every pulse of `beam` received in [0, duration), appended to `out`.
+/// Every pulse of `beam` received in [0, duration), in order, handed to
+/// `sink` (which may stop the run by returning an error).
 pub fn every_pulse(
     wl: &dyn WorldLine,
     beam: &Beam,
     source: usize,
     duration_s: f64,
-    out: &mut Vec<Reception>,
+    sink: &mut impl FnMut(Reception) -> Result<(), SimError>,
 ) -> Result<(), SimError> {
     let end = Dd::from_f64(duration_s);
     let lambda = beam.lambda_m.to_f64();
@@ -148,11 +149,11 @@ pub fn every_pulse(
         if t >= end {
             return Ok(());
         }
-        out.push(Reception {
+        sink(Reception {
             source,
             pulse: k,
             t_s: t,
-        });
+        })?;
         // f(t + dt) = f' dt + f'' dt²/2 - λ = 0, to second order.
         let fp = beam.rate(&s)?;
         let fpp = beam.nhat.dot(&s.acc_m_s2);
@@ -165,13 +166,14 @@ pub fn every_pulse(
 /// For each grid instant i·interval in [0, duration), the first pulse of
 /// `beam` received at or after it (like tempo2 `fake` / the PINT sample
 /// data); a pulse already taken by the previous instant is not repeated.
+/// Receptions go to `sink` in order.
 pub fn sampled(
     wl: &dyn WorldLine,
     beam: &Beam,
     source: usize,
     duration_s: f64,
     interval_s: f64,
-    out: &mut Vec<Reception>,
+    sink: &mut impl FnMut(Reception) -> Result<(), SimError>,
 ) -> Result<(), SimError> {
     let mut last_k = None;
     for i in 0u64.. {
@@ -185,11 +187,11 @@ pub fn sampled(
         }
         let (t, _) = beam.solve(wl, k, guess)?;
         last_k = Some(k);
-        out.push(Reception {
+        sink(Reception {
             source,
             pulse: k,
             t_s: t,
-        });
+        })?;
     }
     Ok(())
 }
@@ -251,7 +253,11 @@ mod tests {
         let src = &paper_quartet()[3];
         let beam = Beam::of(src);
         let mut out = Vec::new();
-        every_pulse(&wl, &beam, 3, 2.0, &mut out).unwrap();
+        every_pulse(&wl, &beam, 3, 2.0, &mut |r| {
+            out.push(r);
+            Ok(())
+        })
+        .unwrap();
         // 2 s / 1.558 ms = 1283.7 pulses, within Doppler 1e-4.
         assert!((1283..=1285).contains(&out.len()), "{}", out.len());
         for w in out.windows(2) {
@@ -271,7 +277,11 @@ mod tests {
         let src = &paper_quartet()[0];
         let beam = Beam::of(src);
         let mut out = Vec::new();
-        sampled(&wl, &beam, 0, 100.0, 10.0, &mut out).unwrap();
+        sampled(&wl, &beam, 0, 100.0, 10.0, &mut |r| {
+            out.push(r);
+            Ok(())
+        })
+        .unwrap();
         assert_eq!(out.len(), 10);
         for (i, r) in out.iter().enumerate() {
             let lag = r.t_s.to_f64() - 10.0 * i as f64;

@@ -16,7 +16,7 @@ use crate::frame::NullFrame;
 use crate::source::{paper_quartet, six_msp_set, Source};
 use crate::time::ClockTime;
 
-use super::clock::ClockModel;
+use super::clock::{clock_time_of, ClockModel};
 use super::faults::{corrupt, spurious_times, FaultConfig, FaultLog, NoiseSettings, Pending};
 use super::kepler::{KeplerElements, KeplerOrbit};
 use super::observatory::{EarthOrbiter, Observatory};
@@ -272,18 +272,19 @@ impl Scenario {
         let wl: &dyn WorldLine = &*self.worldline;
         let proper = ProperTime::new(wl, self.duration_s + 1.0, self.knot_s)?;
 
-        let pending = self.receptions(wl, &proper)?;
-        let mut pending = pending;
+        let mut lists = self.receptions(wl, &proper)?;
+        let mut spurious = Vec::new();
         for (t, source) in spurious_times(&self.faults, self.duration_s, frame.len(), self.seed) {
             let t = Dd::from_f64(t);
-            pending.push(Pending {
+            spurious.push(Pending {
                 true_clock: self.reading(&proper, t)?,
                 t_s: t,
                 source,
                 pulse: None,
             });
         }
-        pending.sort_unstable_by_key(|p| (p.true_clock, p.source, p.pulse));
+        lists.push(spurious);
+        let pending = merge(lists);
 
         let noise = NoiseSettings {
             timing_sigma_s: self.noise_s,
@@ -303,18 +304,16 @@ impl Scenario {
 
     /// The noiseless clock reading at coordinate time t.
     fn reading(&self, proper: &ProperTime, t: Dd) -> Result<ClockTime, SimError> {
-        Ok(ClockTime::from_seconds_dd(
-            self.clock.reading_s(proper.tau_s(t)?),
-        )?)
+        clock_time_of(self.clock.reading_s(proper.tau_s(t)?))
     }
 
-    /// All noiseless receptions, solved per source on up to as many threads
-    /// as there are cores.
+    /// All noiseless receptions, one list per source, solved on up to as
+    /// many threads as there are cores.
     fn receptions(
         &self,
         wl: &dyn WorldLine,
         proper: &ProperTime,
-    ) -> Result<Vec<Pending>, SimError> {
+    ) -> Result<Vec<Vec<Pending>>, SimError> {
         let n = self.sources.len();
         let threads = std::thread::available_parallelism()
             .map(|p| p.get())
@@ -338,11 +337,7 @@ impl Scenario {
         });
         let mut results = results.into_inner().unwrap_or_default();
         results.sort_by_key(|(i, _)| *i);
-        let mut all = Vec::new();
-        for (_, r) in results {
-            all.extend(r?);
-        }
-        Ok(all)
+        results.into_iter().map(|(_, r)| r).collect()
     }
 
     fn one_source(
@@ -351,23 +346,343 @@ impl Scenario {
         proper: &ProperTime,
         i: usize,
     ) -> Result<Vec<Pending>, SimError> {
-        let beam = Beam::of(&self.sources[i]);
-        let mut rec: Vec<Reception> = Vec::new();
+        let src = &self.sources[i];
+        let beam = Beam::of(src);
+        let expected = match self.sampling {
+            Sampling::EveryPulse => self.duration_s / src.period_s() * 1.001 + 2.0,
+            Sampling::Every { interval_s } => (self.duration_s / interval_s).ceil() + 1.0,
+        };
+        let mut out = Vec::with_capacity(expected.min(MAX_RECEPTIONS as f64) as usize);
+        let mut sink = |r: Reception| {
+            out.push(Pending {
+                true_clock: self.reading(proper, r.t_s)?,
+                t_s: r.t_s,
+                source: i as u32,
+                pulse: Some(r.pulse),
+            });
+            Ok(())
+        };
         match self.sampling {
-            Sampling::EveryPulse => every_pulse(wl, &beam, i, self.duration_s, &mut rec)?,
+            Sampling::EveryPulse => every_pulse(wl, &beam, i, self.duration_s, &mut sink)?,
             Sampling::Every { interval_s } => {
-                sampled(wl, &beam, i, self.duration_s, interval_s, &mut rec)?
+                sampled(wl, &beam, i, self.duration_s, interval_s, &mut sink)?
             }
         }
-        rec.iter()
-            .map(|r| {
-                Ok(Pending {
-                    true_clock: self.reading(proper, r.t_s)?,
-                    t_s: r.t_s,
-                    source: i as u32,
-                    pulse: Some(r.pulse),
-                })
-            })
-            .collect()
+        Ok(out)
+    }
+}
+
+/// Merges lists into one ordered by (reading, source, pulse). Each list is
+/// already in reception order (t increases with k, readings with t), so
+/// this is a linear k-way merge rather than a sort of millions of records.
+fn merge(mut lists: Vec<Vec<Pending>>) -> Vec<Pending> {
+    type Key = (ClockTime, u32, Option<i64>);
+    let key = |p: &Pending| -> Key { (p.true_clock, p.source, p.pulse) };
+    for l in lists.iter_mut() {
+        if !l.is_sorted_by_key(key) {
+            l.sort_unstable_by_key(key);
+        }
+    }
+    let total = lists.iter().map(Vec::len).sum();
+    let mut out = Vec::with_capacity(total);
+    let mut at = vec![0usize; lists.len()];
+    loop {
+        let mut best: Option<(usize, Key)> = None;
+        for (l, list) in lists.iter().enumerate() {
+            if let Some(p) = list.get(at[l]) {
+                let k = key(p);
+                if best.is_none_or(|(_, b)| k < b) {
+                    best = Some((l, k));
+                }
+            }
+        }
+        let Some((l, _)) = best else {
+            return out;
+        };
+        out.push(lists[l][at[l]]);
+        at[l] += 1;
+        if at[l] == lists[l].len() {
+            lists[l] = Vec::new();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::faults::FaultKind;
+    use crate::sim::worldline::Uniform;
+    use crate::source::{SourceId, C_M_PER_S};
+
+    /// The noise actually applied to arrival i: reading minus the noiseless
+    /// reading at its true reception time.
+    fn noise_of(sim: &Simulation, i: usize) -> f64 {
+        let t = sim.truth.arrival_t_s(i).unwrap();
+        let clean = sim.truth.clock_at_t(t).unwrap();
+        (sim.arrivals[i].clock - clean).seconds_f64()
+    }
+
+    #[test]
+    fn every_s_gives_one_arrival_per_source_per_interval() {
+        for sc in [Scenario::parkes(), Scenario::helio(), Scenario::leo()] {
+            let sim = sc.clone().duration_s(600.0).every_s(10.0).build().unwrap();
+            let n = sim.frame.len();
+            assert_eq!(sim.arrivals.len(), 60 * n, "{}", sc.name);
+            for id in 0..n {
+                let mine: Vec<_> = (0..sim.arrivals.len())
+                    .filter(|&i| sim.arrivals[i].source == SourceId(id))
+                    .collect();
+                assert_eq!(mine.len(), 60);
+                for (j, &i) in mine.iter().enumerate() {
+                    let t = sim.truth.arrival_t_s(i).unwrap().to_f64();
+                    let lag = t - 10.0 * j as f64;
+                    let period = sim.frame.source(SourceId(id)).period_s();
+                    assert!((0.0..period * 1.001).contains(&lag), "{lag}");
+                    // And it is exactly pulse k.
+                    let beam = Beam::of(sim.frame.source(SourceId(id)));
+                    let k = sim.arrivals[i].pulse.unwrap();
+                    let r = beam.residual_s(
+                        sim.truth.worldline(),
+                        k,
+                        Dd::from_f64(0.0) + sim.truth.arrival_t_s(i).unwrap(),
+                    );
+                    assert!(r.abs() <= 1e-13, "{r:e}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rest_every_pulse_counts_and_truth() {
+        let sim = Scenario::rest()
+            .duration_s(2.0)
+            .noise_s(0.0)
+            .build()
+            .unwrap();
+        let want: f64 = sim.frame.sources().iter().map(|s| 2.0 / s.period_s()).sum();
+        assert!(
+            (sim.arrivals.len() as f64 - want).abs() <= 4.0,
+            "{}",
+            sim.arrivals.len()
+        );
+        for (i, a) in sim.arrivals.iter().enumerate().step_by(97) {
+            let tr = sim.truth.at_clock(a.clock).unwrap();
+            // At rest: τ = t, the clock reads τ, and the event is the origin.
+            assert!((tr.t_s - a.clock.seconds_dd()).to_f64().abs() < 1e-20);
+            assert_eq!(tr.event.pos_m, Vector3::zeros());
+            assert!((tr.four_velocity[0] - C_M_PER_S).abs() < 1e-6);
+            let t_arr = sim.truth.arrival_t_s(i).unwrap();
+            // Readings are rounded to the attosecond.
+            let d = (tr.t_s - t_arr).to_f64().abs();
+            assert!(d < 1e-18, "{d:e}");
+            assert_eq!(a.sigma_s, crate::sim::faults::NOISELESS_SIGMA_S);
+        }
+        // Sorted by reading.
+        assert!(sim.arrivals.windows(2).all(|w| w[0].clock <= w[1].clock));
+    }
+
+    #[test]
+    fn truth_at_clock_inverts_a_biased_clock() {
+        let clock = ClockModel {
+            offset_s: 0.25,
+            rate: 2.0e-9,
+            white_noise_s: 0.0,
+        };
+        let sim = Scenario::leo()
+            .duration_s(3000.0)
+            .noise_s(0.0)
+            .clock(clock)
+            .build()
+            .unwrap();
+        let mut worst: f64 = 0.0;
+        for (i, a) in sim.arrivals.iter().enumerate().step_by(37) {
+            let tr = sim.truth.at_clock(a.clock).unwrap();
+            let t = sim.truth.arrival_t_s(i).unwrap();
+            worst = worst.max((tr.t_s - t).to_f64().abs());
+            // u·u = c².
+            let u = tr.four_velocity;
+            let uu = u[0] * u[0] - u[1] * u[1] - u[2] * u[2] - u[3] * u[3];
+            assert!((uu / (C_M_PER_S * C_M_PER_S) - 1.0).abs() < 1e-12);
+        }
+        assert!(worst < 1e-15, "{worst:e}");
+        // The reading runs ahead by offset + rate τ - (t - τ) of the lag.
+        let last = sim.arrivals.len() - 1;
+        let t = sim.truth.arrival_t_s(last).unwrap();
+        let tau = sim.truth.proper_time().tau_s(t).unwrap();
+        let ahead = (sim.arrivals[last].clock.seconds_dd() - tau).to_f64();
+        assert!(
+            (ahead - 0.25 - 2e-9 * tau.to_f64()).abs() < 1e-15,
+            "{ahead}"
+        );
+    }
+
+    #[test]
+    fn noise_statistics() {
+        // 4 sources × 2500 s at 1 s = 10^4 arrivals.
+        let sigma = 1e-6;
+        let sim = Scenario::parkes()
+            .duration_s(2500.0)
+            .every_s(1.0)
+            .noise_s(sigma)
+            .seed(42)
+            .build()
+            .unwrap();
+        assert_eq!(sim.arrivals.len(), 10_000);
+        let x: Vec<f64> = (0..sim.arrivals.len()).map(|i| noise_of(&sim, i)).collect();
+        let n = x.len() as f64;
+        let mean = x.iter().sum::<f64>() / n;
+        let sd = (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        assert!((sd / sigma - 1.0).abs() < 0.05, "sd {sd:e}");
+        assert!(mean.abs() < 4.0 * sigma / n.sqrt(), "mean {mean:e}");
+        assert!(sim.arrivals.iter().all(|a| a.sigma_s == sigma));
+        // Same seed, same run; other seed, other noise.
+        let again = Scenario::parkes()
+            .duration_s(2500.0)
+            .every_s(1.0)
+            .noise_s(sigma)
+            .seed(42)
+            .build()
+            .unwrap();
+        assert_eq!(again.arrivals, sim.arrivals);
+        let other = Scenario::parkes()
+            .duration_s(2500.0)
+            .every_s(1.0)
+            .noise_s(sigma)
+            .seed(43)
+            .build()
+            .unwrap();
+        assert_ne!(other.arrivals, sim.arrivals);
+    }
+
+    #[test]
+    fn fault_counts_near_expectation() {
+        let faults = FaultConfig {
+            dropout_prob: 0.1,
+            outlier_prob: 0.05,
+            outlier_s: 1e-3,
+            spurious_rate_hz: 0.2,
+        };
+        let sim = Scenario::parkes()
+            .duration_s(2500.0)
+            .every_s(1.0)
+            .noise_s(1e-6)
+            .faults(faults)
+            .seed(9)
+            .build()
+            .unwrap();
+        let log = &sim.faults;
+        // Expectations and ~5 sigma: 1000 ± 150, 450 ± 110, 500 ± 112.
+        assert!(
+            (log.dropped() as f64 - 1000.0).abs() < 150.0,
+            "{}",
+            log.dropped()
+        );
+        assert!(
+            (log.outliers() as f64 - 450.0).abs() < 110.0,
+            "{}",
+            log.outliers()
+        );
+        assert!(
+            (log.spurious() as f64 - 500.0).abs() < 112.0,
+            "{}",
+            log.spurious()
+        );
+        assert_eq!(sim.arrivals.len(), 10_000 - log.dropped() + log.spurious());
+        // Every pulse = None arrival is logged as spurious and vice versa.
+        let none = sim.arrivals.iter().filter(|a| a.pulse.is_none()).count();
+        assert_eq!(none, log.spurious());
+        for f in &log.faults {
+            match f.kind {
+                FaultKind::Dropped => {
+                    assert!(f.arrival.is_none());
+                    let k = f.pulse.unwrap();
+                    assert!(!sim
+                        .arrivals
+                        .iter()
+                        .any(|a| a.source == f.source && a.pulse == Some(k)));
+                }
+                FaultKind::Outlier { offset_s } => {
+                    let i = f.arrival.unwrap();
+                    assert_eq!(offset_s.abs(), 1e-3);
+                    let d = noise_of(&sim, i) - offset_s;
+                    assert!(d.abs() < 6e-6, "{d:e}");
+                }
+                FaultKind::Spurious => {
+                    let i = f.arrival.unwrap();
+                    assert!(sim.arrivals[i].pulse.is_none());
+                    assert_eq!(sim.arrivals[i].source, f.source);
+                }
+            }
+        }
+        // Clean arrivals have only Gaussian noise.
+        let clean_max = (0..sim.arrivals.len())
+            .filter(|&i| log.of_arrival(i).is_none())
+            .map(|i| noise_of(&sim, i).abs())
+            .fold(0.0, f64::max);
+        assert!(clean_max < 6e-6, "{clean_max:e}");
+    }
+
+    #[test]
+    fn bad_input_is_an_error_not_a_panic() {
+        let ok = || Scenario::rest().duration_s(1.0);
+        assert!(ok().build().is_ok());
+        let bad = [
+            ok().duration_s(f64::NAN),
+            ok().duration_s(-1.0),
+            ok().noise_s(-1e-9),
+            ok().every_s(0.0),
+            ok().knot_s(0.0),
+            ok().faults(FaultConfig {
+                dropout_prob: 1.5,
+                ..FaultConfig::NONE
+            }),
+            ok().clock(ClockModel {
+                rate: f64::NAN,
+                ..ClockModel::PERFECT
+            }),
+            ok().sources(paper_quartet()[..3].to_vec()),
+            ok().duration_s(300.0 * 86_400.0),
+        ];
+        for sc in bad {
+            let e = sc.build().unwrap_err();
+            assert!(!e.to_string().is_empty());
+        }
+        assert!(matches!(
+            ok().duration_s(300.0 * 86_400.0).build(),
+            Err(SimError::TooManyReceptions { .. })
+        ));
+        // A world-line that breaks the light barrier mid-run is caught.
+        #[derive(Debug)]
+        struct Runaway;
+        impl WorldLine for Runaway {
+            fn state(&self, t: Dd) -> super::super::State {
+                let v = Vector3::new(1.0e8 * t.to_f64(), 0.0, 0.0);
+                super::super::State {
+                    t_s: t,
+                    pos_m: [t * t * Dd::from_f64(0.5e8), Dd::ZERO, Dd::ZERO],
+                    vel_m_s: v,
+                    acc_m_s2: Vector3::new(1e8, 0.0, 0.0),
+                }
+            }
+        }
+        assert!(matches!(
+            ok().duration_s(5.0).worldline(Runaway).build(),
+            Err(SimError::Superluminal { .. })
+        ));
+        assert!(Uniform::new(Vector3::zeros(), Vector3::new(0.0, 0.0, 3.1e8)).is_err());
+    }
+
+    #[test]
+    #[ignore = "timing run: cargo test --release sim -- --ignored --nocapture"]
+    fn every_pulse_2000_s_timing() {
+        let start = std::time::Instant::now();
+        let sim = Scenario::parkes()
+            .duration_s(2000.0)
+            .every_pulse()
+            .build()
+            .unwrap();
+        let dt = start.elapsed();
+        eprintln!("{} arrivals in {:?}", sim.arrivals.len(), dt);
+        assert!(sim.arrivals.len() > 2_500_000);
     }
 }

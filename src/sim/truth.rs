@@ -13,7 +13,7 @@ use crate::dd::Dd;
 use crate::frame::Event;
 use crate::time::ClockTime;
 
-use super::clock::ClockModel;
+use super::clock::{clock_time_of, ClockModel};
 use super::proper_time::ProperTime;
 use super::worldline::{State, WorldLine};
 use super::SimError;
@@ -84,7 +84,7 @@ impl Truth {
     /// The noiseless clock reading at coordinate time `t_s`.
     pub fn clock_at_t(&self, t_s: Dd) -> Result<ClockTime, SimError> {
         let tau = self.proper.tau_s(t_s)?;
-        Ok(ClockTime::from_seconds_dd(self.clock.reading_s(tau))?)
+        clock_time_of(self.clock.reading_s(tau))
     }
 
     /// Coordinate time of arrival `index` (for a spurious pulse: the time
