@@ -241,6 +241,11 @@ mod tests {
                         g = t.add_f64(src.period_s());
                     }
                 }
+                eprintln!(
+                    "{} {}: {worst:e} s (f64 event {worst_event:e} s)",
+                    wl.describe().split_whitespace().next().unwrap_or(""),
+                    src.name
+                );
                 assert!(worst <= 1e-13, "{}: {worst:e} s", wl.describe());
                 assert!(worst_event <= 1e-13, "{}: {worst_event:e} s", wl.describe());
             }

@@ -453,6 +453,33 @@ mod tests {
     }
 
     #[test]
+    fn thirty_day_runs_stay_exact() {
+        // Hourly sampling over 30 days: every arrival is pulse k to 1e-13 s,
+        // and clock reading -> truth -> reading closes to an attosecond.
+        for sc in [Scenario::parkes(), Scenario::helio(), Scenario::leo()] {
+            let sim = sc
+                .clone()
+                .duration_s(30.0 * 86_400.0)
+                .every_s(3_600.0)
+                .noise_s(0.0)
+                .build()
+                .unwrap();
+            assert_eq!(sim.arrivals.len(), 720 * sim.frame.len());
+            let mut worst: f64 = 0.0;
+            for (i, a) in sim.arrivals.iter().enumerate() {
+                let t = sim.truth.arrival_t_s(i).unwrap();
+                let beam = Beam::of(sim.frame.source(a.source));
+                let r = beam.residual_s(sim.truth.worldline(), a.pulse.unwrap(), t);
+                worst = worst.max(r.abs());
+                let tr = sim.truth.at_clock(a.clock).unwrap();
+                assert!((tr.t_s - t).to_f64().abs() < 1e-15);
+                assert_eq!(sim.truth.clock_at_t(tr.t_s).unwrap(), a.clock);
+            }
+            assert!(worst <= 1e-13, "{}: {worst:e}", sc.name);
+        }
+    }
+
+    #[test]
     fn rest_every_pulse_counts_and_truth() {
         let sim = Scenario::rest()
             .duration_s(2.0)
@@ -682,7 +709,26 @@ mod tests {
             .build()
             .unwrap();
         let dt = start.elapsed();
-        eprintln!("{} arrivals in {:?}", sim.arrivals.len(), dt);
+        eprintln!(
+            "parkes every pulse 2000 s: {} arrivals in {:?}",
+            sim.arrivals.len(),
+            dt
+        );
         assert!(sim.arrivals.len() > 2_500_000);
+        for sc in [
+            Scenario::rest(),
+            Scenario::parkes(),
+            Scenario::helio(),
+            Scenario::leo(),
+        ] {
+            let start = std::time::Instant::now();
+            let sim = sc.build().unwrap();
+            eprintln!(
+                "preset {}: {} arrivals in {:?}",
+                sc.name,
+                sim.arrivals.len(),
+                start.elapsed()
+            );
+        }
     }
 }
