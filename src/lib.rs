@@ -10,7 +10,7 @@
 //! in `main.rs`.
 
 pub mod arrival;
-
+pub mod cli;
 pub mod crb;
 pub mod dd;
 pub mod dd_matrix;
@@ -19,6 +19,7 @@ pub mod evaluate;
 pub mod frame;
 pub mod phase;
 pub mod plot;
+pub mod sim;
 pub mod solver;
 pub mod source;
 pub mod time;

@@ -1,0 +1,193 @@
+//! Accuracy against the simulator's truth: noise-free reproduction of the
+//! world-line, and Monte Carlo checks that the window solver's errors match
+//! its own covariance and the Cramér–Rao bound. All seeds are fixed.
+
+use pulsar_nav::crb::{rms_position, window_crb};
+use pulsar_nav::engine::{run_all, Method, NavConfig, Navigator, OriginMode};
+use pulsar_nav::evaluate::{compare, summarize, ErrorStats};
+use pulsar_nav::sim::scenario::{Scenario, Simulation};
+use pulsar_nav::solver::{Alignment, Fix};
+
+fn solve(sim: &Simulation, method: Method, interval_s: f64) -> (Vec<Fix>, ErrorStats) {
+    let cfg = NavConfig {
+        method,
+        fix_interval_s: interval_s,
+        origin: OriginMode::Absolute,
+        ..NavConfig::default()
+    };
+    let mut nav = Navigator::new(sim.frame.clone(), cfg).unwrap();
+    let (attempts, bad) = run_all(&mut nav, &sim.arrivals, |_| {});
+    assert!(
+        bad.is_empty(),
+        "refused arrivals: {:?}",
+        &bad[..bad.len().min(3)]
+    );
+    let fixes: Vec<Fix> = attempts.into_iter().filter_map(|a| a.result.ok()).collect();
+    let errs = compare(&fixes, |t| {
+        sim.truth.at_clock(t).ok().map(|s| (s.event, s.vel_m_s))
+    });
+    (fixes, summarize(&errs))
+}
+
+/// Fixes whose window lies wholly inside the data (the first and last
+/// half-windows see only one side).
+fn interior(sim: &Simulation, fixes: Vec<Fix>, margin_s: f64) -> Vec<Fix> {
+    let t0 = sim.arrivals.first().unwrap().clock.seconds_f64() + margin_s;
+    let t1 = sim.arrivals.last().unwrap().clock.seconds_f64() - margin_s;
+    fixes
+        .into_iter()
+        .filter(|f| (t0..=t1).contains(&f.epoch.seconds_f64()))
+        .collect()
+}
+
+fn stats_of(sim: &Simulation, fixes: &[Fix]) -> ErrorStats {
+    summarize(&compare(fixes, |t| {
+        sim.truth.at_clock(t).ok().map(|s| (s.event, s.vel_m_s))
+    }))
+}
+
+fn crb_rms(sim: &Simulation, fixes: &[Fix], sigma: f64, degree: usize) -> f64 {
+    let n = sim.frame.len();
+    let s: f64 = fixes
+        .iter()
+        .map(|f| {
+            let p: Vec<usize> = f.sources.iter().map(|s| s.pulses_in_window).collect();
+            rms_position(
+                &window_crb(&sim.frame, &vec![sigma; n], &p, degree, Alignment::Centred).unwrap(),
+            )
+            .powi(2)
+        })
+        .sum();
+    (s / fixes.len() as f64).sqrt()
+}
+
+#[test]
+fn noise_free_octet_reproduces_rest_and_parkes_to_1_cm() {
+    for sc in [
+        Scenario::rest().duration_s(20.0),
+        Scenario::parkes().duration_s(20.0).every_pulse(),
+    ] {
+        let sim = sc.noise_s(0.0).seed(1).build().unwrap();
+        let (fixes, st) = solve(&sim, Method::Octet, 0.1);
+        assert!(st.n > 150, "{} fixes", st.n);
+        println!(
+            "{}: octet noise-free max 3-D error {:.3e} m over {} fixes",
+            sim.name, st.max_3d_m, st.n
+        );
+        assert!(
+            st.max_3d_m <= 0.01,
+            "{}: max error {} m",
+            sim.name,
+            st.max_3d_m
+        );
+        assert!(
+            st.rms_time_s * 299_792_458.0 <= 0.01,
+            "{}: time error {} s",
+            sim.name,
+            st.rms_time_s
+        );
+        let _ = fixes;
+    }
+}
+
+#[test]
+fn noise_free_window_reproduces_rest_and_parkes_to_1_cm() {
+    for (sc, degree, width) in [
+        (Scenario::rest().duration_s(30.0), 1, 10.0),
+        (Scenario::parkes().duration_s(120.0).every_pulse(), 2, 60.0),
+    ] {
+        let sim = sc.noise_s(0.0).seed(1).build().unwrap();
+        let m = Method::Window {
+            width_s: width,
+            degree,
+            alignment: Alignment::Centred,
+        };
+        let (fixes, _) = solve(&sim, m, 1.0);
+        let fixes = interior(&sim, fixes, width / 2.0);
+        let st = stats_of(&sim, &fixes);
+        assert!(st.n >= 20, "{} fixes", st.n);
+        println!(
+            "{}: window noise-free max 3-D error {:.3e} m over {} fixes",
+            sim.name, st.max_3d_m, st.n
+        );
+        assert!(
+            st.max_3d_m <= 0.01,
+            "{}: max error {} m",
+            sim.name,
+            st.max_3d_m
+        );
+    }
+}
+
+/// Monte Carlo: independent (non-overlapping) windows.
+fn monte_carlo(sim: &Simulation, width: f64, degree: usize, sigma: f64) -> (f64, f64, f64) {
+    let m = Method::Window {
+        width_s: width,
+        degree,
+        alignment: Alignment::Centred,
+    };
+    let (fixes, _) = solve(sim, m, width);
+    let fixes = interior(sim, fixes, width / 2.0);
+    let st = stats_of(sim, &fixes);
+    let crb = crb_rms(sim, &fixes, sigma, degree);
+    println!(
+        "{}: {} fixes, RMS 3-D error {:.4} m, RMS own sigma {:.4} m, CRB {:.4} m, ratio {:.3}",
+        sim.name,
+        st.n,
+        st.rms_3d_m,
+        st.rms_sigma_3d_m,
+        crb,
+        st.rms_3d_m / st.rms_sigma_3d_m
+    );
+    assert!(st.n >= 140, "only {} fixes", st.n);
+    (st.rms_3d_m, st.rms_sigma_3d_m, crb)
+}
+
+#[test]
+fn window_rest_1ns_errors_match_covariance_and_crb() {
+    let sim = Scenario::rest()
+        .duration_s(302.0)
+        .noise_s(1e-9)
+        .seed(11)
+        .build()
+        .unwrap();
+    let (rms, sig, crb) = monte_carlo(&sim, 2.0, 1, 1e-9);
+    let ratio = rms / sig;
+    assert!((0.8..=1.25).contains(&ratio), "RMS/sigma = {ratio}");
+    assert!(rms <= 1.25 * crb, "RMS {rms} vs CRB {crb}");
+}
+
+#[test]
+fn window_parkes_continuous_1us_errors_match_covariance_and_crb() {
+    let sim = Scenario::parkes()
+        .duration_s(3020.0)
+        .every_pulse()
+        .noise_s(1e-6)
+        .seed(12)
+        .build()
+        .unwrap();
+    let (rms, sig, crb) = monte_carlo(&sim, 20.0, 2, 1e-6);
+    let ratio = rms / sig;
+    assert!((0.8..=1.25).contains(&ratio), "RMS/sigma = {ratio}");
+    assert!(rms <= 1.25 * crb, "RMS {rms} vs CRB {crb}");
+}
+
+#[test]
+fn octet_rest_1ns_is_tens_of_metres_as_gdop_189_predicts() {
+    // The paper reports < 0.40 m; the geometry (PDOP 162.5) makes ~40 m the
+    // honest figure for one octet fix with 1 ns timing.
+    let sim = Scenario::rest()
+        .duration_s(60.0)
+        .noise_s(1e-9)
+        .seed(5)
+        .build()
+        .unwrap();
+    let (_, st) = solve(&sim, Method::Octet, 0.05);
+    println!(
+        "octet rest 1 ns: RMS {:.2} m, own sigma {:.2} m",
+        st.rms_3d_m, st.rms_sigma_3d_m
+    );
+    assert!((25.0..60.0).contains(&st.rms_3d_m), "RMS {}", st.rms_3d_m);
+    let ratio = st.rms_3d_m / st.rms_sigma_3d_m;
+    assert!((0.8..=1.25).contains(&ratio), "RMS/sigma = {ratio}");
+}
