@@ -249,7 +249,7 @@ pub struct Navigator {
     next_epoch: Option<ClockTime>,
     interval: ClockDuration,
     absolute: Option<bool>,
-    origin: Option<Vec<f64>>,
+    origin: Option<Vec<(f64, f64)>>,
     prior: Option<Prior>,
     solved_until: Option<ClockTime>,
 }
@@ -438,25 +438,35 @@ impl Navigator {
                 why: "no arrivals yet".into(),
             });
         };
-        let extrap = OctetSolver { extrapolate: true };
-        let est: &dyn Solver = match self.cfg.method {
-            Method::Octet => &extrap,
-            Method::Window { .. } => self.solver.as_ref(),
+        // The origin estimate looks forward from the first reception: the
+        // octet extrapolates from the first two receptions (the paper's
+        // formula for event 1); the window fits [t0, t0 + W] (a centred
+        // window of twice the width, whose first half is empty).
+        let est: Box<dyn Solver> = match self.cfg.method {
+            Method::Octet => Box::new(OctetSolver { extrapolate: true }),
+            Method::Window {
+                width_s, degree, ..
+            } => Box::new(WindowSolver {
+                width: ClockDuration::from_seconds_f64(2.0 * width_s)
+                    .unwrap_or(ClockDuration::ZERO),
+                degree,
+                alignment: Alignment::Centred,
+            }),
         };
         let mut off = Vec::with_capacity(self.frame.len());
         let mut why = Vec::new();
         for (i, t) in self.trackers.iter().enumerate() {
             match est.estimate(t.history(), t0) {
-                Ok(e) => off.push(e.phase.to_f64()),
+                Ok(e) => off.push((e.phase.to_f64(), e.var)),
                 Err(err) => {
                     why.push(format!("{}: {err}", self.frame.sources()[i].name));
-                    off.push(f64::NAN);
+                    off.push((f64::NAN, 0.0));
                 }
             }
         }
         if !why.is_empty() {
             return Err(SolveError::TooFewSources {
-                usable: off.iter().filter(|x| x.is_finite()).count(),
+                usable: off.iter().filter(|x| x.0.is_finite()).count(),
                 total: self.frame.len(),
                 why: format!(
                     "origin at the first reception not yet determined: {}",
@@ -475,7 +485,7 @@ impl Navigator {
             self.determine_origin()?;
         }
         let n = self.frame.len();
-        let offsets = self.origin.clone().unwrap_or_else(|| vec![0.0; n]);
+        let offsets = self.origin.clone().unwrap_or_else(|| vec![(0.0, 0.0); n]);
         let newest_any = self.newest_any.unwrap_or(epoch);
         let stale =
             ClockDuration::from_seconds_f64(self.cfg.stale_after_s).unwrap_or(ClockDuration::ZERO);
@@ -505,7 +515,7 @@ impl Navigator {
     /// After a slip, a counted source's new segment gets its integer offset
     /// from a fix of the other sources, when the prediction is sure to well
     /// under a cycle; until then it stays out of the solution.
-    fn reanchor(&mut self, fix: &Fix, offsets: &[f64]) {
+    fn reanchor(&mut self, fix: &Fix, offsets: &[(f64, f64)]) {
         for i in 0..self.frame.len() {
             if self.trackers[i].is_anchored() {
                 continue;
@@ -521,7 +531,7 @@ impl Navigator {
             let rho = ev
                 .ct_m
                 .add_f64(h[1] * ev.pos_m.x + h[2] * ev.pos_m.y + h[3] * ev.pos_m.z);
-            let x_pred = (rho / lam).to_f64() + offsets[i];
+            let x_pred = (rho / lam).to_f64() + offsets[i].0;
             let dt = (p.clock - fix.epoch).seconds_f64();
             let hv = nalgebra::Vector4::new(h[0], h[1], h[2], h[3]);
             let var_m = (hv.transpose() * fix.covariance * hv)[(0, 0)]

@@ -41,6 +41,10 @@ pub struct TrackerConfig {
     pub max_consecutive_rejects: u32,
     /// Number of most recent pulses used to measure the observed period.
     pub period_fit_pulses: usize,
+    /// An arrival is taken as the predicted pulse only within this many
+    /// sigma of the count prediction (and within `grid_tolerance`): keeps
+    /// spurious pulses from stealing a real pulse's count.
+    pub accept_sigmas: f64,
 }
 
 impl Default for TrackerConfig {
@@ -51,6 +55,7 @@ impl Default for TrackerConfig {
             max_count_sigma: 0.05,
             max_consecutive_rejects: 8,
             period_fit_pulses: 64,
+            accept_sigmas: 6.0,
         }
     }
 }
@@ -197,7 +202,9 @@ impl SourceTracker {
         let p = dt / dk;
         // Endpoint slope: sigma from the two end timings (conservative).
         let sig = (first.sigma_s.powi(2) + last.sigma_s.powi(2)).sqrt() / dk;
-        if sig >= nominal.1 {
+        // A measured period outside the Doppler bound means a bad pulse got
+        // in: fall back on the nominal period rather than trust it.
+        if sig >= nominal.1 || (p - self.nominal_period_s).abs() > nominal.1 {
             return nominal;
         }
         (p, sig)
@@ -242,7 +249,13 @@ impl SourceTracker {
         let n_float = dt / p;
         let m = n_float.round();
         let frac = (n_float - m).abs();
-        if m < 1.0 || frac > self.cfg.grid_tolerance {
+        let count_sigma =
+            ((last.sigma_s.powi(2) + sigma_s.powi(2)).sqrt() / p).hypot(m * sig_p / p);
+        let tolerance = self
+            .cfg
+            .grid_tolerance
+            .min(self.cfg.accept_sigmas * count_sigma);
+        if m < 1.0 || frac > tolerance {
             self.consecutive_rejects += 1;
             if self.consecutive_rejects >= self.cfg.max_consecutive_rejects {
                 self.segment += 1;
@@ -254,8 +267,6 @@ impl SourceTracker {
                 fraction: n_float - m,
             });
         }
-        let count_sigma =
-            ((last.sigma_s.powi(2) + sigma_s.powi(2)).sqrt() / p).hypot(m * sig_p / p);
         let m_i = m as i64;
         if count_sigma > self.cfg.max_count_sigma {
             self.segment += 1;

@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! Numerical precision of r = X_N f^N over 30 days of phases (~1e8..1e9
 //! cycles): our double-double path against an *exact* rational computation
 //! from the same f64/double-double inputs, and against plain f64 (which

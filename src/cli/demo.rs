@@ -72,10 +72,7 @@ pub fn solve_case(
     }
     let fixes: Vec<Fix> = attempts.into_iter().filter_map(|a| a.result.ok()).collect();
     let errs = compare(&fixes, |t| {
-        sim.truth
-            .at_clock(t)
-            .ok()
-            .map(|s| (s.event, s.vel_m_s))
+        sim.truth.at_clock(t).ok().map(|s| (s.event, s.vel_m_s))
     });
     Ok((fixes, errs))
 }
@@ -131,7 +128,11 @@ pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
 
     // 1. Receiver at rest, paper quartet, 1 ns, every pulse.
     let pb = bar(1, "simulating rest (1 ns)");
-    let rest = Scenario::rest().duration_s(60.0).noise_s(1e-9).seed(args.seed).build()?;
+    let rest = Scenario::rest()
+        .duration_s(60.0)
+        .noise_s(1e-9)
+        .seed(args.seed)
+        .build()?;
     pb.finish_and_clear();
     let gdop = rest.frame.dops(&[true; 4])?.gdop;
     let (oct, oct_e) = solve_case(&rest, Method::Octet, 0.25, "rest: octet")?;

@@ -109,7 +109,8 @@ pub trait Solver: Send + Sync {
     ) -> Result<PhaseEstimate, EstimateError>;
 
     /// Estimates every source and combines them into a fix. `offsets` are
-    /// subtracted from the tracked counts (the relative-origin phases),
+    /// (phase, variance) pairs subtracted from the tracked counts (the
+    /// relative-origin phases and their uncertainty, which the fix inherits),
     /// `usable[N]` = false leaves a source out (stale, unanchored, excluded).
     #[allow(clippy::too_many_arguments)]
     fn solve(
@@ -117,7 +118,7 @@ pub trait Solver: Send + Sync {
         frame: &NullFrame,
         histories: &[&VecDeque<TrackedPulse>],
         usable: &[bool],
-        offsets: &[f64],
+        offsets: &[(f64, f64)],
         absolute: bool,
         epoch: ClockTime,
         prior: Option<&Prior>,
@@ -133,7 +134,8 @@ pub trait Solver: Send + Sync {
             }
             match self.estimate(h, epoch) {
                 Ok(mut e) => {
-                    e.phase = e.phase.add_f64(-offsets[i]);
+                    e.phase = e.phase.add_f64(-offsets[i].0);
+                    e.var += offsets[i].1;
                     if absolute {
                         let src = &frame.sources()[i];
                         e.phase = e

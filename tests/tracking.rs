@@ -1,0 +1,161 @@
+//! Pulse counting through the whole engine: no pulse numbers in the input,
+//! dropouts and spurious pulses injected, a long gap forcing a cycle slip.
+//! A miscount would move the fix by ~c·T (hundreds of km), so every check
+//! below would fail by orders of magnitude.
+
+use pulsar_nav::engine::{run_all, Method, NavConfig, Navigator, OriginMode};
+use pulsar_nav::evaluate::{compare, summarize};
+use pulsar_nav::sim::faults::FaultConfig;
+use pulsar_nav::sim::scenario::Scenario;
+use pulsar_nav::solver::{Alignment, Fix};
+use pulsar_nav::source::{six_msp_set, SourceId};
+use pulsar_nav::time::ClockDuration;
+
+#[test]
+fn counted_pulses_survive_dropouts_and_spurious_pulses() {
+    let sim = Scenario::parkes()
+        .duration_s(30.0)
+        .every_pulse()
+        .noise_s(1e-9)
+        .faults(FaultConfig {
+            dropout_prob: 0.05,
+            outlier_prob: 0.0,
+            outlier_s: 0.0,
+            spurious_rate_hz: 20.0,
+        })
+        .seed(21)
+        .build()
+        .unwrap();
+    assert!(sim.faults.dropped() > 1000 && sim.faults.spurious() > 400);
+    let mut arrivals = sim.arrivals.clone();
+    for a in &mut arrivals {
+        a.pulse = None;
+    }
+    let cfg = NavConfig {
+        method: Method::Window {
+            width_s: 4.0,
+            degree: 2,
+            alignment: Alignment::Centred,
+        },
+        fix_interval_s: 1.0,
+        origin: OriginMode::FirstReception,
+        ..NavConfig::default()
+    };
+    let mut nav = Navigator::new(sim.frame.clone(), cfg).unwrap();
+    let (attempts, bad) = run_all(&mut nav, &arrivals, |_| {});
+    assert!(bad.is_empty());
+    let rejected: u64 = nav.stats().iter().map(|s| s.rejected).sum();
+    let missing: u64 = nav.stats().iter().map(|s| s.missing).sum();
+    let slips: u64 = nav.stats().iter().map(|s| s.slips).sum();
+    println!(
+        "spurious {} rejected {rejected}; dropped {} missing {missing}; slips {slips}",
+        sim.faults.spurious(),
+        sim.faults.dropped()
+    );
+    assert_eq!(slips, 0);
+    // Every spurious pulse is refused (a spurious pulse within the grid
+    // tolerance of a real one could be taken instead of it: allow a few).
+    assert!(rejected as f64 >= 0.9 * sim.faults.spurious() as f64);
+    // Dropped pulses are counted across, not miscounted.
+    let d = sim.faults.dropped() as f64;
+    assert!(
+        (missing as f64 - d).abs() <= 0.1 * d,
+        "missing {missing} vs dropped {d}"
+    );
+    // Origin: the first reception event.
+    let origin = sim.truth.arrival(0).unwrap().event;
+    let fixes: Vec<Fix> = attempts.into_iter().filter_map(|a| a.result.ok()).collect();
+    assert!(fixes.len() > 20);
+    let errs = compare(&fixes, |t| {
+        sim.truth.at_clock(t).ok().map(|s| {
+            let mut e = s.event;
+            e.ct_m = e.ct_m - origin.ct_m;
+            e.pos_m -= origin.pos_m;
+            (e, s.vel_m_s)
+        })
+    });
+    let st = summarize(&errs);
+    println!(
+        "relative fixes: RMS {:.3} m, own sigma {:.3} m",
+        st.rms_3d_m, st.rms_sigma_3d_m
+    );
+    // Noise-level errors (metres), where one miscount would be ~1e5..1e6 m.
+    assert!(
+        st.max_3d_m < 20.0 * st.rms_sigma_3d_m.max(1.0),
+        "max {} m",
+        st.max_3d_m
+    );
+}
+
+#[test]
+fn a_gap_too_long_to_count_is_a_slip_and_the_source_is_reanchored() {
+    let sim = Scenario::rest()
+        .sources(six_msp_set())
+        .duration_s(40.0)
+        .noise_s(1e-6)
+        .seed(22)
+        .build()
+        .unwrap();
+    // Remove 12 s of B1937+21 (source 3): ~7700 pulses, far too many to
+    // count across with 1 µs timing.
+    let t0 = sim.arrivals[0].clock;
+    let gap_from = t0 + ClockDuration::from_nanos(14_000_000_000);
+    let gap_to = t0 + ClockDuration::from_nanos(26_000_000_000);
+    let arrivals: Vec<_> = sim
+        .arrivals
+        .iter()
+        .filter(|a| !(a.source == SourceId(3) && a.clock > gap_from && a.clock < gap_to))
+        .map(|a| {
+            let mut a = *a;
+            a.pulse = None;
+            a
+        })
+        .collect();
+    let cfg = NavConfig {
+        method: Method::Window {
+            width_s: 2.0,
+            degree: 1,
+            alignment: Alignment::Trailing,
+        },
+        fix_interval_s: 1.0,
+        origin: OriginMode::FirstReception,
+        stale_after_s: 5.0,
+        ..NavConfig::default()
+    };
+    let mut nav = Navigator::new(sim.frame.clone(), cfg).unwrap();
+    let (attempts, _) = run_all(&mut nav, &arrivals, |_| {});
+    assert_eq!(nav.stats()[3].slips, 1, "{:?}", nav.stats()[3]);
+    let fixes: Vec<Fix> = attempts.into_iter().filter_map(|a| a.result.ok()).collect();
+    let during: Vec<&Fix> = fixes
+        .iter()
+        .filter(|f| {
+            f.epoch > gap_from + ClockDuration::from_nanos(6_000_000_000) && f.epoch < gap_to
+        })
+        .collect();
+    assert!(!during.is_empty() && during.iter().all(|f| !f.sources[3].used));
+    assert!(during.iter().all(|f| f.status.label() == "degraded"));
+    let after: Vec<&Fix> = fixes
+        .iter()
+        .filter(|f| f.epoch > gap_to + ClockDuration::from_nanos(4_000_000_000))
+        .collect();
+    assert!(after.len() >= 5);
+    assert!(
+        after.iter().all(|f| f.sources[3].used),
+        "source 3 not re-anchored"
+    );
+    let origin = sim.truth.arrival(0).unwrap().event;
+    let owned: Vec<Fix> = after.iter().map(|f| (*f).clone()).collect();
+    let st = summarize(&compare(&owned, |t| {
+        sim.truth.at_clock(t).ok().map(|s| {
+            let mut e = s.event;
+            e.ct_m = e.ct_m - origin.ct_m;
+            e.pos_m -= origin.pos_m;
+            (e, s.vel_m_s)
+        })
+    }));
+    println!(
+        "after re-anchoring: RMS {:.3} m, own sigma {:.3} m",
+        st.rms_3d_m, st.rms_sigma_3d_m
+    );
+    assert!(st.rms_3d_m < 4.0 * st.rms_sigma_3d_m, "{st:?}");
+}
