@@ -69,7 +69,7 @@ fn counted_pulses_survive_dropouts_and_spurious_pulses() {
     let errs = compare(&fixes, |t| {
         sim.truth.at_clock(t).ok().map(|s| {
             let mut e = s.event;
-            e.ct_m = e.ct_m - origin.ct_m;
+            e.ct_m -= origin.ct_m;
             e.pos_m -= origin.pos_m;
             (e, s.vel_m_s)
         })
@@ -148,7 +148,7 @@ fn a_gap_too_long_to_count_is_a_slip_and_the_source_is_reanchored() {
     let st = summarize(&compare(&owned, |t| {
         sim.truth.at_clock(t).ok().map(|s| {
             let mut e = s.event;
-            e.ct_m = e.ct_m - origin.ct_m;
+            e.ct_m -= origin.ct_m;
             e.pos_m -= origin.pos_m;
             (e, s.vel_m_s)
         })
