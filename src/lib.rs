@@ -11,6 +11,7 @@ pub mod arrival;
 pub mod dd;
 pub mod dd_matrix;
 pub mod frame;
+pub mod msg;
 pub mod phase;
 pub mod source;
 pub mod time;

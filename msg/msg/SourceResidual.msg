@@ -1,0 +1,13 @@
+# How one source fitted into a NavFix.
+
+# SourceDef.name of the source.
+string source_id
+# Whether the solver used this source for the fix.
+bool used
+# Residual before and after the fit, metres (c times the time residual).
+float64 prefit_residual_m
+float64 postfit_residual_m
+# Post-fit residual divided by its one-sigma uncertainty.
+float64 normalized_residual
+# Pulses of this source in the solver's window.
+uint32 pulses_in_window
