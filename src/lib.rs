@@ -8,6 +8,7 @@
 //! in `main.rs`.
 
 pub mod arrival;
+pub mod bag;
 pub mod dd;
 pub mod dd_matrix;
 pub mod frame;
