@@ -68,16 +68,17 @@ pub struct BagMessage {
     pub data: Vec<u8>,
 }
 
-/// A decoded message of one of the types pulsar-nav knows.
+/// A decoded message of one of the types pulsar-nav knows (the large ones
+/// boxed).
 #[allow(missing_docs)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum KnownMessage {
     PulseArrival(PulseArrival),
-    NavFix(NavFix),
+    NavFix(Box<NavFix>),
     SourceSet(SourceSet),
     Truth(Truth),
-    Odometry(Odometry),
-    PoseWithCovarianceStamped(PoseWithCovarianceStamped),
+    Odometry(Box<Odometry>),
+    PoseWithCovarianceStamped(Box<PoseWithCovarianceStamped>),
     DiagnosticArray(DiagnosticArray),
 }
 
@@ -106,12 +107,12 @@ impl BagMessage {
         }
         Ok(match self.channel.schema_name.as_str() {
             PulseArrival::TYPE_NAME => KnownMessage::PulseArrival(self.decode()?),
-            NavFix::TYPE_NAME => KnownMessage::NavFix(self.decode()?),
+            NavFix::TYPE_NAME => KnownMessage::NavFix(Box::new(self.decode()?)),
             SourceSet::TYPE_NAME => KnownMessage::SourceSet(self.decode()?),
             Truth::TYPE_NAME => KnownMessage::Truth(self.decode()?),
-            Odometry::TYPE_NAME => KnownMessage::Odometry(self.decode()?),
+            Odometry::TYPE_NAME => KnownMessage::Odometry(Box::new(self.decode()?)),
             PoseWithCovarianceStamped::TYPE_NAME => {
-                KnownMessage::PoseWithCovarianceStamped(self.decode()?)
+                KnownMessage::PoseWithCovarianceStamped(Box::new(self.decode()?))
             }
             DiagnosticArray::TYPE_NAME => KnownMessage::DiagnosticArray(self.decode()?),
             _ => return Err(self.unknown()),
