@@ -216,10 +216,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     rec.record("/diagnostics", lt + 4, &diag);
 
     let summary = w.finish()?;
+    let hashes: BTreeMap<&str, String> = DEFINITIONS
+        .iter()
+        .map(|(n, _)| (*n, type_hash(n).unwrap()))
+        .collect();
     let expected = format!("{}.expected.json", out.trim_end_matches(".mcap"));
     std::fs::write(
         &expected,
-        serde_json::to_string_pretty(&json!({"topics": rec.topics}))?,
+        serde_json::to_string_pretty(&json!({"topics": rec.topics, "hashes": hashes}))?,
     )?;
     eprintln!(
         "wrote {out}: {} messages on {} topics; expected values in {expected}",

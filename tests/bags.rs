@@ -140,12 +140,12 @@ fn round_trip_of_every_topic_type() {
                 assert_eq!(m.log_time_ns, 10 + n_arr as u64);
                 n_arr += 1;
             }
-            KnownMessage::NavFix(f) => assert_eq!(f, fix),
+            KnownMessage::NavFix(f) => assert_eq!(*f, fix),
             KnownMessage::SourceSet(s) => assert_eq!(s, set),
             KnownMessage::Truth(t) => assert_eq!(t, Truth::default()),
-            KnownMessage::Odometry(o) => assert_eq!(o, odom),
+            KnownMessage::Odometry(o) => assert_eq!(*o, odom),
             KnownMessage::PoseWithCovarianceStamped(p) => {
-                assert_eq!(p, PoseWithCovarianceStamped::default())
+                assert_eq!(*p, PoseWithCovarianceStamped::default())
             }
             KnownMessage::DiagnosticArray(d) => assert_eq!(d, diag),
         }

@@ -1,0 +1,294 @@
+#!/usr/bin/env python3
+"""Independent checks of pulsar-nav's MCAP bags and type hashes.
+
+Run by scripts/peers/bags.sh inside .venv-bags (rosbags 0.11.9, mcap 1.6.0,
+mcap-ros2-support 0.6.0). Prints one PASS/FAIL line per check and exits 1 if
+any failed.
+
+  check_bags.py --bag SAMPLE.mcap --expected SAMPLE.expected.json
+                --read-bag READ_BAG_BINARY --msg-dir msg/msg --workdir DIR
+                [--install ROS_MSGS_INSTALL] [--ros-venv .venv-ros]
+"""
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from ruamel.yaml import YAML
+
+FAILED = []
+PASSED = []
+
+
+def report(ok, name, detail=''):
+    print(f"{'PASS' if ok else 'FAIL'}: {name}{(': ' + detail) if detail else ''}", flush=True)
+    (PASSED if ok else FAILED).append(name)
+
+
+def diff(expected, got, path='msg'):
+    """First difference between an expected JSON value and a decoded object, or None."""
+    if isinstance(expected, dict):
+        for k, v in expected.items():
+            if not hasattr(got, k):
+                return f'{path}.{k} missing'
+            d = diff(v, getattr(got, k), f'{path}.{k}')
+            if d:
+                return d
+        return None
+    if isinstance(expected, list):
+        got = list(got.tolist() if isinstance(got, np.ndarray) else got)
+        if len(got) != len(expected):
+            return f'{path}: length {len(got)} != {len(expected)}'
+        for i, (e, g) in enumerate(zip(expected, got)):
+            d = diff(e, g, f'{path}[{i}]')
+            if d:
+                return d
+        return None
+    if isinstance(expected, bool):
+        return None if bool(got) == expected and isinstance(got, (bool, np.bool_)) else f'{path}: {got!r} != {expected!r}'
+    if isinstance(expected, float):
+        g = float(got)
+        same = g == expected and math.copysign(1, g) == math.copysign(1, expected)
+        return None if same else f'{path}: {g!r} != {expected!r}'
+    if isinstance(expected, int):
+        return None if int(got) == expected else f'{path}: {got!r} != {expected!r}'
+    return None if got == expected else f'{path}: {got!r} != {expected!r}'
+
+
+def our_typestore(msg_dir):
+    """Kilted typestore plus our types, registered from msg/msg/*.msg text."""
+    ts = get_typestore(Stores.ROS2_KILTED)
+    types = {}
+    for f in sorted(Path(msg_dir).glob('*.msg')):
+        types.update(get_types_from_msg(f.read_text(), f'pulsar_nav_msgs/msg/{f.stem}'))
+    ts.register(types)
+    return ts
+
+
+def check_written_bag(args, expected, ts):
+    topics = expected['topics']
+    # rosbags, with only the definitions found in the bag.
+    try:
+        got = {t: [] for t in topics}
+        with AnyReader([Path(args.bag)], default_typestore=get_typestore(Stores.EMPTY)) as reader:
+            for conn, log_time, raw in reader.messages():
+                got.setdefault(conn.topic, []).append((log_time, reader.deserialize(raw, conn.msgtype), conn))
+        problems = []
+        for topic, spec in topics.items():
+            msgs = got.get(topic, [])
+            if len(msgs) != len(spec['messages']):
+                problems.append(f'{topic}: {len(msgs)} messages, expected {len(spec["messages"])}')
+                continue
+            for (lt, obj, conn), e in zip(msgs, spec['messages']):
+                if conn.msgtype != spec['type']:
+                    problems.append(f'{topic}: type {conn.msgtype}')
+                if lt != e['log_time']:
+                    problems.append(f'{topic}: log time {lt} != {e["log_time"]}')
+                d = diff(e['msg'], obj)
+                if d:
+                    problems.append(f'{topic}: {d}')
+        report(not problems, 'rosbags decodes every topic of our bag with the right values', '; '.join(problems[:5]))
+    except Exception as exc:  # noqa: BLE001
+        report(False, 'rosbags decodes every topic of our bag with the right values', repr(exc))
+
+    # mcap-ros2-support, from the schema text alone.
+    try:
+        problems = []
+        counts = {t: 0 for t in topics}
+        with open(args.bag, 'rb') as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            header = reader.get_header()
+            if header.profile != 'ros2':
+                problems.append(f'profile {header.profile!r}')
+            for schema, channel, message, obj in reader.iter_decoded_messages():
+                spec = topics[channel.topic]
+                e = spec['messages'][counts[channel.topic]]
+                counts[channel.topic] += 1
+                if schema.name != spec['type'] or schema.encoding != 'ros2msg' or channel.message_encoding != 'cdr':
+                    problems.append(f'{channel.topic}: schema {schema.name}/{schema.encoding}/{channel.message_encoding}')
+                if message.data[:4] != b'\x00\x01\x00\x00':
+                    problems.append(f'{channel.topic}: encapsulation {message.data[:4].hex()}')
+                if message.log_time != e['log_time']:
+                    problems.append(f'{channel.topic}: log time')
+                d = diff(e['msg'], obj)
+                if d:
+                    problems.append(f'{channel.topic}: {d}')
+            for t, spec in topics.items():
+                if counts[t] != len(spec['messages']):
+                    problems.append(f'{t}: {counts[t]} messages')
+        report(not problems, 'mcap-ros2-support decodes every topic of our bag with the right values', '; '.join(problems[:5]))
+    except Exception as exc:  # noqa: BLE001
+        report(False, 'mcap-ros2-support decodes every topic of our bag with the right values', repr(exc))
+
+    # Channel metadata, the rosbag2 metadata record, statistics.
+    try:
+        problems = []
+        with open(args.bag, 'rb') as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            for ch in summary.channels.values():
+                spec = topics[ch.topic]
+                h = ch.metadata.get('topic_type_hash')
+                if h != spec['hash'] or h != ts.hash_rihs01(spec['type']):
+                    problems.append(f'{ch.topic}: topic_type_hash {h} vs ours {spec["hash"]} vs rosbags {ts.hash_rihs01(spec["type"])}')
+                qos = YAML(typ='safe').load(ch.metadata.get('offered_qos_profiles', ''))
+                if not (isinstance(qos, list) and qos and qos[0].get('history') == 'keep_last'):
+                    problems.append(f'{ch.topic}: offered_qos_profiles {qos!r}')
+            stats = summary.statistics
+            n = sum(len(s['messages']) for s in topics.values())
+            if stats is None or stats.message_count != n:
+                problems.append(f'statistics {stats}')
+            md = [m for m in reader.iter_metadata() if m.name == 'rosbag2']
+            if len(md) != 1:
+                problems.append('no rosbag2 metadata record')
+            else:
+                info = YAML(typ='safe').load(md[0].metadata['serialized_metadata'])['rosbag2_bagfile_information']
+                if info['version'] != 9 or info['message_count'] != n or info['storage_identifier'] != 'mcap':
+                    problems.append(f'rosbag2 metadata {info}')
+                for t in info['topics_with_message_count']:
+                    tm = t['topic_metadata']
+                    if tm['type_description_hash'] != topics[tm['name']]['hash']:
+                        problems.append(f'metadata hash of {tm["name"]}')
+        report(not problems, 'channel metadata (RIHS01 = rosbags hash_rihs01, QoS YAML), statistics, rosbag2 metadata v9', '; '.join(problems[:5]))
+    except Exception as exc:  # noqa: BLE001
+        report(False, 'channel metadata, statistics, rosbag2 metadata', repr(exc))
+
+    # Hashes of every definition against rosbags (ours from .msg, std from its kilted store).
+    problems = [f'{n}: ours {h} rosbags {ts.hash_rihs01(n)}' for n, h in expected['hashes'].items() if ts.hash_rihs01(n) != h]
+    report(not problems, f'RIHS01 of all {len(expected["hashes"])} definitions = rosbags hash_rihs01 (kilted store for std types)', '; '.join(problems[:3]))
+
+
+def check_rosbags_written_bag(args, ts):
+    name = 'our reader decodes a PulseArrival bag written by rosbags'
+    try:
+        out = Path(args.workdir) / 'rosbags_arrivals'
+        if out.exists():
+            for p in out.iterdir():
+                p.unlink()
+            out.rmdir()
+        PA = ts.types['pulsar_nav_msgs/msg/PulseArrival']
+        CR = ts.types['pulsar_nav_msgs/msg/ClockReading']
+        H = ts.types['std_msgs/msg/Header']
+        T = ts.types['builtin_interfaces/msg/Time']
+        want = []
+        with Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+            conn = w.add_connection('/pulsar_nav/arrivals', PA.__msgtype__, typestore=ts)
+            for i in range(30):
+                m = PA(
+                    header=H(stamp=T(sec=1_750_000_000 + i, nanosec=999_999_999 - i), frame_id='rx'),
+                    source_id=f'J{i % 4}',
+                    clock=CR(sec=2_592_000 * (-1 if i == 7 else 1) + i, attos=10**18 - 1 - i * 987_654_321_987),
+                    has_pulse_number=i % 2 == 1,
+                    pulse_number=(-(2**63) + i) if i % 2 else 0,
+                    sigma_s=1e-7 / (i + 1),
+                )
+                lt = 1_750_000_000_000_000_000 + i * 1_000_000
+                w.write(conn, lt, ts.serialize_cdr(m, PA.__msgtype__))
+                want.append((lt, m))
+        res = subprocess.run([args.read_bag, str(out)], capture_output=True, text=True, timeout=60)
+        if res.returncode != 0:
+            report(False, name, f'read_bag exited {res.returncode}: {res.stderr.strip()}')
+            return
+        lines = [json.loads(x) for x in res.stdout.splitlines()]
+        problems = []
+        if len(lines) != len(want):
+            problems.append(f'{len(lines)} messages, expected {len(want)}')
+        for line, (lt, m) in zip(lines, want):
+            if line['log_time'] != lt or line['type'] != PA.__msgtype__:
+                problems.append(f'log time/type {line["log_time"]} {line["type"]}')
+
+            class Obj:
+                pass
+
+            def to_obj(v):
+                if isinstance(v, dict):
+                    o = Obj()
+                    for k, x in v.items():
+                        setattr(o, k, to_obj(x))
+                    return o
+                return v
+
+            # Compare rosbags' message (as expected) with our decoded JSON.
+            exp = {
+                'header': {'stamp': {'sec': m.header.stamp.sec, 'nanosec': m.header.stamp.nanosec}, 'frame_id': m.header.frame_id},
+                'source_id': m.source_id,
+                'clock': {'sec': m.clock.sec, 'attos': m.clock.attos},
+                'has_pulse_number': m.has_pulse_number,
+                'pulse_number': m.pulse_number,
+                'sigma_s': m.sigma_s,
+            }
+            d = diff(exp, to_obj(line['msg']))
+            if d:
+                problems.append(d)
+        report(not problems, name, '; '.join(problems[:5]))
+    except Exception as exc:  # noqa: BLE001
+        report(False, name, repr(exc))
+
+
+def check_colcon_hashes(args, expected, ts):
+    name = 'RIHS01 in the colcon-built share/pulsar_nav_msgs/msg/*.json = ours = rosbags'
+    share = Path(args.install) / 'share' / 'pulsar_nav_msgs' / 'msg'
+    files = sorted(share.glob('*.json'))
+    problems = []
+    ours = {n: h for n, h in expected['hashes'].items() if n.startswith('pulsar_nav_msgs/')}
+    if len(files) != len(ours):
+        problems.append(f'{len(files)} json files for {len(ours)} types')
+    for f in files:
+        data = json.loads(f.read_text())
+        tn = f'pulsar_nav_msgs/msg/{f.stem}'
+        built = {h['type_name']: h['hash_string'] for h in data['type_hashes']}
+        if built.get(tn) != ours.get(tn) or built.get(tn) != ts.hash_rihs01(tn):
+            problems.append(f'{tn}: built {built.get(tn)} ours {ours.get(tn)} rosbags {ts.hash_rihs01(tn)}')
+        # The hashes of the referenced standard types, as rosidl computed them.
+        for dep, h in built.items():
+            if dep in expected['hashes'] and expected['hashes'][dep] != h:
+                problems.append(f'{dep} (via {tn}): built {h} ours {expected["hashes"][dep]}')
+    report(not problems and bool(files), name, '; '.join(problems[:3]))
+    if args.ros_venv:
+        problems = []
+        n = 0
+        for tn, h in expected['hashes'].items():
+            pkg, _, ty = tn.split('/')
+            f = Path(args.ros_venv) / 'share' / pkg / 'msg' / f'{ty}.json'
+            if not f.exists():
+                continue
+            n += 1
+            built = {x['type_name']: x['hash_string'] for x in json.loads(f.read_text())['type_hashes']}
+            if built.get(tn) != h:
+                problems.append(f'{tn}: wheel {built.get(tn)} ours {h}')
+        report(not problems and n > 0, f'RIHS01 of {n} standard types = the ROS 2 wheels\' share/*/msg/*.json', '; '.join(problems[:3]))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument('--bag', required=True)
+    ap.add_argument('--expected', required=True)
+    ap.add_argument('--read-bag', required=True)
+    ap.add_argument('--msg-dir', required=True)
+    ap.add_argument('--workdir', required=True)
+    ap.add_argument('--install')
+    ap.add_argument('--ros-venv')
+    args = ap.parse_args()
+    expected = json.loads(Path(args.expected).read_text())
+    ts = our_typestore(args.msg_dir)
+    check_written_bag(args, expected, ts)
+    check_rosbags_written_bag(args, ts)
+    if args.install:
+        check_colcon_hashes(args, expected, ts)
+    else:
+        print('SKIP: colcon-built hashes (no --install given)')
+    print(f'peers: {len(PASSED)} passed, {len(FAILED)} failed')
+    return 1 if FAILED else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
