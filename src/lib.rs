@@ -4,7 +4,8 @@
 //! [`dd`], [`dd_matrix`], [`time`], [`phase`], [`source`], [`frame`],
 //! [`tracker`], [`solver`], [`engine`], [`sim`].
 //!
-//! Thin adapters around it: [`timing`] (tempo2 text), [`plot`], and the CLI
+//! Thin adapters around it: [`msg`] (ROS 2 wire types), [`bag`] (rosbag2 MCAP),
+//! [`timing`] (tempo2 text), [`plot`], and the CLI
 //! in `main.rs`.
 
 pub mod arrival;
