@@ -4,12 +4,14 @@
 //!
 //! The pure core (no ROS, no I/O, no clock reads):
 //! [`dd`], [`dd_matrix`], [`time`], [`phase`], [`source`], [`frame`],
-//! [`tracker`], [`solver`], [`engine`], [`sim`].
+//! [`tracker`], [`solver`], [`engine`], [`sim`], [`crb`], [`evaluate`].
 //!
-//! Thin adapters around it: [`timing`] (tempo2 text), [`plot`], and the CLI
+//! Thin adapters around it: [`msg`] (ROS 2 wire types), [`bag`] (rosbag2 MCAP),
+//! [`timing`] (tempo2 text), [`plot`], and the CLI
 //! in `main.rs`.
 
 pub mod arrival;
+pub mod bag;
 pub mod cli;
 pub mod crb;
 pub mod dd;
@@ -17,6 +19,7 @@ pub mod dd_matrix;
 pub mod engine;
 pub mod evaluate;
 pub mod frame;
+pub mod msg;
 pub mod phase;
 pub mod plot;
 pub mod sim;
