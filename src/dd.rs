@@ -39,12 +39,31 @@ fn quick_two_sum(a: f64, b: f64) -> (f64, f64) {
     (s, e)
 }
 
-/// Error-free product via fused multiply-add.
+/// Error-free product: via fused multiply-add where the target has it in
+/// hardware, else by Dekker's splitting (a software `fma` call is ~10x
+/// slower than the split).
 #[inline]
 fn two_prod(a: f64, b: f64) -> (f64, f64) {
     let p = a * b;
+    #[cfg(target_feature = "fma")]
     let e = a.mul_add(b, -p);
+    #[cfg(not(target_feature = "fma"))]
+    let e = {
+        let (ah, al) = split(a);
+        let (bh, bl) = split(b);
+        ((ah * bh - p) + ah * bl + al * bh) + al * bl
+    };
     (p, e)
+}
+
+/// Veltkamp split of a into two 26-bit halves (exact for |a| < 1e300).
+#[cfg(not(target_feature = "fma"))]
+#[inline]
+fn split(a: f64) -> (f64, f64) {
+    const SPLITTER: f64 = 134_217_729.0; // 2^27 + 1
+    let t = SPLITTER * a;
+    let hi = t - (t - a);
+    (hi, a - hi)
 }
 
 impl Dd {
@@ -319,6 +338,15 @@ mod tests {
         let third = Dd::ONE / Dd::from_f64(3.0);
         let back = third * Dd::from_f64(3.0) - Dd::ONE;
         assert!(back.to_f64().abs() < 1e-31, "{back}");
+    }
+
+    #[test]
+    fn product_error_is_exact() {
+        // (1 + 2^-30)^2 = 1 + 2^-29 + 2^-60: the 2^-60 is the error term.
+        let a = 1.0 + 2f64.powi(-30);
+        let p = Dd::prod(a, a);
+        assert_eq!(p.hi, 1.0 + 2f64.powi(-29));
+        assert_eq!(p.lo, 2f64.powi(-60));
     }
 
     #[test]
