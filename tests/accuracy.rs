@@ -191,3 +191,76 @@ fn octet_rest_1ns_is_tens_of_metres_as_gdop_189_predicts() {
     let ratio = st.rms_3d_m / st.rms_sigma_3d_m;
     assert!((0.8..=1.25).contains(&ratio), "RMS/sigma = {ratio}");
 }
+
+#[test]
+fn trailing_window_covariance_is_honest_and_larger_than_centred() {
+    // Real-time (trailing) fixes extrapolate to the window's end: their own
+    // sigma must grow accordingly and still match the errors.
+    let sim = Scenario::rest()
+        .duration_s(302.0)
+        .noise_s(1e-9)
+        .seed(13)
+        .build()
+        .unwrap();
+    let mut res = vec![];
+    for alignment in [Alignment::Centred, Alignment::Trailing] {
+        let m = Method::Window {
+            width_s: 2.0,
+            degree: 1,
+            alignment,
+        };
+        let (fixes, _) = solve(&sim, m, 2.0);
+        let fixes = interior(&sim, fixes, 2.0);
+        let st = stats_of(&sim, &fixes);
+        println!(
+            "{alignment:?}: RMS {:.3} m, own sigma {:.3} m, {} fixes",
+            st.rms_3d_m, st.rms_sigma_3d_m, st.n
+        );
+        let ratio = st.rms_3d_m / st.rms_sigma_3d_m;
+        assert!(
+            (0.8..=1.25).contains(&ratio),
+            "{alignment:?}: RMS/sigma = {ratio}"
+        );
+        res.push(st.rms_sigma_3d_m);
+    }
+    // Degree 1 at the end of the window: variance 4/n against 1/n.
+    assert!(
+        (res[1] / res[0] - 2.0).abs() < 0.1,
+        "trailing/centred sigma {}",
+        res[1] / res[0]
+    );
+}
+
+#[test]
+fn clock_rate_error_is_estimated() {
+    use pulsar_nav::sim::clock::ClockModel;
+    let rate = 3e-7;
+    let sim = Scenario::rest()
+        .duration_s(20.0)
+        .noise_s(1e-9)
+        .clock(ClockModel {
+            offset_s: 0.0,
+            rate,
+            white_noise_s: 0.0,
+        })
+        .seed(14)
+        .build()
+        .unwrap();
+    let m = Method::Window {
+        width_s: 10.0,
+        degree: 1,
+        alignment: Alignment::Centred,
+    };
+    let (fixes, _) = solve(&sim, m, 1.0);
+    let fixes = interior(&sim, fixes, 5.0);
+    assert!(!fixes.is_empty());
+    for f in &fixes {
+        // |u|/c - 1 = 1/(1 + rate) - 1 for a clock running fast by `rate`.
+        let want = 1.0 / (1.0 + rate) - 1.0;
+        assert!(
+            (f.clock_rate - want).abs() < 2e-8,
+            "clock rate {} vs {want}",
+            f.clock_rate
+        );
+    }
+}
