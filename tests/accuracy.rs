@@ -119,8 +119,10 @@ fn noise_free_window_reproduces_rest_and_parkes_to_1_cm() {
     }
 }
 
-/// Monte Carlo: independent (non-overlapping) windows.
-fn monte_carlo(sim: &Simulation, width: f64, degree: usize, sigma: f64) -> (f64, f64, f64) {
+/// Monte Carlo over independent (non-overlapping) windows: the errors must
+/// match the fixes' own covariance (RMS/sigma in [0.8, 1.25]) and lie within
+/// 1.25x the Cramér–Rao bound.
+fn monte_carlo(sim: &Simulation, width: f64, degree: usize, sigma: f64) {
     let m = Method::Window {
         width_s: width,
         degree,
@@ -140,7 +142,13 @@ fn monte_carlo(sim: &Simulation, width: f64, degree: usize, sigma: f64) -> (f64,
         st.rms_3d_m / st.rms_sigma_3d_m
     );
     assert!(st.n >= 140, "only {} fixes", st.n);
-    (st.rms_3d_m, st.rms_sigma_3d_m, crb)
+    let ratio = st.rms_3d_m / st.rms_sigma_3d_m;
+    assert!((0.8..=1.25).contains(&ratio), "RMS/sigma = {ratio}");
+    assert!(
+        st.rms_3d_m <= 1.25 * crb,
+        "RMS {} vs CRB {crb}",
+        st.rms_3d_m
+    );
 }
 
 #[test]
@@ -151,10 +159,7 @@ fn window_rest_1ns_errors_match_covariance_and_crb() {
         .seed(11)
         .build()
         .unwrap();
-    let (rms, sig, crb) = monte_carlo(&sim, 2.0, 1, 1e-9);
-    let ratio = rms / sig;
-    assert!((0.8..=1.25).contains(&ratio), "RMS/sigma = {ratio}");
-    assert!(rms <= 1.25 * crb, "RMS {rms} vs CRB {crb}");
+    monte_carlo(&sim, 2.0, 1, 1e-9);
 }
 
 #[test]
@@ -166,10 +171,7 @@ fn window_parkes_continuous_1us_errors_match_covariance_and_crb() {
         .seed(12)
         .build()
         .unwrap();
-    let (rms, sig, crb) = monte_carlo(&sim, 20.0, 2, 1e-6);
-    let ratio = rms / sig;
-    assert!((0.8..=1.25).contains(&ratio), "RMS/sigma = {ratio}");
-    assert!(rms <= 1.25 * crb, "RMS {rms} vs CRB {crb}");
+    monte_carlo(&sim, 20.0, 2, 1e-6);
 }
 
 #[test]
