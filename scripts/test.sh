@@ -11,6 +11,9 @@ cargo fmt --all -- --check
 echo "== cargo clippy --all-targets -D warnings"
 cargo clippy --release --all-targets -- -D warnings
 
+echo "== cargo doc (broken links are errors)"
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --quiet
+
 echo "== cargo test --release (unit, integration, doc, bench smoke)"
 cargo test --release --all-targets
 cargo test --release --doc

@@ -247,6 +247,16 @@ impl SourceTracker {
             return TrackOutcome::Slip(SlipReason::ClockBackwards { by_s: -dt });
         }
         let n_float = dt / p;
+        if !(n_float < 1e12) {
+            // A jump of over 1e12 periods (or a NaN): nothing to count across.
+            self.segment += 1;
+            self.anchored = false;
+            self.restart(clock, last.count, sigma_s, false);
+            return TrackOutcome::Slip(SlipReason::GapTooLong {
+                gap_s: dt,
+                count_sigma: f64::INFINITY,
+            });
+        }
         let m = n_float.round();
         let frac = (n_float - m).abs();
         let count_sigma =
@@ -313,7 +323,8 @@ impl SourceTracker {
             return TrackOutcome::Rejected(RejectReason::OutOfOrder(k));
         }
         let missing = if pos == self.history.len() {
-            k - self.history[pos - 1].count - 1
+            k.saturating_sub(self.history[pos - 1].count)
+                .saturating_sub(1)
         } else {
             0
         };
@@ -450,6 +461,20 @@ mod tests {
         );
         let counts: Vec<i64> = tr.history().iter().map(|p| p.count).collect();
         assert_eq!(counts, vec![10, 11, 12]);
+    }
+
+    #[test]
+    fn absurd_inputs_do_not_panic() {
+        let mut tr = SourceTracker::new(P, TrackerConfig::default());
+        tr.push(t(0.0), None, 1e-9);
+        let far = ClockTime::from_attos(i128::MAX / 4);
+        assert!(matches!(tr.push(far, None, 1e-9), TrackOutcome::Slip(_)));
+        let mut tr = SourceTracker::new(P, TrackerConfig::default());
+        tr.push(t(0.0), Some(i64::MIN), 1e-9);
+        assert!(matches!(
+            tr.push(t(1.0), Some(i64::MAX), 1e-9),
+            TrackOutcome::Accepted { .. }
+        ));
     }
 
     #[test]

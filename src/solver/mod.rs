@@ -3,7 +3,7 @@
 //! Every solver is two steps behind one [`Solver`] interface:
 //! 1. a per-source *phase estimator* gives the phase X_N at the fix epoch
 //!    (with its variance and rate) from that source's pulses alone;
-//! 2. the shared [`combine`] step turns the N phases into the event
+//! 2. the shared [`combine()`] step turns the N phases into the event
 //!    r = X_N f^N (or its weighted least-squares form for N > 4), the
 //!    4-velocity, the covariance, the residuals and the status.
 //!
