@@ -247,7 +247,7 @@ impl SourceTracker {
             return TrackOutcome::Slip(SlipReason::ClockBackwards { by_s: -dt });
         }
         let n_float = dt / p;
-        if !(n_float < 1e12) {
+        if n_float.is_nan() || n_float >= 1e12 {
             // A jump of over 1e12 periods (or a NaN): nothing to count across.
             self.segment += 1;
             self.anchored = false;
