@@ -1,0 +1,516 @@
+//! [`ParamMap`] → [`NavSetup`]: every parameter check in one place.
+
+use std::path::Path;
+
+use super::table::{check_known, describe, ParamRange, DIRECTION_FRAMES};
+use super::{ParamError, ParamMap, ParamValue};
+use crate::dd::Dd;
+use crate::engine::{Method, NavConfig, OriginMode};
+use crate::solver::{Alignment, Fix, FixStatus};
+use crate::source::{Direction, Source, SpinModel};
+
+/// What a parameter set configures: the sources (may be empty: then the
+/// frame comes from the input, e.g. a bag's `SourceSet`), the navigator
+/// configuration, and the publishing settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NavSetup {
+    /// The sources, in parameter order (empty when no `sources.*` is given).
+    pub sources: Vec<Source>,
+    /// The navigator configuration (validated).
+    pub cfg: NavConfig,
+    /// `solver.default_sigma_s`: the sigma for arrivals with sigma 0, s.
+    pub default_sigma_s: f64,
+    /// `solver.min_sources`: fixes using fewer sources are invalid.
+    pub min_sources: usize,
+    /// `frame_id`.
+    pub frame_id: String,
+    /// `child_frame_id`.
+    pub child_frame_id: String,
+}
+
+impl NavSetup {
+    /// The sigma to use for an arrival that says `sigma_s`: itself when
+    /// positive and finite, `default_sigma_s` when exactly 0, else `None`
+    /// (negative, NaN or infinite: refuse the arrival).
+    pub fn effective_sigma(&self, sigma_s: f64) -> Option<f64> {
+        if sigma_s == 0.0 {
+            Some(self.default_sigma_s)
+        } else if sigma_s.is_finite() && sigma_s > 0.0 {
+            Some(sigma_s)
+        } else {
+            None
+        }
+    }
+
+    /// Marks a fix that used fewer than `min_sources` sources invalid.
+    pub fn apply_min_sources(&self, fix: &mut Fix) {
+        let n = fix.n_used();
+        if n < self.min_sources && !matches!(fix.status, FixStatus::Invalid(_)) {
+            fix.status = FixStatus::Invalid(format!(
+                "only {n} sources used; solver.min_sources = {}",
+                self.min_sources
+            ));
+        }
+    }
+}
+
+/// Typed access to a checked map, with the table's defaults.
+struct Get<'a> {
+    map: &'a ParamMap,
+}
+
+fn invalid(name: &str, value: impl ToString, allowed: impl Into<String>) -> ParamError {
+    ParamError::Invalid {
+        name: name.to_string(),
+        value: value.to_string(),
+        allowed: allowed.into(),
+    }
+}
+
+impl Get<'_> {
+    fn value(&self, name: &str) -> Option<ParamValue> {
+        self.map.get(name).cloned().or_else(|| {
+            describe()
+                .into_iter()
+                .find(|d| d.name == name)
+                .and_then(|d| d.default)
+        })
+    }
+
+    fn range_check(&self, name: &str, x: f64) -> Result<f64, ParamError> {
+        let d = describe().into_iter().find(|d| d.name == name);
+        if let Some(ParamRange::Double { from, to }) = d.and_then(|d| d.range) {
+            if !(x.is_finite() && x >= from && x <= to) {
+                return Err(invalid(
+                    name,
+                    format!("{x:?}"),
+                    format!("must be a finite number in [{from:e}, {to:e}]"),
+                ));
+            }
+        }
+        Ok(x)
+    }
+
+    fn double(&self, name: &str) -> Result<f64, ParamError> {
+        let x = match self.value(name) {
+            Some(ParamValue::Double(x)) => x,
+            Some(ParamValue::Integer(i)) => i as f64,
+            _ => return Err(untyped(name)),
+        };
+        self.range_check(name, x)
+    }
+
+    fn integer(&self, name: &str) -> Result<i64, ParamError> {
+        let Some(ParamValue::Integer(v)) = self.value(name) else {
+            return Err(untyped(name));
+        };
+        let d = describe().into_iter().find(|d| d.name == name);
+        if let Some(ParamRange::Integer { from, to }) = d.and_then(|d| d.range) {
+            if !(from..=to).contains(&v) {
+                return Err(invalid(
+                    name,
+                    v,
+                    format!("must be an integer in {from} ..= {to}"),
+                ));
+            }
+        }
+        Ok(v)
+    }
+
+    fn boolean(&self, name: &str) -> bool {
+        matches!(self.value(name), Some(ParamValue::Bool(true)))
+    }
+
+    fn choice(&self, name: &str) -> Result<String, ParamError> {
+        let Some(ParamValue::String(s)) = self.value(name) else {
+            return Err(untyped(name));
+        };
+        let d = describe().into_iter().find(|d| d.name == name);
+        if let Some(d) = d.filter(|d| !d.choices.is_empty()) {
+            if !d.choices.contains(&s.as_str()) {
+                return Err(invalid(
+                    name,
+                    format!("{s:?}"),
+                    format!("must be one of: {}", d.choices.join(", ")),
+                ));
+            }
+        }
+        Ok(s)
+    }
+
+    fn text(&self, name: &str) -> Result<String, ParamError> {
+        let Some(ParamValue::String(s)) = self.value(name) else {
+            return Err(untyped(name));
+        };
+        if s.trim().is_empty() || s.contains(char::is_whitespace) {
+            return Err(invalid(
+                name,
+                format!("{s:?}"),
+                "must be a non-empty name without spaces",
+            ));
+        }
+        Ok(s)
+    }
+
+    fn strings(&self, name: &str) -> Option<Vec<String>> {
+        match self.map.get(name) {
+            Some(ParamValue::StringArray(v)) => Some(v.clone()),
+            _ => None,
+        }
+    }
+
+    fn doubles(&self, name: &str) -> Result<Option<Vec<f64>>, ParamError> {
+        let v = match self.map.get(name) {
+            Some(ParamValue::DoubleArray(v)) => v.clone(),
+            Some(ParamValue::IntegerArray(v)) => v.iter().map(|&i| i as f64).collect(),
+            _ => return Ok(None),
+        };
+        for (k, &x) in v.iter().enumerate() {
+            self.range_check(name, x)
+                .map_err(|e| rename(e, &format!("{name}[{k}]")))?;
+        }
+        Ok(Some(v))
+    }
+}
+
+fn rename(e: ParamError, name: &str) -> ParamError {
+    match e {
+        ParamError::Invalid { value, allowed, .. } => ParamError::Invalid {
+            name: name.to_string(),
+            value,
+            allowed,
+        },
+        other => other,
+    }
+}
+
+/// Cannot happen after [`check_known`] (types checked, every scalar has a
+/// default); an error rather than a panic all the same.
+fn untyped(name: &str) -> ParamError {
+    ParamError::Inconsistent(format!(
+        "parameter {name}: no value of its type (an inconsistency in the parameter table)"
+    ))
+}
+
+/// Validates `map` (names, types, ranges, consistency) and builds the setup.
+/// `.par` files named in `sources.par_files` are read here.
+pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
+    check_known(map)?;
+    let g = Get { map };
+    let method = match g.choice("solver.method")?.as_str() {
+        "octet" => Method::Octet,
+        _ => Method::Window {
+            width_s: g.double("solver.window_s")?,
+            degree: g.integer("solver.degree")? as usize,
+            alignment: match g.choice("solver.alignment")?.as_str() {
+                "centred" => Alignment::Centred,
+                _ => Alignment::Trailing,
+            },
+        },
+    };
+    let origin = match g.choice("solver.origin")?.as_str() {
+        "absolute" => OriginMode::Absolute,
+        "first_reception" => OriginMode::FirstReception,
+        _ => OriginMode::Auto,
+    };
+    let mut cfg = NavConfig {
+        method,
+        fix_interval_s: g.double("solver.fix_interval_s")?,
+        origin,
+        ..NavConfig::default()
+    };
+    cfg.combine.max_gdop = g.double("solver.max_gdop")?;
+    cfg.combine.warn_gdop = cfg.combine.warn_gdop.min(cfg.combine.max_gdop);
+    cfg.combine.fault_exclusion = g.boolean("solver.fault_exclusion");
+    cfg.validate()
+        .map_err(|e| ParamError::Inconsistent(format!("solver settings: {e}")))?;
+    Ok(NavSetup {
+        sources: sources(&g)?,
+        cfg,
+        default_sigma_s: g.double("solver.default_sigma_s")?,
+        min_sources: g.integer("solver.min_sources")? as usize,
+        frame_id: g.text("frame_id")?,
+        child_frame_id: g.text("child_frame_id")?,
+    })
+}
+
+fn check_len<T>(name: &str, v: &[T], n: usize, what: &str) -> Result<(), ParamError> {
+    if v.len() != n {
+        return Err(ParamError::Inconsistent(format!(
+            "{name} has {} entries, but {what} has {n}; give one per source",
+            v.len()
+        )));
+    }
+    Ok(())
+}
+
+fn sources(g: &Get) -> Result<Vec<Source>, ParamError> {
+    let given: Vec<&str> = g
+        .map
+        .keys()
+        .filter(|k| k.starts_with("sources."))
+        .map(String::as_str)
+        .collect();
+    if given.is_empty() {
+        return Ok(Vec::new());
+    }
+    if let Some(files) = g.strings("sources.par_files") {
+        if let Some(other) = given
+            .iter()
+            .find(|k| **k != "sources.par_files" && **k != "sources.names")
+        {
+            return Err(ParamError::Inconsistent(format!(
+                "{other} cannot be combined with sources.par_files (the .par files define the sources)"
+            )));
+        }
+        let list = par_sources(&files)?;
+        if let Some(names) = g.strings("sources.names") {
+            check_len("sources.names", &names, list.len(), "sources.par_files")?;
+            for (k, (n, s)) in names.iter().zip(&list).enumerate() {
+                if *n != s.name {
+                    return Err(invalid(
+                        &format!("sources.names[{k}]"),
+                        format!("{n:?}"),
+                        format!("must equal the PSR name {:?} of {}", s.name, files[k]),
+                    ));
+                }
+            }
+        }
+        return finish(list);
+    }
+    let names = g.strings("sources.names").ok_or_else(|| {
+        ParamError::Inconsistent(format!(
+            "{} given without sources.names; name every source (or give sources.par_files)",
+            given[0]
+        ))
+    })?;
+    let n = names.len();
+    let f0 = g.strings("sources.f0_hz");
+    let period = g.doubles("sources.period_s")?;
+    let spins: Vec<SpinModel> = match (f0, period) {
+        (Some(_), Some(_)) => {
+            return Err(ParamError::Inconsistent(
+                "give sources.f0_hz or sources.period_s, not both".into(),
+            ))
+        }
+        (None, None) => {
+            return Err(ParamError::Inconsistent(
+                "sources.names needs sources.f0_hz (decimal text, Hz) or sources.period_s (s)"
+                    .into(),
+            ))
+        }
+        (Some(f0), None) => {
+            check_len("sources.f0_hz", &f0, n, "sources.names")?;
+            f0.iter()
+                .enumerate()
+                .map(|(k, t)| {
+                    Dd::parse_decimal(t)
+                        .filter(|x| x.is_finite() && x.to_f64() > 0.0)
+                        .map(|f0_hz| SpinModel { f0_hz, f1_hz_per_s: 0.0 })
+                        .ok_or_else(|| {
+                            invalid(
+                                &format!("sources.f0_hz[{k}]"),
+                                format!("{t:?}"),
+                                "must be a positive decimal number of Hz, e.g. \"173.6879458121843067861936\"",
+                            )
+                        })
+                })
+                .collect::<Result<_, _>>()?
+        }
+        (None, Some(p)) => {
+            check_len("sources.period_s", &p, n, "sources.names")?;
+            p.iter()
+                .map(|&p| SpinModel {
+                    f0_hz: Dd::ONE / Dd::from_f64(p),
+                    f1_hz_per_s: 0.0,
+                })
+                .collect()
+        }
+    };
+    let f1 = g.doubles("sources.f1_hz_per_s")?.unwrap_or(vec![0.0; n]);
+    check_len("sources.f1_hz_per_s", &f1, n, "sources.names")?;
+    let dirs = directions(g, n)?;
+    let mut list = Vec::with_capacity(n);
+    for k in 0..n {
+        let spin = SpinModel {
+            f1_hz_per_s: f1[k],
+            ..spins[k]
+        };
+        let s = Source::new(names[k].clone(), spin, dirs[k])
+            .map_err(|e| ParamError::Source(format!("sources[{k}] ({}): {e}", names[k])))?;
+        list.push(s);
+    }
+    finish(list)
+}
+
+fn finish(list: Vec<Source>) -> Result<Vec<Source>, ParamError> {
+    crate::frame::NullFrame::new(list.clone())
+        .map_err(|e| ParamError::Source(format!("the sources do not make a null frame: {e}")))?;
+    Ok(list)
+}
+
+fn directions(g: &Get, n: usize) -> Result<Vec<Direction>, ParamError> {
+    let frames = g.strings("sources.direction_frame").ok_or_else(|| {
+        ParamError::Inconsistent(format!(
+            "sources.direction_frame is missing: say for each source how its direction is given ({})",
+            DIRECTION_FRAMES.join(", ")
+        ))
+    })?;
+    let frames = if frames.len() == 1 {
+        vec![frames[0].clone(); n]
+    } else {
+        check_len("sources.direction_frame", &frames, n, "sources.names")?;
+        frames
+    };
+    let lon = g.doubles("sources.lon_deg")?;
+    let lat = g.doubles("sources.lat_deg")?;
+    let icrs = g.doubles("sources.direction_icrs")?;
+    let need_angles = frames.iter().any(|f| f != "icrs");
+    let need_icrs = frames.iter().any(|f| f == "icrs");
+    if need_angles {
+        match (&lon, &lat) {
+            (Some(a), Some(b)) => {
+                check_len("sources.lon_deg", a, n, "sources.names")?;
+                check_len("sources.lat_deg", b, n, "sources.names")?;
+            }
+            _ => {
+                return Err(ParamError::Inconsistent(
+                    "ecliptic and equatorial directions need sources.lon_deg and sources.lat_deg"
+                        .into(),
+                ))
+            }
+        }
+    }
+    if need_icrs {
+        match &icrs {
+            Some(v) => check_len("sources.direction_icrs", v, 3 * n, "3 x sources.names")?,
+            None => {
+                return Err(ParamError::Inconsistent(
+                    "icrs directions need sources.direction_icrs (3 numbers per source)".into(),
+                ))
+            }
+        }
+    }
+    frames
+        .iter()
+        .enumerate()
+        .map(|(k, f)| {
+            let (lo, la) = (
+                lon.as_ref().map_or(0.0, |v| v[k]),
+                lat.as_ref().map_or(0.0, |v| v[k]),
+            );
+            match f.as_str() {
+                "ecliptic" => Ok(Direction::ecliptic_deg(lo, la)),
+                "equatorial" => Ok(Direction::radec_deg(lo, la)),
+                "icrs" => {
+                    let v = icrs.as_ref().expect("checked above");
+                    Ok(Direction::Icrs([v[3 * k], v[3 * k + 1], v[3 * k + 2]]))
+                }
+                other => Err(invalid(
+                    &format!("sources.direction_frame[{k}]"),
+                    format!("{other:?}"),
+                    format!("must be one of: {}", DIRECTION_FRAMES.join(", ")),
+                )),
+            }
+        })
+        .collect()
+}
+
+fn par_sources(files: &[String]) -> Result<Vec<Source>, ParamError> {
+    files
+        .iter()
+        .enumerate()
+        .map(|(k, f)| {
+            let par = crate::timing::load_par(Path::new(f))
+                .map_err(|e| ParamError::Source(format!("sources.par_files[{k}]: {e}")))?;
+            par.to_source()
+                .map_err(|e| ParamError::Source(format!("sources.par_files[{k}]: {e}")))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::parse_params_yaml;
+
+    fn setup(body: &str) -> Result<NavSetup, ParamError> {
+        let text = format!("pulsar_nav:\n  ros__parameters:\n{body}");
+        nav_setup(&parse_params_yaml(&text, "pulsar_nav", None).unwrap())
+    }
+
+    #[test]
+    fn defaults_match_the_engine() {
+        let s = setup("    {}\n").unwrap();
+        assert_eq!(s.cfg, NavConfig::default());
+        assert_eq!(s.frame_id, "icrs");
+        assert_eq!(s.child_frame_id, "receiver");
+        assert_eq!(s.default_sigma_s, 1e-6);
+        assert_eq!(s.min_sources, 4);
+        assert_eq!(s.effective_sigma(0.0), Some(1e-6));
+        assert_eq!(s.effective_sigma(2e-9), Some(2e-9));
+        assert_eq!(s.effective_sigma(-1.0), None);
+        assert_eq!(s.effective_sigma(f64::NAN), None);
+    }
+
+    #[test]
+    fn solver_settings_are_read() {
+        let s = setup(
+            "    solver:\n      method: window\n      window_s: 60\n      degree: 1\n      alignment: centred\n      fix_interval_s: 5.0\n      origin: first_reception\n      fault_exclusion: false\n      max_gdop: 500.0\n",
+        )
+        .unwrap();
+        assert_eq!(
+            s.cfg.method,
+            Method::Window {
+                width_s: 60.0,
+                degree: 1,
+                alignment: Alignment::Centred
+            }
+        );
+        assert_eq!(s.cfg.fix_interval_s, 5.0);
+        assert_eq!(s.cfg.origin, OriginMode::FirstReception);
+        assert!(!s.cfg.combine.fault_exclusion);
+        assert_eq!(s.cfg.combine.max_gdop, 500.0);
+        assert_eq!(s.cfg.combine.warn_gdop, 500.0);
+    }
+
+    #[test]
+    fn bad_values_name_parameter_value_and_what_is_allowed() {
+        for (body, want) in [
+            ("    solver.method: simplex\n", "solver.method = \"simplex\" is invalid: must be one of: octet, window"),
+            ("    solver.window_s: -1.0\n", "solver.window_s = -1.0 is invalid: must be a finite number in [1e-3, 1e7]"),
+            ("    solver.degree: 9\n", "solver.degree = 9 is invalid: must be an integer in 0 ..= 8"),
+            ("    solver.alignment: middle\n", "must be one of: trailing, centred"),
+            ("    solver.origin: here\n", "must be one of: auto, absolute, first_reception"),
+            ("    solver.default_sigma_s: 0.0\n", "solver.default_sigma_s = 0.0 is invalid"),
+            ("    solver.min_sources: 3\n", "solver.min_sources = 3 is invalid: must be an integer in 4 ..= 1000"),
+            ("    frame_id: \"\"\n", "frame_id = \"\" is invalid: must be a non-empty name"),
+            ("    solver.fix_interval_s: .nan\n", "solver.fix_interval_s = NaN is invalid"),
+            ("    solver.metod: octet\n", "did you mean \"solver.method\""),
+            ("    sources.period_s: [1.0]\n", "without sources.names"),
+            ("    sources.names: [a, b, c, d]\n    sources.period_s: [1.0, 2.0]\n", "sources.period_s has 2 entries, but sources.names has 4"),
+            ("    sources.names: [a, b, c, d]\n    sources.f0_hz: [\"1\", \"2\", \"x\", \"4\"]\n    sources.direction_frame: [icrs]\n", "sources.f0_hz[2] = \"x\" is invalid"),
+            ("    sources.names: [a, b, c, d]\n    sources.period_s: [1, 2, 3, -4.0]\n", "sources.period_s[3] = -4.0 is invalid"),
+            ("    sources.names: [a, b, c, d]\n    sources.period_s: [1, 2, 3, 4]\n", "sources.direction_frame is missing"),
+            ("    sources.names: [a, b, c, d]\n    sources.period_s: [1, 2, 3, 4]\n    sources.direction_frame: [galactic]\n    sources.lon_deg: [0, 90, 180, 270]\n    sources.lat_deg: [0, 0, 0, 0]\n", "sources.direction_frame[0] = \"galactic\" is invalid: must be one of: ecliptic, equatorial, icrs"),
+            ("    sources.names: [a, b, c, d]\n    sources.period_s: [1, 2, 3, 4]\n    sources.direction_frame: [equatorial]\n    sources.lon_deg: [0, 90, 180, 270]\n    sources.lat_deg: [0, 0, 0, 0]\n", "null frame"),
+            ("    sources.par_files: [a.par]\n    sources.period_s: [1.0]\n", "cannot be combined with sources.par_files"),
+        ] {
+            let e = setup(body).unwrap_err().to_string();
+            assert!(e.contains(want), "{body:?}\n got: {e}\nwant: {want}");
+        }
+    }
+
+    #[test]
+    fn f0_text_keeps_all_digits_and_icrs_directions_normalise() {
+        let s = setup(
+            "    sources:\n      names: [a, b, c, d]\n      f0_hz: [\"173.6879458121843067861936\", \"100\", \"200\", \"300\"]\n      f1_hz_per_s: [-1.0e-15, 0, 0, 0]\n      direction_frame: [icrs]\n      direction_icrs: [1.2, 0, 0, 0, 1, 0, 0, 0, 1, -0.6, -0.6, -0.6]\n",
+        )
+        .unwrap();
+        let want = Dd::parse_decimal("173.6879458121843067861936").unwrap();
+        assert_eq!(s.sources[0].spin.f0_hz, want);
+        assert_eq!(s.sources[0].spin.f1_hz_per_s, -1e-15);
+        assert_eq!(s.sources[0].nhat(), nalgebra::Vector3::new(1.0, 0.0, 0.0));
+        assert!((s.sources[3].nhat().norm() - 1.0).abs() < 1e-15);
+    }
+}

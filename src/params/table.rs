@@ -1,0 +1,279 @@
+//! The one table of parameters: name, type, default, description, range.
+//! [`describe`] is what the ROS node declares its parameter descriptors
+//! from; [`check_known`] refuses unknown names and wrong types.
+
+use super::{ParamError, ParamMap, ParamType, ParamValue};
+
+/// The allowed values of a numeric parameter (both ends inclusive, as in
+/// `rcl_interfaces/msg/FloatingPointRange` / `IntegerRange`, step 0).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ParamRange {
+    /// For `integer` parameters.
+    Integer {
+        /// Smallest value.
+        from: i64,
+        /// Largest value.
+        to: i64,
+    },
+    /// For `double` parameters (and each element of a `double_array`).
+    Double {
+        /// Smallest value.
+        from: f64,
+        /// Largest value.
+        to: f64,
+    },
+}
+
+/// One parameter's description.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamDescriptor {
+    /// Dotted name, e.g. `solver.window_s`.
+    pub name: &'static str,
+    /// Its type.
+    pub ty: ParamType,
+    /// Default value; `None` for the optional `sources.*` arrays (absent
+    /// means "not given").
+    pub default: Option<ParamValue>,
+    /// What it does (one or two sentences, units included).
+    pub description: &'static str,
+    /// Numeric range, where one applies.
+    pub range: Option<ParamRange>,
+    /// The allowed strings of a `string`/`string_array` choice (empty:
+    /// free text).
+    pub choices: &'static [&'static str],
+    /// Whether a running node refuses to change it (the source set defines
+    /// the null frame: changing it means a restart).
+    pub read_only: bool,
+}
+
+impl ParamDescriptor {
+    /// The text for `ParameterDescriptor.additional_constraints`: choices
+    /// and ranges in words.
+    pub fn constraints(&self) -> String {
+        let mut parts = Vec::new();
+        if !self.choices.is_empty() {
+            parts.push(format!("one of: {}", self.choices.join(", ")));
+        }
+        match self.range {
+            Some(ParamRange::Integer { from, to }) => parts.push(format!("{from} ..= {to}")),
+            Some(ParamRange::Double { from, to }) => parts.push(format!("{from:e} ..= {to:e}")),
+            None => {}
+        }
+        parts.join("; ")
+    }
+}
+
+/// Allowed direction frames of `sources.direction_frame`.
+pub const DIRECTION_FRAMES: &[&str] = &["ecliptic", "equatorial", "icrs"];
+
+fn src(
+    name: &'static str,
+    ty: ParamType,
+    description: &'static str,
+    range: Option<ParamRange>,
+    choices: &'static [&'static str],
+) -> ParamDescriptor {
+    ParamDescriptor {
+        name,
+        ty,
+        default: None,
+        description,
+        range,
+        choices,
+        read_only: true,
+    }
+}
+
+fn solver(
+    name: &'static str,
+    default: ParamValue,
+    description: &'static str,
+    range: Option<ParamRange>,
+    choices: &'static [&'static str],
+) -> ParamDescriptor {
+    ParamDescriptor {
+        name,
+        ty: default.param_type(),
+        default: Some(default),
+        description,
+        range,
+        choices,
+        read_only: false,
+    }
+}
+
+/// Every parameter pulsar-nav knows, in a stable order.
+pub fn describe() -> Vec<ParamDescriptor> {
+    use ParamType::*;
+    use ParamValue as V;
+    let d = |from, to| Some(ParamRange::Double { from, to });
+    let i = |from, to| Some(ParamRange::Integer { from, to });
+    vec![
+        src("sources.names", StringArray,
+            "Source names, one per source (at least 4, unique); PulseArrival.source_id refers to them. Optional with sources.par_files (then they must equal the PSR names). Absent: the source set comes from the input (a bag's SourceSet).",
+            None, &[]),
+        src("sources.par_files", StringArray,
+            "tempo2 .par files, one per source (name, F0, F1, RAJ/DECJ or ELONG/ELAT); paths relative to the parameter file's directory. Exclusive with the other sources.* arrays.",
+            None, &[]),
+        src("sources.f0_hz", StringArray,
+            "Pulse frequency at the spin epoch, Hz, as decimal text (all 25+ digits are kept). Give this or sources.period_s.",
+            None, &[]),
+        src("sources.period_s", DoubleArray,
+            "Pulse period, s (> 0). Give this or sources.f0_hz.",
+            d(1e-9, 1e6), &[]),
+        src("sources.f1_hz_per_s", DoubleArray,
+            "Frequency derivative, Hz/s (finite); default 0 for every source.",
+            d(-1.0, 1.0), &[]),
+        src("sources.direction_frame", StringArray,
+            "How each direction is given: ecliptic (sources.lon_deg/lat_deg = ELONG/ELAT, IERS2010 obliquity), equatorial (lon_deg/lat_deg = RA/Dec, ICRS), or icrs (sources.direction_icrs). One entry per source, or a single entry for all.",
+            None, DIRECTION_FRAMES),
+        src("sources.lon_deg", DoubleArray,
+            "Ecliptic longitude or right ascension, degrees, one per source (entries of icrs sources are ignored).",
+            d(-360.0, 360.0), &[]),
+        src("sources.lat_deg", DoubleArray,
+            "Ecliptic latitude or declination, degrees, one per source (entries of icrs sources are ignored).",
+            d(-90.0, 90.0), &[]),
+        src("sources.direction_icrs", DoubleArray,
+            "Unit vectors towards the sources, ICRS axes, flattened: x0 y0 z0 x1 y1 z1 ... (3 per source; entries of non-icrs sources are ignored; normalised on use).",
+            d(-1.5, 1.5), &[]),
+        solver("solver.method", V::String("window".into()),
+            "octet: the paper's recipe (interpolation between bracketing receptions); window: sliding-window polynomial least squares (reaches the Cramér-Rao bound).",
+            None, &["octet", "window"]),
+        solver("solver.window_s", V::Double(10.0),
+            "Full width of the window solver's window, s of receiver clock.",
+            d(1e-3, 1e7), &[]),
+        solver("solver.degree", V::Integer(2),
+            "Degree of the window solver's per-source phase polynomial (1 for uniform motion, 2 to absorb acceleration).",
+            i(0, 8), &[]),
+        solver("solver.alignment", V::String("trailing".into()),
+            "Where the fix epoch sits in the window: trailing (window ends at the epoch: real time) or centred (epoch at the centre, where the data allow: offline smoothing).",
+            None, &["trailing", "centred"]),
+        solver("solver.fix_interval_s", V::Double(1.0),
+            "Spacing of the fix grid, s: fixes at the multiples of it on the receiver clock.",
+            d(1e-6, 1e7), &[]),
+        solver("solver.default_sigma_s", V::Double(1e-6),
+            "Timing sigma, s, for arrivals whose sigma_s is 0 (unknown). Negative or NaN sigmas are always refused.",
+            d(1e-15, 1.0), &[]),
+        solver("solver.max_gdop", V::Double(1e4),
+            "Fixes with a larger GDOP are invalid (the paper's quartet has 189).",
+            d(1.0, 1e12), &[]),
+        solver("solver.min_sources", V::Integer(4),
+            "Fixes using fewer sources are published as invalid (4 is the minimum for a fix).",
+            i(4, 1000), &[]),
+        solver("solver.origin", V::String("auto".into()),
+            "Origin of the coordinates: absolute (pulse numbers are phases of the timing model), first_reception (the paper's self-positioning: origin at the first reception event), or auto (absolute when every source's first arrival has a pulse number).",
+            None, &["auto", "absolute", "first_reception"]),
+        solver("solver.fault_exclusion", V::Bool(true),
+            "Exclude a source whose fit fails its chi-square test (or the one whose removal repairs the geometric test; needs 6+ sources).",
+            None, &[]),
+        solver("frame_id", V::String("icrs".into()),
+            "header.frame_id of the published fixes (the frame of the positions).",
+            None, &[]),
+        solver("child_frame_id", V::String("receiver".into()),
+            "child_frame_id of published odometry / transforms (the receiver).",
+            None, &[]),
+    ]
+}
+
+fn distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1];
+        for (j, cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != *cb);
+            cur.push(sub.min(prev[j + 1] + 1).min(cur[j] + 1));
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+/// Whether a value of type `got` is accepted for a parameter of type
+/// `want` (integers are accepted for doubles, element-wise for arrays).
+pub fn compatible(got: ParamType, want: ParamType) -> bool {
+    got == want
+        || (got == ParamType::Integer && want == ParamType::Double)
+        || (got == ParamType::IntegerArray && want == ParamType::DoubleArray)
+}
+
+/// Refuses unknown names (with the closest known one) and wrong types.
+pub fn check_known(map: &ParamMap) -> Result<(), ParamError> {
+    let table = describe();
+    for (name, value) in map {
+        let Some(d) = table.iter().find(|d| d.name == name) else {
+            let best = table
+                .iter()
+                .map(|d| (distance(name, d.name), d.name))
+                .min()
+                .filter(|(k, _)| *k <= 4)
+                .map(|(_, n)| n.to_string());
+            return Err(ParamError::Unknown {
+                name: name.clone(),
+                suggestion: best,
+                known: table.iter().map(|d| d.name).collect::<Vec<_>>().join(", "),
+            });
+        };
+        if !compatible(value.param_type(), d.ty) {
+            return Err(ParamError::WrongType {
+                name: name.clone(),
+                value: value.to_string(),
+                got: value.param_type(),
+                want: d.ty,
+            });
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_parameter_is_described_once_with_a_sane_default() {
+        let t = describe();
+        for (k, d) in t.iter().enumerate() {
+            assert!(!d.description.is_empty(), "{}", d.name);
+            assert!(t[..k].iter().all(|o| o.name != d.name), "{} twice", d.name);
+            assert!(!d.name.contains(['-', '+']), "{}: not a ROS name", d.name);
+            if let Some(v) = &d.default {
+                assert_eq!(v.param_type(), d.ty, "{}", d.name);
+                match (v, d.range) {
+                    (ParamValue::Double(x), Some(ParamRange::Double { from, to })) => {
+                        assert!((from..=to).contains(x), "{}", d.name)
+                    }
+                    (ParamValue::Integer(x), Some(ParamRange::Integer { from, to })) => {
+                        assert!((from..=to).contains(x), "{}", d.name)
+                    }
+                    (ParamValue::String(s), _) if !d.choices.is_empty() => {
+                        assert!(d.choices.contains(&s.as_str()), "{}", d.name)
+                    }
+                    _ => {}
+                }
+            }
+        }
+        assert_eq!(t.len(), 21);
+        let m = t.iter().find(|d| d.name == "solver.method").unwrap();
+        assert_eq!(m.constraints(), "one of: octet, window");
+    }
+
+    #[test]
+    fn typos_and_wrong_types_are_refused() {
+        let mut m = ParamMap::new();
+        m.insert("solver.windw_s".into(), ParamValue::Double(3.0));
+        let e = check_known(&m).unwrap_err().to_string();
+        assert!(e.contains("did you mean \"solver.window_s\""), "{e}");
+        let mut m = ParamMap::new();
+        m.insert("solver.degree".into(), ParamValue::String("two".into()));
+        let e = check_known(&m).unwrap_err().to_string();
+        assert!(
+            e.contains("solver.degree = \"two\" has type string, but must be a integer"),
+            "{e}"
+        );
+        let mut m = ParamMap::new();
+        m.insert("solver.window_s".into(), ParamValue::Integer(3));
+        m.insert("sources.period_s".into(), ParamValue::IntegerArray(vec![1]));
+        check_known(&m).unwrap();
+    }
+}

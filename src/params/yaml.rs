@@ -1,0 +1,281 @@
+//! The ROS 2 parameter file format → [`ParamMap`].
+//!
+//! ```yaml
+//! /**:                      # every node (wildcard)
+//!   ros__parameters:
+//!     frame_id: icrs
+//! pulsar_nav:               # this node (also accepted: /pulsar_nav, /ns/pulsar_nav, /**/pulsar_nav)
+//!   ros__parameters:
+//!     solver:
+//!       method: window      # nested dicts flatten to solver.method
+//!     sources.names: [A, B] # dotted names work as well
+//! ```
+//!
+//! Entries that apply to the node are merged in file order (a later value
+//! replaces an earlier one). Values map to [`ParamValue`] as rcl does:
+//! `true`/`false` → bool, integers → integer, other numbers → double,
+//! strings → string, lists of one scalar kind → the matching array (a list
+//! mixing integers and doubles is a double array). `null`, an empty list
+//! (its type is unknown) and lists of lists are errors.
+
+use std::path::Path;
+
+use serde_yaml::Value;
+
+use super::{ParamError, ParamMap, ParamValue};
+
+/// The node name the CLI uses and the ROS node runs under.
+pub const NODE_NAME: &str = "pulsar_nav";
+
+/// Whether a top-level key of a parameter file addresses node `node`.
+fn applies(key: &str, node: &str) -> bool {
+    key == "/**"
+        || key == node
+        || key.strip_prefix('/') == Some(node)
+        || key.strip_prefix("/**/") == Some(node)
+        || (key.starts_with('/') && key.rsplit('/').next() == Some(node))
+}
+
+/// Parses parameter-file text for node `node`. `base_dir`: the directory
+/// that relative paths in `sources.par_files` are relative to (the YAML
+/// file's directory); `None` leaves them as written.
+pub fn parse_params_yaml(
+    text: &str,
+    node: &str,
+    base_dir: Option<&Path>,
+) -> Result<ParamMap, ParamError> {
+    parse_with_origin(text, node, base_dir, "<parameter text>")
+}
+
+/// Reads a parameter file for node `node`; relative `sources.par_files`
+/// entries are resolved against the file's directory.
+pub fn load_params_file(path: impl AsRef<Path>, node: &str) -> Result<ParamMap, ParamError> {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path).map_err(|e| ParamError::Io {
+        path: path.display().to_string(),
+        why: e.to_string(),
+    })?;
+    let dir = path.parent().unwrap_or_else(|| Path::new("."));
+    parse_with_origin(&text, node, Some(dir), &path.display().to_string())
+}
+
+fn parse_with_origin(
+    text: &str,
+    node: &str,
+    base_dir: Option<&Path>,
+    origin: &str,
+) -> Result<ParamMap, ParamError> {
+    let yerr = |why: String| ParamError::Yaml {
+        origin: origin.to_string(),
+        why,
+    };
+    let doc: Value =
+        serde_yaml::from_str(text).map_err(|e| yerr(format!("not valid YAML: {e}")))?;
+    let mut out = ParamMap::new();
+    let top = match doc {
+        Value::Null => return Ok(out),
+        Value::Mapping(m) => m,
+        _ => {
+            return Err(yerr(
+                "a ROS 2 parameter file is a mapping `node_name: {ros__parameters: {...}}`".into(),
+            ))
+        }
+    };
+    // Wildcards first, then the entries naming the node, each in file order.
+    let mut entries: Vec<(String, Value)> = Vec::new();
+    for (k, v) in top {
+        let Value::String(k) = k else {
+            return Err(yerr(format!("top-level key {k:?} is not a node name")));
+        };
+        entries.push((k, v));
+    }
+    entries.sort_by_key(|(k, _)| k != "/**");
+    for (key, v) in entries {
+        if !applies(&key, node) {
+            continue;
+        }
+        let Value::Mapping(m) = v else {
+            return Err(yerr(format!(
+                "{key}: expected `ros__parameters:` under the node name"
+            )));
+        };
+        for (k, params) in m {
+            if k.as_str() != Some("ros__parameters") {
+                return Err(yerr(format!(
+                    "{key}: found {k:?} where `ros__parameters` was expected"
+                )));
+            }
+            flatten("", &params, &mut out).map_err(|why| yerr(format!("{key}: {why}")))?;
+        }
+    }
+    if let (Some(dir), Some(ParamValue::StringArray(files))) =
+        (base_dir, out.get_mut("sources.par_files"))
+    {
+        for f in files.iter_mut() {
+            if Path::new(f.as_str()).is_relative() {
+                *f = dir.join(f.as_str()).display().to_string();
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn flatten(prefix: &str, v: &Value, out: &mut ParamMap) -> Result<(), String> {
+    let Value::Mapping(m) = v else {
+        return Err(format!(
+            "ros__parameters must be a mapping of names to values, found {}",
+            kind(v)
+        ));
+    };
+    for (k, val) in m {
+        let name = match k {
+            Value::String(s) => s.clone(),
+            other => return Err(format!("parameter name {other:?} is not a string")),
+        };
+        let full = if prefix.is_empty() {
+            name
+        } else {
+            format!("{prefix}.{name}")
+        };
+        if let Value::Mapping(_) = val {
+            flatten(&full, val, out)?;
+        } else {
+            out.insert(full.clone(), scalar_or_list(&full, val)?);
+        }
+    }
+    Ok(())
+}
+
+fn kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a bool",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Sequence(_) => "a list",
+        Value::Mapping(_) => "a mapping",
+        Value::Tagged(_) => "a tagged value",
+    }
+}
+
+fn scalar_or_list(name: &str, v: &Value) -> Result<ParamValue, String> {
+    Ok(match v {
+        Value::Bool(b) => ParamValue::Bool(*b),
+        Value::Number(n) => match n.as_i64() {
+            Some(i) => ParamValue::Integer(i),
+            None => ParamValue::Double(
+                n.as_f64()
+                    .ok_or_else(|| format!("{name}: {n} is not a number"))?,
+            ),
+        },
+        Value::String(s) => ParamValue::String(s.clone()),
+        Value::Sequence(items) => {
+            if items.is_empty() {
+                return Err(format!(
+                    "{name}: an empty list has no type; leave the parameter out instead"
+                ));
+            }
+            if items.iter().all(|x| matches!(x, Value::Bool(_))) {
+                ParamValue::BoolArray(items.iter().filter_map(Value::as_bool).collect())
+            } else if items.iter().all(|x| x.as_i64().is_some()) {
+                ParamValue::IntegerArray(items.iter().filter_map(Value::as_i64).collect())
+            } else if items.iter().all(|x| matches!(x, Value::Number(_))) {
+                ParamValue::DoubleArray(items.iter().filter_map(Value::as_f64).collect())
+            } else if items.iter().all(|x| matches!(x, Value::String(_))) {
+                ParamValue::StringArray(
+                    items
+                        .iter()
+                        .filter_map(|x| x.as_str().map(str::to_string))
+                        .collect(),
+                )
+            } else {
+                return Err(format!(
+                    "{name}: a list must hold values of one kind (all bools, all numbers or all strings)"
+                ));
+            }
+        }
+        other => {
+            return Err(format!(
+                "{name}: {} is not a parameter value (bool, number, string or a list of them)",
+                kind(other)
+            ))
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wildcards_nesting_and_node_names() {
+        let text = "\
+/**:
+  ros__parameters:
+    frame_id: icrs
+    solver:
+      window_s: 10
+other_node:
+  ros__parameters:
+    frame_id: wrong
+/ns/pulsar_nav:
+  ros__parameters:
+    solver:
+      window_s: 20.5
+      method: octet
+    sources.names: [A, B]
+    sources.period_s: [1, 2.5]
+    solver.fault_exclusion: false
+";
+        let m = parse_params_yaml(text, "pulsar_nav", None).unwrap();
+        assert_eq!(m["frame_id"], ParamValue::String("icrs".into()));
+        assert_eq!(m["solver.window_s"], ParamValue::Double(20.5));
+        assert_eq!(m["solver.method"], ParamValue::String("octet".into()));
+        assert_eq!(
+            m["sources.names"],
+            ParamValue::StringArray(vec!["A".into(), "B".into()])
+        );
+        assert_eq!(
+            m["sources.period_s"],
+            ParamValue::DoubleArray(vec![1.0, 2.5])
+        );
+        assert_eq!(m["solver.fault_exclusion"], ParamValue::Bool(false));
+        assert_eq!(m.len(), 6);
+        // The wildcard alone for another node.
+        let o = parse_params_yaml(text, "x", None).unwrap();
+        assert_eq!(o["solver.window_s"], ParamValue::Integer(10));
+    }
+
+    #[test]
+    fn par_files_are_relative_to_the_yaml_directory() {
+        let text =
+            "pulsar_nav:\n  ros__parameters:\n    sources:\n      par_files: [a.par, /abs/b.par]\n";
+        let m = parse_params_yaml(text, "pulsar_nav", Some(Path::new("/cfg"))).unwrap();
+        assert_eq!(
+            m["sources.par_files"],
+            ParamValue::StringArray(vec!["/cfg/a.par".into(), "/abs/b.par".into()])
+        );
+    }
+
+    #[test]
+    fn malformed_files_name_the_problem() {
+        for (text, want) in [
+            ("a: [", "not valid YAML"),
+            ("- 1\n- 2\n", "mapping"),
+            ("pulsar_nav:\n  params:\n    a: 1\n", "ros__parameters"),
+            ("pulsar_nav:\n  ros__parameters:\n    a: []\n", "empty list"),
+            (
+                "pulsar_nav:\n  ros__parameters:\n    a: [1, x]\n",
+                "one kind",
+            ),
+            ("pulsar_nav:\n  ros__parameters:\n    a: null\n", "null"),
+        ] {
+            let e = parse_params_yaml(text, "pulsar_nav", None).unwrap_err();
+            assert!(e.to_string().contains(want), "{text:?}: {e}");
+        }
+        assert!(load_params_file("/nonexistent/x.yaml", "pulsar_nav")
+            .unwrap_err()
+            .to_string()
+            .contains("/nonexistent/x.yaml"));
+    }
+}
