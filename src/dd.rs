@@ -132,6 +132,48 @@ impl Dd {
         (n, frac)
     }
 
+    /// Decimal text rounded to `sig_digits` significant digits (at most 31,
+    /// what a double-double holds; trailing zeros removed), e.g. for a
+    /// frequency in a message: [`Dd::parse_decimal`] reads it back to within
+    /// 1e-30 relative, and a `.par` F0 of up to 31 digits comes back as
+    /// written. `None` for a non-finite value or one of 1e30 or more.
+    pub fn to_decimal(self, sig_digits: usize) -> Option<String> {
+        if !self.is_finite() || self.hi.abs() >= 1.0e30 {
+            return None;
+        }
+        if self.hi == 0.0 {
+            return Some("0".into());
+        }
+        let sig = sig_digits.clamp(1, 31) as i32;
+        let neg = self.hi < 0.0;
+        let mut x = self.abs();
+        let int_digits = x.hi.log10().floor() as i32 + 1;
+        let frac_digits = (sig - int_digits).max(0) as usize;
+        let mut p = Dd::ONE;
+        for _ in 0..frac_digits {
+            p = p.mul_f64(10.0);
+        }
+        x = x + Dd::from_f64(0.5) / p;
+        let (ip, _) = x.floor_split();
+        let mut rem = x - Dd::from_i128(ip);
+        let mut digits = String::new();
+        while digits.len() < frac_digits {
+            let take = (frac_digits - digits.len()).min(15);
+            rem = rem.mul_f64(10f64.powi(take as i32));
+            let (k, _) = rem.floor_split();
+            let k = k.clamp(0, 10i128.pow(take as u32) - 1);
+            rem = rem - Dd::from_i128(k);
+            digits.push_str(&format!("{k:0take$}"));
+        }
+        let digits = digits.trim_end_matches('0');
+        let sign = if neg { "-" } else { "" };
+        Some(if digits.is_empty() {
+            format!("{sign}{ip}")
+        } else {
+            format!("{sign}{ip}.{digits}")
+        })
+    }
+
     /// Multiply by an f64.
     #[inline]
     pub fn mul_f64(self, b: f64) -> Dd {
@@ -319,6 +361,29 @@ mod tests {
         let third = Dd::ONE / Dd::from_f64(3.0);
         let back = third * Dd::from_f64(3.0) - Dd::ONE;
         assert!(back.to_f64().abs() < 1e-31, "{back}");
+    }
+
+    #[test]
+    fn decimal_text_round_trips() {
+        for text in [
+            "173.6879458121843067861936",
+            "-0.5",
+            "0",
+            "1000",
+            "641.92822458203",
+        ] {
+            let d = Dd::parse_decimal(text).unwrap();
+            assert_eq!(d.to_decimal(31).unwrap(), text);
+        }
+        let third = Dd::ONE / Dd::from_f64(3.0);
+        let t = third.to_decimal(31).unwrap();
+        assert_eq!(t, "0.3333333333333333333333333333333");
+        let back = Dd::parse_decimal(&t).unwrap();
+        assert!(((back - third) / third).to_f64().abs() < 1e-30);
+        let p = Dd::ONE / Dd::from_f64(1.558e-3);
+        let back = Dd::parse_decimal(&p.to_decimal(31).unwrap()).unwrap();
+        assert!(((back - p) / p).to_f64().abs() < 1e-30);
+        assert_eq!(Dd::from_f64(f64::NAN).to_decimal(3), None);
     }
 
     #[test]

@@ -11,6 +11,7 @@
 //! produced by serde with the `cdr-encoding` crate (the one RustDDS and
 //! ros2-client use). A struct's field order *is* its CDR layout.
 
+pub mod convert;
 pub mod hash;
 pub mod msgdef;
 pub mod nav;
@@ -67,6 +68,9 @@ pub enum MsgError {
     /// The encapsulation is not plain CDR (e.g. XCDR2 or PL_CDR).
     #[error("CDR encapsulation {0:02x} {1:02x} is not supported; only plain CDR (00 00 big endian, 00 01 little endian) is")]
     Encapsulation(u8, u8),
+    /// A `SourceSet` does not define a usable null frame.
+    #[error("SourceSet: {0}")]
+    BadSourceSet(String),
     /// A clock reading or coordinate time does not fit its wire form.
     #[error("time out of range for the wire format: {what}")]
     ClockOutOfRange {

@@ -1,0 +1,328 @@
+//! Conversions at the border between the core types and the wire types,
+//! shared by the offline pipeline (`simulate`, `solve`, `import-tim`) and the
+//! ROS node, so that both publish the same messages.
+//!
+//! # Time stamps
+//!
+//! Bags and headers need ROS time (integer nanoseconds, unsigned in MCAP).
+//! pulsar-nav maps a receiver clock reading to ROS time as
+//!
+//! `ros_time_ns = floor(clock_reading_attoseconds / 1e9)`, clamped to `[0, 2^63)`
+//!
+//! i.e. nanoseconds since the receiver clock's zero (for a `.tim` import,
+//! MJD E of `SourceSet.clock_epoch_mjd`; for a simulation, the start of the
+//! run). No wall clock enters: the same input gives the same bag. Tools such
+//! as `ros2 bag info` will show dates in 1970; the exact time is always the
+//! message's `ClockReading`, never the stamp. [`ros_time_ns`] gives the bag
+//! log time, [`ros_stamp`] the `header.stamp`.
+//!
+//! # Pose covariance
+//!
+//! `PoseWithCovarianceStamped.pose.covariance` is the row-major 6×6
+//! covariance of (x, y, z, rot x, rot y, rot z). pulsar-nav fills the 3×3
+//! spatial block with the (x, y, z) block of the fix's 4×4 (ct, x, y, z)
+//! covariance, m². The orientation is not estimated: the pose's orientation
+//! is the identity quaternion (0, 0, 0, 1), the orientation rows and columns
+//! are 0 except their diagonal, which is **−1** — the `sensor_msgs/Imu`
+//! convention for "this quantity is not estimated". Consumers must ignore the
+//! orientation (robot_localization: leave roll/pitch/yaw `false` in the
+//! sensor's config).
+
+use nalgebra::Vector3;
+
+use super::{
+    ClockReading, CoordinateTime, Header, MsgError, NavFix, Point, Pose, PoseWithCovariance,
+    PoseWithCovarianceStamped, Quaternion, SourceDef, SourceResidual, SourceSet, Time, Truth,
+};
+use crate::dd::Dd;
+use crate::frame::{Event, NullFrame};
+use crate::solver::{Fix, FixStatus};
+use crate::source::{Direction, Source, SpinModel, C_M_PER_S};
+use crate::time::ClockTime;
+
+/// Significant digits of `SourceDef.f0_hz_text` (all a double-double holds).
+pub const F0_TEXT_DIGITS: usize = 31;
+
+/// Variance written on the orientation diagonal of a pose covariance:
+/// "not estimated" (see the module docs).
+pub const ORIENTATION_UNKNOWN: f64 = -1.0;
+
+/// The ROS time, ns, of a receiver clock reading (see the module docs).
+pub fn ros_time_ns(t: ClockTime) -> u64 {
+    let ns = t.attos().div_euclid(1_000_000_000);
+    ns.clamp(0, i64::MAX as i128) as u64
+}
+
+/// `header.stamp` for a receiver clock reading (see the module docs).
+pub fn ros_stamp(t: ClockTime) -> Time {
+    Time::from_nanos(ros_time_ns(t) as i64)
+}
+
+/// A header stamped with [`ros_stamp`] of `t`.
+pub fn header_at(t: ClockTime, frame_id: &str) -> Header {
+    Header {
+        stamp: ros_stamp(t),
+        frame_id: frame_id.to_string(),
+    }
+}
+
+fn status_code(s: &FixStatus) -> u8 {
+    match s {
+        FixStatus::Ok => NavFix::OK,
+        FixStatus::Degraded(_) => NavFix::DEGRADED,
+        FixStatus::Invalid(_) => NavFix::INVALID,
+    }
+}
+
+/// The `NavFix` of a fix. Source ids are the frame's source names; a
+/// pre-fit residual that does not exist (the first fix) is NaN; the header is
+/// stamped at the fix epoch.
+pub fn nav_fix(fix: &Fix, frame: &NullFrame, frame_id: &str) -> Result<NavFix, MsgError> {
+    let mut cov = [0.0; 16];
+    for r in 0..4 {
+        for c in 0..4 {
+            cov[4 * r + c] = fix.covariance[(r, c)];
+        }
+    }
+    let sources = fix
+        .sources
+        .iter()
+        .map(|s| SourceResidual {
+            source_id: frame
+                .sources()
+                .get(s.source.0)
+                .map(|x| x.name.clone())
+                .unwrap_or_else(|| format!("#{}", s.source.0)),
+            used: s.used,
+            prefit_residual_m: s.prefit_m.unwrap_or(f64::NAN),
+            postfit_residual_m: s.postfit_m,
+            normalized_residual: s.normalized,
+            pulses_in_window: u32::try_from(s.pulses_in_window).unwrap_or(u32::MAX),
+        })
+        .collect();
+    Ok(NavFix {
+        header: header_at(fix.epoch, frame_id),
+        epoch: ClockReading::from_clock_time(fix.epoch)?,
+        t: CoordinateTime::from_seconds_dd(fix.event.t_s())?,
+        x: fix.event.pos_m.x,
+        y: fix.event.pos_m.y,
+        z: fix.event.pos_m.z,
+        vx: fix.velocity_mps.x,
+        vy: fix.velocity_mps.y,
+        vz: fix.velocity_mps.z,
+        covariance: cov,
+        gdop: fix.dops.gdop,
+        pdop: fix.dops.pdop,
+        tdop: fix.dops.tdop,
+        chi2: fix.chi2,
+        dof: u32::try_from(fix.dof).unwrap_or(u32::MAX),
+        clock_rate: fix.clock_rate,
+        status: status_code(&fix.status),
+        status_reason: fix.status.reason().to_string(),
+        sources,
+    })
+}
+
+/// The `PoseWithCovarianceStamped` of a fix (covariance convention in the
+/// module docs).
+pub fn pose_with_covariance(fix: &Fix, frame_id: &str) -> PoseWithCovarianceStamped {
+    let mut cov = [0.0; 36];
+    for r in 0..3 {
+        for c in 0..3 {
+            cov[6 * r + c] = fix.covariance[(r + 1, c + 1)];
+        }
+    }
+    for k in 3..6 {
+        cov[6 * k + k] = ORIENTATION_UNKNOWN;
+    }
+    PoseWithCovarianceStamped {
+        header: header_at(fix.epoch, frame_id),
+        pose: PoseWithCovariance {
+            pose: Pose {
+                position: Point {
+                    x: fix.event.pos_m.x,
+                    y: fix.event.pos_m.y,
+                    z: fix.event.pos_m.z,
+                },
+                orientation: Quaternion::default(),
+            },
+            covariance: cov,
+        },
+    }
+}
+
+/// What a `SourceSet` says besides the sources (all may be empty).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SourceSetInfo {
+    /// MJD text of the receiver clock's zero.
+    pub clock_epoch_mjd: String,
+    /// Receiver clock time scale.
+    pub clock_timescale: String,
+    /// MJD text of coordinate time zero.
+    pub time_origin_mjd: String,
+    /// Coordinate time scale.
+    pub time_scale: String,
+}
+
+/// The `SourceDef` of a source (spin epoch at coordinate time 0, no MJD).
+pub fn source_def(s: &Source) -> SourceDef {
+    let n = s.nhat();
+    SourceDef {
+        name: s.name.clone(),
+        f0_hz_text: s.spin.f0_hz.to_decimal(F0_TEXT_DIGITS).unwrap_or_default(),
+        f0_hz: s.spin.f0_hz.to_f64(),
+        f1_hz_per_s: s.spin.f1_hz_per_s,
+        direction_icrs: [n.x, n.y, n.z],
+        pepoch: CoordinateTime::default(),
+        pepoch_mjd: String::new(),
+    }
+}
+
+/// The `SourceSet` of a frame, stamped at `stamp`.
+pub fn source_set(
+    frame: &NullFrame,
+    info: &SourceSetInfo,
+    stamp: ClockTime,
+    frame_id: &str,
+) -> SourceSet {
+    SourceSet {
+        header: header_at(stamp, frame_id),
+        clock_epoch_mjd: info.clock_epoch_mjd.clone(),
+        clock_timescale: info.clock_timescale.clone(),
+        time_origin_mjd: info.time_origin_mjd.clone(),
+        time_scale: info.time_scale.clone(),
+        sources: frame.sources().iter().map(source_def).collect(),
+    }
+}
+
+/// The sources of a `SourceSet`: F0 from `f0_hz_text` (all its digits)
+/// or, when that is empty, from `f0_hz`; directions from `direction_icrs`.
+/// A spin epoch other than 0 is refused (the engine counts phases from
+/// coordinate time 0).
+pub fn sources_from_set(set: &SourceSet) -> Result<Vec<Source>, MsgError> {
+    set.sources
+        .iter()
+        .enumerate()
+        .map(|(k, d)| {
+            let bad =
+                |why: String| MsgError::BadSourceSet(format!("source #{k} ({:?}): {why}", d.name));
+            let f0 = if d.f0_hz_text.trim().is_empty() {
+                Dd::from_f64(d.f0_hz)
+            } else {
+                Dd::parse_decimal(&d.f0_hz_text).ok_or_else(|| {
+                    bad(format!(
+                        "f0_hz_text {:?} is not a decimal number",
+                        d.f0_hz_text
+                    ))
+                })?
+            };
+            if d.pepoch.sec != 0 || d.pepoch.frac != 0.0 {
+                return Err(bad(format!(
+                    "pepoch {} s is not 0; only spin epochs at coordinate time 0 are supported",
+                    d.pepoch.seconds_dd()
+                )));
+            }
+            Source::new(
+                d.name.clone(),
+                SpinModel {
+                    f0_hz: f0,
+                    f1_hz_per_s: d.f1_hz_per_s,
+                },
+                Direction::Icrs(d.direction_icrs),
+            )
+            .map_err(|e| bad(e.to_string()))
+        })
+        .collect()
+}
+
+/// The null frame of a `SourceSet`.
+pub fn frame_from_set(set: &SourceSet) -> Result<NullFrame, MsgError> {
+    NullFrame::new(sources_from_set(set)?)
+        .map_err(|e| MsgError::BadSourceSet(format!("the sources do not make a null frame: {e}")))
+}
+
+/// A `Truth` message: the true event and velocity at clock reading `epoch`.
+pub fn truth_msg(
+    epoch: ClockTime,
+    event: &Event,
+    vel_mps: &Vector3<f64>,
+    frame_id: &str,
+) -> Result<Truth, MsgError> {
+    Ok(Truth {
+        header: header_at(epoch, frame_id),
+        epoch: ClockReading::from_clock_time(epoch)?,
+        t: CoordinateTime::from_seconds_dd(event.t_s())?,
+        x: event.pos_m.x,
+        y: event.pos_m.y,
+        z: event.pos_m.z,
+        vx: vel_mps.x,
+        vy: vel_mps.y,
+        vz: vel_mps.z,
+    })
+}
+
+/// The clock reading, event and velocity of a `Truth` message.
+pub fn truth_state(t: &Truth) -> Result<(ClockTime, Event, Vector3<f64>), MsgError> {
+    let event = Event {
+        ct_m: t.t.seconds_dd().mul_f64(C_M_PER_S),
+        pos_m: Vector3::new(t.x, t.y, t.z),
+    };
+    Ok((
+        t.epoch.to_clock_time()?,
+        event,
+        Vector3::new(t.vx, t.vy, t.vz),
+    ))
+}
+
+/// The clock reading and event of a `NavFix` (for reports and tests).
+pub fn nav_fix_event(f: &NavFix) -> Result<(ClockTime, Event), MsgError> {
+    Ok((
+        f.epoch.to_clock_time()?,
+        Event {
+            ct_m: f.t.seconds_dd().mul_f64(C_M_PER_S),
+            pos_m: Vector3::new(f.x, f.y, f.z),
+        },
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::source::six_msp_set;
+    use crate::time::AS_PER_S;
+
+    #[test]
+    fn ros_time_is_floor_ns_clamped() {
+        assert_eq!(ros_time_ns(ClockTime::from_attos(1_999_999_999)), 1);
+        assert_eq!(ros_time_ns(ClockTime::from_attos(-1)), 0);
+        assert_eq!(
+            ros_time_ns(ClockTime::from_attos(86_400 * AS_PER_S)),
+            86_400_000_000_000
+        );
+        let s = ros_stamp(ClockTime::from_attos(3 * AS_PER_S + 5_000_000_000));
+        assert_eq!((s.sec, s.nanosec), (3, 5));
+    }
+
+    #[test]
+    fn source_set_round_trips_the_frame() {
+        let frame = NullFrame::new(six_msp_set()).unwrap();
+        let set = source_set(&frame, &SourceSetInfo::default(), ClockTime::ZERO, "icrs");
+        let back = frame_from_set(&set).unwrap();
+        for (a, b) in frame.sources().iter().zip(back.sources()) {
+            assert_eq!(a.name, b.name);
+            let rel = ((a.spin.f0_hz - b.spin.f0_hz) / a.spin.f0_hz)
+                .to_f64()
+                .abs();
+            assert!(rel < 1e-30, "{}: {rel:e}", a.name);
+            assert!((a.nhat() - b.nhat()).norm() < 1e-16);
+        }
+        let mut bad = set.clone();
+        bad.sources[2].f0_hz_text = "fast".into();
+        assert!(frame_from_set(&bad)
+            .unwrap_err()
+            .to_string()
+            .contains("B0021-72N"));
+        bad.sources.truncate(3);
+        assert!(frame_from_set(&bad).is_err());
+    }
+}
