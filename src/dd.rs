@@ -153,7 +153,7 @@ impl Dd {
         for _ in 0..frac_digits {
             p = p.mul_f64(10.0);
         }
-        x = x + Dd::from_f64(0.5) / p;
+        x += Dd::from_f64(0.5) / p;
         let (ip, _) = x.floor_split();
         let mut rem = x - Dd::from_i128(ip);
         let mut digits = String::new();
@@ -162,7 +162,7 @@ impl Dd {
             rem = rem.mul_f64(10f64.powi(take as i32));
             let (k, _) = rem.floor_split();
             let k = k.clamp(0, 10i128.pow(take as u32) - 1);
-            rem = rem - Dd::from_i128(k);
+            rem -= Dd::from_i128(k);
             digits.push_str(&format!("{k:0take$}"));
         }
         let digits = digits.trim_end_matches('0');

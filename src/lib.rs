@@ -20,6 +20,7 @@ pub mod engine;
 pub mod evaluate;
 pub mod frame;
 pub mod msg;
+pub mod offline;
 pub mod params;
 pub mod phase;
 pub mod plot;

@@ -33,10 +33,21 @@ pub struct Series<'a> {
     pub dots: bool,
 }
 
-/// Axis range covering all series with a 5 % margin (never empty).
-fn bounds(series: &[Series], f: impl Fn(&(f64, f64)) -> f64) -> (f64, f64) {
+/// A shaded band between a lower and an upper curve, e.g. ±1σ.
+pub struct Band<'a> {
+    /// Legend label.
+    pub label: &'a str,
+    /// (x, lower, upper) points, in x order.
+    pub points: Vec<(f64, f64, f64)>,
+}
+
+/// Axis range covering all points with a 5 % margin (never empty).
+fn bounds<'p>(
+    points: impl Iterator<Item = &'p (f64, f64)>,
+    f: impl Fn(&(f64, f64)) -> f64,
+) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for p in series.iter().flat_map(|s| s.points.iter()) {
+    for p in points {
         let v = f(p);
         if v.is_finite() {
             lo = lo.min(v);
@@ -58,10 +69,33 @@ pub fn xy_chart(
     y_label: &str,
     series: &[Series],
 ) -> Result<(), PlotError> {
+    xy_chart_with_bands(path, title, x_label, y_label, series, &[])
+}
+
+/// Writes an x-y chart of shaded bands (drawn first, light colours) and
+/// series to an SVG file. Band `i` has the colour of series `i`.
+pub fn xy_chart_with_bands(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    bands: &[Band],
+) -> Result<(), PlotError> {
     let root = SVGBackend::new(path, (900, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| perr(path, e))?;
-    let (x0, x1) = bounds(series, |p| p.0);
-    let (y0, y1) = bounds(series, |p| p.1);
+    let band_pts: Vec<(f64, f64)> = bands
+        .iter()
+        .flat_map(|b| b.points.iter().flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)]))
+        .collect();
+    let all = || {
+        series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .chain(band_pts.iter())
+    };
+    let (x0, x1) = bounds(all(), |p| p.0);
+    let (y0, y1) = bounds(all(), |p| p.1);
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))
         .margin(15)
@@ -76,6 +110,33 @@ pub fn xy_chart(
         .draw()
         .map_err(|e| perr(path, e))?;
     let palette = [RED, BLUE, GREEN, MAGENTA, CYAN, BLACK];
+    for (i, b) in bands.iter().enumerate() {
+        let color = palette[i % palette.len()];
+        let pts: Vec<(f64, f64, f64)> = b
+            .points
+            .iter()
+            .copied()
+            .filter(|p| p.0.is_finite() && p.1.is_finite() && p.2.is_finite())
+            .collect();
+        if pts.len() < 2 {
+            continue;
+        }
+        let poly: Vec<(f64, f64)> = pts
+            .iter()
+            .map(|p| (p.0, p.2))
+            .chain(pts.iter().rev().map(|p| (p.0, p.1)))
+            .collect();
+        chart
+            .draw_series(std::iter::once(Polygon::new(
+                poly,
+                color.mix(0.18).filled(),
+            )))
+            .map_err(|e| perr(path, e))?
+            .label(b.label)
+            .legend(move |(x, y)| {
+                Rectangle::new([(x, y - 4), (x + 20, y + 4)], color.mix(0.18).filled())
+            });
+    }
     for (i, s) in series.iter().enumerate() {
         let color = palette[i % palette.len()];
         let pts = s

@@ -192,13 +192,24 @@ impl BagReader {
     /// The rosbag2 `serialized_metadata` YAML, if the bag was finished by a
     /// rosbag2-compatible writer.
     pub fn rosbag2_metadata(&self) -> Option<String> {
+        self.metadata("rosbag2")?
+            .get("serialized_metadata")
+            .cloned()
+    }
+
+    /// The entries of the metadata record `name`, if the bag was finished
+    /// (metadata records are found through the summary).
+    pub fn metadata(&self, name: &str) -> Option<BTreeMap<String, String>> {
         let summary = mcap::Summary::read(self.bytes()).ok()??;
-        let idx = summary
-            .metadata_indexes
-            .iter()
-            .find(|m| m.name == "rosbag2")?;
+        let idx = summary.metadata_indexes.iter().find(|m| m.name == name)?;
         let md = mcap::read::metadata(self.bytes(), idx).ok()?;
-        md.metadata.get("serialized_metadata").cloned()
+        Some(md.metadata)
+    }
+
+    /// The message count of the summary's statistics (finished bags only).
+    pub fn message_count(&self) -> Option<u64> {
+        let summary = mcap::Summary::read(self.bytes()).ok()??;
+        summary.stats.map(|s| s.message_count)
     }
 }
 

@@ -36,6 +36,23 @@ pub struct WriterOptions {
     pub flush_interval_wall: Duration,
     /// `ros_distro` written into the rosbag2 metadata (default `kilted`).
     pub ros_distro: String,
+    /// The file name recorded in the rosbag2 metadata (`relative_file_paths`,
+    /// `files[].path`); `None`: the name of the file written. Set it when
+    /// writing to a temporary name that is renamed afterwards.
+    pub recorded_name: Option<String>,
+}
+
+impl WriterOptions {
+    /// Options whose output depends only on the messages written: no
+    /// wall-clock flushes (chunks end by log time and size alone), so the
+    /// same messages give the same bytes. For offline tools; a live recorder
+    /// wants the wall-clock flush of the default.
+    pub fn deterministic() -> WriterOptions {
+        WriterOptions {
+            flush_interval_wall: Duration::MAX,
+            ..WriterOptions::default()
+        }
+    }
 }
 
 impl Default for WriterOptions {
@@ -46,6 +63,7 @@ impl Default for WriterOptions {
             flush_interval_ns: 1_000_000_000,
             flush_interval_wall: Duration::from_secs(1),
             ros_distro: "kilted".into(),
+            recorded_name: None,
         }
     }
 }
@@ -288,17 +306,37 @@ impl BagWriter {
         Ok(())
     }
 
+    /// Writes an MCAP metadata record `name` with string entries (e.g. the
+    /// settings a tool ran with). Readers find it with
+    /// [`BagReader::metadata`](super::BagReader::metadata).
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: BTreeMap<String, String>,
+    ) -> Result<(), BagError> {
+        let md = Metadata {
+            name: name.to_string(),
+            metadata: entries,
+        };
+        self.inner
+            .as_mut()
+            .expect("BagWriter used after finish")
+            .write_metadata(&md)
+            .map_err(self.write_err("metadata"))
+    }
+
     /// The rosbag2 `metadata.yaml` text (version 9) for what was written so
     /// far, as stored in the bag's `rosbag2` metadata record.
     pub fn metadata_yaml(&self) -> String {
         let start = self.start_ns.unwrap_or(0);
         let duration = self.end_ns.saturating_sub(start);
         let count: u64 = self.topics.iter().map(|t| t.count).sum();
-        let file = self
-            .path
-            .file_name()
-            .map(|f| f.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        let file = self.options.recorded_name.clone().unwrap_or_else(|| {
+            self.path
+                .file_name()
+                .map(|f| f.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        });
         let mut y = String::new();
         y.push_str("rosbag2_bagfile_information:\n");
         y.push_str("  version: 9\n");

@@ -1,7 +1,13 @@
 //! The command line (adapter): each subcommand parses its flags and calls the
-//! library.
+//! library ([`crate::offline`] for the offline pipeline).
 
 pub mod demo;
+pub mod export;
+pub mod import_tim;
+pub mod progress;
+pub mod report;
+pub mod simulate;
+pub mod solve;
 
 use clap::{Parser, Subcommand};
 
@@ -21,11 +27,28 @@ pub enum Command {
     /// with 1 µs noise), with the octet and the window solver; print a table
     /// and write plots to ./out/.
     Demo(demo::DemoArgs),
+    /// Simulate a scenario into a bag: PulseArrival on /pulse_arrivals, the
+    /// SourceSet on /source_set, the true world-line on /truth.
+    Simulate(simulate::SimulateArgs),
+    /// Solve a bag of pulse arrivals: NavFix on /pulsar_nav/fix_detail and
+    /// PoseWithCovarianceStamped on /pulsar_nav/fix (the node's topics).
+    Solve(solve::SolveArgs),
+    /// Import tempo2 .par/.tim pairs into a bag of pulse arrivals.
+    ImportTim(import_tim::ImportTimArgs),
+    /// Export the fixes of a bag to CSV.
+    Export(export::ExportArgs),
+    /// Error statistics against the truth and SVG plots of a fixes bag.
+    Report(report::ReportArgs),
 }
 
-/// Runs the parsed command; returns the process exit code.
+/// Runs the parsed command.
 pub fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     match cli.command {
         Command::Demo(a) => demo::run(&a),
+        Command::Simulate(a) => simulate::run(&a),
+        Command::Solve(a) => solve::run(&a),
+        Command::ImportTim(a) => import_tim::run(&a),
+        Command::Export(a) => export::run(&a),
+        Command::Report(a) => report::run(&a),
     }
 }

@@ -1,0 +1,132 @@
+//! `pulsar-nav simulate`: a scenario preset → an arrivals bag.
+
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+
+use super::progress::{bar, updater};
+use crate::offline::simulate::{write_simulation, SimBagOptions};
+use crate::params::{load_params_file, nav_setup, NODE_NAME};
+use crate::sim::{FaultConfig, Scenario};
+
+/// The presets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ScenarioName {
+    /// Receiver at rest, paper quartet, 1 ns, every pulse, 60 s.
+    Rest,
+    /// Parkes on the Earth, paper quartet, 1 µs, every 10 s, 3 days.
+    Parkes,
+    /// Heliocentric spacecraft, six MSPs, 100 ns, every 10 s, 1 day.
+    Helio,
+    /// Low Earth orbit, six MSPs, 100 ns, every 1 s, 6000 s.
+    Leo,
+}
+
+/// Options of `simulate` (unset options keep the preset's value).
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Scenario preset.
+    #[arg(long, value_enum)]
+    pub scenario: ScenarioName,
+    /// Length of the run, s of coordinate time.
+    #[arg(long)]
+    pub duration_s: Option<f64>,
+    /// Gaussian timing noise per arrival (one sigma), s.
+    #[arg(long)]
+    pub noise_s: Option<f64>,
+    /// Keep every pulse of every source.
+    #[arg(long, conflicts_with = "sample_s")]
+    pub every_pulse: bool,
+    /// Keep one pulse per source every S seconds.
+    #[arg(long, value_name = "S")]
+    pub sample_s: Option<f64>,
+    /// Take the sources from a parameter file (`sources.*`).
+    #[arg(long, value_name = "FILE.yaml")]
+    pub params: Option<PathBuf>,
+    /// Probability that a pulse is lost.
+    #[arg(long, default_value_t = 0.0, value_name = "P")]
+    pub dropout: f64,
+    /// Probability that a pulse is an outlier.
+    #[arg(long, default_value_t = 0.0, value_name = "P")]
+    pub outlier_prob: f64,
+    /// Size of an outlier's offset, s.
+    #[arg(long, default_value_t = 1e-3, value_name = "S")]
+    pub outlier_s: f64,
+    /// Rate of spurious pulses over all sources, per second.
+    #[arg(long, default_value_t = 0.0, value_name = "R")]
+    pub spurious_hz: f64,
+    /// Seed of every random draw.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Write arrivals without pulse numbers (the tracker then counts, and
+    /// fixes are relative to the first reception).
+    #[arg(long)]
+    pub no_pulse_numbers: bool,
+    /// Spacing of the truth samples, s of receiver clock.
+    #[arg(long, default_value_t = 0.1, value_name = "S")]
+    pub truth_interval_s: f64,
+    /// Output bag (.mcap).
+    #[arg(short = 'o', long = "output", value_name = "OUT.mcap")]
+    pub output: PathBuf,
+}
+
+/// Runs `simulate`.
+pub fn run(a: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
+    let mut sc = match a.scenario {
+        ScenarioName::Rest => Scenario::rest(),
+        ScenarioName::Parkes => Scenario::parkes(),
+        ScenarioName::Helio => Scenario::helio(),
+        ScenarioName::Leo => Scenario::leo(),
+    };
+    if let Some(d) = a.duration_s {
+        sc = sc.duration_s(d);
+    }
+    if let Some(n) = a.noise_s {
+        sc = sc.noise_s(n);
+    }
+    if a.every_pulse {
+        sc = sc.every_pulse();
+    }
+    if let Some(s) = a.sample_s {
+        sc = sc.every_s(s);
+    }
+    if let Some(p) = &a.params {
+        let setup = nav_setup(&load_params_file(p, NODE_NAME)?)?;
+        if setup.sources.is_empty() {
+            return Err(format!(
+                "{}: no sources.* parameters; it cannot replace the sources",
+                p.display()
+            )
+            .into());
+        }
+        sc = sc.sources(setup.sources);
+    }
+    sc = sc
+        .faults(FaultConfig {
+            dropout_prob: a.dropout,
+            outlier_prob: a.outlier_prob,
+            outlier_s: a.outlier_s,
+            spurious_rate_hz: a.spurious_hz,
+        })
+        .seed(a.seed);
+    let pb = bar("simulating");
+    pb.tick();
+    let sim = sc.build()?;
+    pb.set_message("writing the bag");
+    let opts = SimBagOptions {
+        truth_interval_s: a.truth_interval_s,
+        pulse_numbers: !a.no_pulse_numbers,
+        ..SimBagOptions::default()
+    };
+    let s = write_simulation(&sim, &a.output, &opts, &mut updater(&pb))?;
+    pb.finish_and_clear();
+    println!(
+        "wrote {}: {} arrivals of {} sources, {} messages, {:.1} s of clock",
+        a.output.display(),
+        sim.arrivals.len(),
+        sim.frame.len(),
+        s.message_count,
+        (s.end_ns - s.start_ns) as f64 * 1e-9
+    );
+    Ok(())
+}

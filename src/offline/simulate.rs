@@ -1,0 +1,128 @@
+//! A [`Simulation`] → an arrivals bag: the `SourceSet` once (latched) on
+//! [`TOPIC_SOURCE_SET`], every arrival as a `PulseArrival` on
+//! [`TOPIC_ARRIVALS`], and the true world-line as `Truth` on [`TOPIC_TRUTH`]
+//! at every multiple of `truth_interval_s` of receiver clock within the run.
+//!
+//! Everything is written in log-time order (log time = the clock reading in
+//! ns, [`crate::msg::convert`]); arrivals are ordered by their clock reading
+//! (stable, so ties keep the simulator's order). The bytes depend only on
+//! the simulation and the options ([`WriterOptions::deterministic`]).
+
+use std::path::Path;
+
+use super::output::PartialFile;
+use super::{OfflineError, Progress, TOPIC_ARRIVALS, TOPIC_SOURCE_SET, TOPIC_TRUTH};
+use crate::bag::{BagSummary, BagWriter, Qos, WriterOptions};
+use crate::msg::convert::{header_at, ros_time_ns, source_set, truth_msg, SourceSetInfo};
+use crate::msg::{PulseArrival, SourceSet, Truth};
+use crate::sim::Simulation;
+use crate::time::{ClockDuration, ClockTime};
+
+/// How a simulation is written.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimBagOptions {
+    /// Spacing of the truth samples, s of receiver clock (default 0.1 s:
+    /// every fix grid of a multiple of 0.1 s has its truth exactly).
+    pub truth_interval_s: f64,
+    /// Keep the simulator's pulse numbers (false: every arrival says
+    /// "unknown", and the tracker counts).
+    pub pulse_numbers: bool,
+    /// `header.frame_id` of the source set and the truth.
+    pub frame_id: String,
+    /// `header.frame_id` of the arrivals (the receiver).
+    pub receiver_frame_id: String,
+}
+
+impl Default for SimBagOptions {
+    fn default() -> Self {
+        SimBagOptions {
+            truth_interval_s: 0.1,
+            pulse_numbers: true,
+            frame_id: "icrs".into(),
+            receiver_frame_id: "receiver".into(),
+        }
+    }
+}
+
+/// Writes `sim` to the bag `out` (via `out.partial`).
+pub fn write_simulation(
+    sim: &Simulation,
+    out: &Path,
+    opts: &SimBagOptions,
+    progress: Progress,
+) -> Result<BagSummary, OfflineError> {
+    if !(opts.truth_interval_s.is_finite() && opts.truth_interval_s >= 1e-3) {
+        return Err(OfflineError::Input(format!(
+            "truth interval {} s must be at least 0.001 s",
+            opts.truth_interval_s
+        )));
+    }
+    let mut order: Vec<usize> = (0..sim.arrivals.len()).collect();
+    order.sort_by_key(|&i| sim.arrivals[i].clock);
+    let (Some(&first), Some(&last)) = (order.first(), order.last()) else {
+        return Err(OfflineError::Input(
+            "the simulation produced no arrivals; lengthen the run".into(),
+        ));
+    };
+    let (start, end) = (sim.arrivals[first].clock, sim.arrivals[last].clock);
+
+    let part = PartialFile::new(out)?;
+    let wopts = WriterOptions {
+        recorded_name: Some(part.target_name()),
+        ..WriterOptions::deterministic()
+    };
+    let mut w = BagWriter::create_with(part.path(), wopts)?;
+    let ts = w.add_topic::<SourceSet>(TOPIC_SOURCE_SET, Qos::LATCHED)?;
+    let ta = w.add_topic::<PulseArrival>(TOPIC_ARRIVALS, Qos::DEFAULT)?;
+    let tt = w.add_topic::<Truth>(TOPIC_TRUTH, Qos::DEFAULT)?;
+
+    let set = source_set(&sim.frame, &SourceSetInfo::default(), start, &opts.frame_id);
+    let t0 = ros_time_ns(start);
+    w.write(&ts, t0, t0, &set)?;
+
+    let step = ClockDuration::from_seconds_f64(opts.truth_interval_s)
+        .map_err(|e| OfflineError::Input(format!("truth interval: {e}")))?;
+    let k0 = start.attos().div_euclid(step.attos()) + 1;
+    let mut next = ClockTime::from_attos(k0 * step.attos());
+    let total = order.len() as u64;
+    for (n, &i) in order.iter().enumerate() {
+        let a = &sim.arrivals[i];
+        while next <= a.clock && next <= end {
+            write_truth(&mut w, &tt, sim, next, &opts.frame_id)?;
+            next += step;
+        }
+        let mut a = *a;
+        if !opts.pulse_numbers {
+            a.pulse = None;
+        }
+        let name = &sim.frame.sources()[a.source.0].name;
+        let m = PulseArrival::from_arrival(&a, name, header_at(a.clock, &opts.receiver_frame_id))?;
+        let lt = ros_time_ns(a.clock);
+        w.write(&ta, lt, lt, &m)?;
+        if n % 8192 == 0 {
+            progress(n as u64, total);
+        }
+    }
+    progress(total, total);
+    let summary = w.finish()?;
+    part.commit()?;
+    Ok(summary)
+}
+
+fn write_truth(
+    w: &mut BagWriter,
+    tt: &crate::bag::Topic<Truth>,
+    sim: &Simulation,
+    at: ClockTime,
+    frame_id: &str,
+) -> Result<(), OfflineError> {
+    // Outside the simulated span (the clock's first and last moments) there
+    // is no truth; skip such samples.
+    let Ok(s) = sim.truth.at_clock(at) else {
+        return Ok(());
+    };
+    let m = truth_msg(at, &s.event, &s.vel_m_s, frame_id)?;
+    let lt = ros_time_ns(at);
+    w.write(tt, lt, lt, &m)?;
+    Ok(())
+}
