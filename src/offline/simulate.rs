@@ -82,6 +82,9 @@ pub fn write_simulation(
 
     let step = ClockDuration::from_seconds_f64(opts.truth_interval_s)
         .map_err(|e| OfflineError::Input(format!("truth interval: {e}")))?;
+    // The truth at the first reception too: relative fixes (no pulse
+    // numbers) have their origin there.
+    write_truth(&mut w, &tt, sim, start, &opts.frame_id)?;
     let k0 = start.attos().div_euclid(step.attos()) + 1;
     let mut next = ClockTime::from_attos(k0 * step.attos());
     let total = order.len() as u64;
