@@ -20,7 +20,7 @@ use crate::bag::{BagSummary, BagWriter, Qos, WriterOptions};
 use crate::frame::NullFrame;
 use crate::msg::convert::{header_at, ros_time_ns, source_set, SourceSetInfo};
 use crate::msg::{PulseArrival, SourceSet};
-use crate::timing::{load_pairs, ParOptions};
+use crate::timing::{load_pairs, LoadError, ParError, ParOptions};
 
 /// Options of an import.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -57,7 +57,12 @@ pub fn import_tim(
     let popts = ParOptions {
         allow_unmodelled: opts.allow_unmodelled,
     };
-    let (pars, _tims, set) = load_pairs(pairs, popts)?;
+    let (pars, _tims, set) = load_pairs(pairs, popts).map_err(|e| match e {
+        LoadError::Par(p @ ParError::Unmodelled { .. }) => OfflineError::Input(format!(
+            "{p}\n(import-tim: pass --allow-unmodelled to import anyway, with these as warnings; the fixes will then be biased by what is not modelled)"
+        )),
+        other => other.into(),
+    })?;
     let mut warnings = Vec::new();
     for p in &pars {
         for u in &p.unmodelled {
