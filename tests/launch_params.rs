@@ -1,0 +1,132 @@
+//! The shipped parameter files (`launch_params/`): each loads, validates and
+//! yields the geometry its README states; the paper's files reproduce the
+//! built-in source sets; and `simulate`/`solve` accept them.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use pulsar_nav::engine::Method;
+use pulsar_nav::frame::NullFrame;
+use pulsar_nav::params::{load_params_file, nav_setup, NavSetup, NODE_NAME};
+use pulsar_nav::solver::Alignment;
+use pulsar_nav::source::{paper_quartet, six_msp_set};
+
+fn file(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("launch_params")
+        .join(name)
+}
+
+fn setup(name: &str) -> NavSetup {
+    nav_setup(&load_params_file(file(name), NODE_NAME).unwrap())
+        .unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+fn dops(s: &NavSetup) -> (f64, f64, f64) {
+    let f = NullFrame::new(s.sources.clone()).unwrap();
+    let d = f.dops(&vec![true; f.len()]).unwrap();
+    (d.gdop, d.pdop, d.tdop)
+}
+
+#[test]
+fn paper_quartet_file_is_table_1() {
+    let s = setup("paper_quartet.yaml");
+    let (g, p, t) = dops(&s);
+    assert!((g - 189.2).abs() < 0.05, "GDOP {g}");
+    assert!((p - 162.5).abs() < 0.05, "PDOP {p}");
+    assert!((t - 96.9).abs() < 0.05, "TDOP {t}");
+    for (a, b) in s.sources.iter().zip(paper_quartet()) {
+        assert_eq!(a.name, b.name);
+        assert_eq!(a.spin, b.spin);
+        assert!((a.nhat() - b.nhat()).norm() < 1e-15, "{}", a.name);
+    }
+    assert_eq!(
+        s.cfg.method,
+        Method::Window {
+            width_s: 10.0,
+            degree: 2,
+            alignment: Alignment::Trailing
+        }
+    );
+    assert_eq!(s.frame_id, "icrs");
+}
+
+#[test]
+fn six_msp_file_is_the_six_pulsar_set() {
+    let s = setup("six_msp.yaml");
+    let (g, p, _) = dops(&s);
+    assert!((g - 1.436).abs() < 0.001, "GDOP {g}");
+    assert!((p - 1.36).abs() < 0.01, "PDOP {p}");
+    for (a, b) in s.sources.iter().zip(six_msp_set()) {
+        assert_eq!(a.name, b.name);
+        assert!((a.period_s() - b.period_s()).abs() < 1e-18);
+        assert!((a.nhat() - b.nhat()).norm() < 1e-14, "{}", a.name);
+    }
+}
+
+#[test]
+fn beacon_file_has_six_well_spread_beacons() {
+    let s = setup("beacons.yaml");
+    assert_eq!(s.sources.len(), 6);
+    let (g, p, _) = dops(&s);
+    assert!((g - 1.30).abs() < 0.01, "GDOP {g}");
+    assert!((p - 1.25).abs() < 0.01, "PDOP {p}");
+    assert_eq!(s.sources[5].spin.f0_hz.to_f64(), 2.0e6);
+    assert_eq!(s.sources[1].spin.f0_hz.to_f64(), 2500.5);
+    assert_eq!(s.default_sigma_s, 1e-9);
+    assert_eq!(s.cfg.fix_interval_s, 0.1);
+}
+
+#[test]
+fn simulate_and_solve_take_the_files() {
+    let bin = env!("CARGO_BIN_EXE_pulsar-nav");
+    let d = std::env::temp_dir().join(format!("pulsar-nav-lp-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let arr = d.join("a.mcap");
+    let fix = d.join("f.mcap");
+    let run = |args: &[&str]| {
+        let o = Command::new(bin).args(args).output().unwrap();
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let six = file("six_msp.yaml");
+    let out = run(&[
+        "simulate",
+        "--scenario",
+        "rest",
+        "--params",
+        six.to_str().unwrap(),
+        "--sample-s",
+        "0.5",
+        "--duration-s",
+        "60",
+        "--noise-s",
+        "1e-7",
+        "-o",
+        arr.to_str().unwrap(),
+    ]);
+    assert!(out.contains("of 6 sources"), "{out}");
+    let out = run(&[
+        "solve",
+        arr.to_str().unwrap(),
+        "-o",
+        fix.to_str().unwrap(),
+        "--params",
+        six.to_str().unwrap(),
+        "--fix-interval-s",
+        "5",
+    ]);
+    assert!(out.contains("(0 invalid)"), "{out}");
+    let fb = pulsar_nav::offline::fixes::read_fixes_bag(&fix).unwrap();
+    assert!(fb.fixes.len() >= 8);
+    assert!(fb.fixes.iter().all(|f| (f.gdop - 1.436).abs() < 0.001));
+    assert_eq!(
+        fb.settings["alignment"], "trailing",
+        "the file's alignment wins over the offline default"
+    );
+    std::fs::remove_dir_all(d).ok();
+}
