@@ -8,6 +8,7 @@ any failed.
   check_bags.py --bag SAMPLE.mcap --expected SAMPLE.expected.json
                 --read-bag READ_BAG_BINARY --msg-dir msg/msg --workdir DIR
                 [--install ROS_MSGS_INSTALL] [--ros-venv .venv-ros]
+                [--our-bag BAG ...] [--pulsar-nav BIN --solve-source ARRIVALS.mcap]
 """
 
 import argparse
@@ -53,6 +54,10 @@ def diff(expected, got, path='msg'):
             if d:
                 return d
         return None
+    if expected is None:
+        # serde_json writes NaN as null.
+        ok = isinstance(got, (float, np.floating)) and math.isnan(got)
+        return None if ok else f'{path}: {got!r} is not NaN (null in our JSON)'
     if isinstance(expected, bool):
         return None if bool(got) == expected and isinstance(got, (bool, np.bool_)) else f'{path}: {got!r} != {expected!r}'
     if isinstance(expected, float):
@@ -234,6 +239,146 @@ def check_rosbags_written_bag(args, ts):
         report(False, name, repr(exc))
 
 
+def read_ours(read_bag, bag):
+    """Our reader's view of a bag: {(topic, log_time, k): (type, msg JSON)}."""
+    res = subprocess.run([read_bag, str(bag)], capture_output=True, text=True, timeout=600)
+    if res.returncode != 0:
+        raise RuntimeError(f'read_bag {bag} exited {res.returncode}: {res.stderr.strip()}')
+    out = {}
+    seen = {}
+    for line in res.stdout.splitlines():
+        m = json.loads(line)
+        k = (m['topic'], m['log_time'])
+        n = seen.get(k, 0)
+        seen[k] = n + 1
+        out[(m['topic'], m['log_time'], n)] = (m['type'], m['msg'])
+    return out
+
+
+def compare_decoded(ours, items):
+    """items: iterable of (topic, log_time, type, obj) in any order."""
+    problems = []
+    seen = {}
+    n = 0
+    types = {}
+    for topic, lt, ty, obj in items:
+        k = (topic, lt)
+        i = seen.get(k, 0)
+        seen[k] = i + 1
+        n += 1
+        exp = ours.get((topic, lt, i))
+        if exp is None:
+            problems.append(f'{topic} at {lt}: not in our reading')
+            continue
+        if exp[0] != ty:
+            problems.append(f'{topic}: type {ty} != {exp[0]}')
+        d = diff(exp[1], obj)
+        if d:
+            problems.append(f'{topic} at {lt}: {d}')
+        types[ty] = types.get(ty, 0) + 1
+        if len(problems) > 5:
+            break
+    if n != len(ours):
+        problems.append(f'{n} messages decoded, we read {len(ours)}')
+    return problems, types
+
+
+def check_our_bags(args):
+    """Every topic of our fixture and solve-output bags, decoded by rosbags and by
+    mcap-ros2-support from the schemas in the bag, equals our own reading."""
+    for bag in args.our_bag:
+        name = Path(bag).name
+        try:
+            ours = read_ours(args.read_bag, bag)
+        except Exception as exc:  # noqa: BLE001
+            report(False, f'{name}: our reader', repr(exc))
+            continue
+        try:
+            def rosbags_items():
+                with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.EMPTY)) as reader:
+                    for conn, lt, raw in reader.messages():
+                        yield conn.topic, lt, conn.msgtype, reader.deserialize(raw, conn.msgtype)
+            problems, types = compare_decoded(ours, rosbags_items())
+            detail = '; '.join(problems[:5]) if problems else ', '.join(f'{v} {k}' for k, v in sorted(types.items()))
+            report(not problems, f'rosbags decodes every message of {name} to our values', detail)
+        except Exception as exc:  # noqa: BLE001
+            report(False, f'rosbags decodes every message of {name} to our values', repr(exc))
+        try:
+            def mcap_items():
+                with open(bag, 'rb') as f:
+                    reader = make_reader(f, decoder_factories=[DecoderFactory()])
+                    for schema, channel, message, obj in reader.iter_decoded_messages(log_time_order=False):
+                        yield channel.topic, message.log_time, schema.name, obj
+            problems, types = compare_decoded(ours, mcap_items())
+            detail = '; '.join(problems[:5]) if problems else ', '.join(f'{v} {k}' for k, v in sorted(types.items()))
+            report(not problems, f'mcap-ros2-support decodes every message of {name} to our values', detail)
+        except Exception as exc:  # noqa: BLE001
+            report(False, f'mcap-ros2-support decodes every message of {name} to our values', repr(exc))
+
+
+def check_rosbags_bag_solves(args, ts):
+    """A SourceSet + PulseArrival bag written by rosbags (re-serialised from the
+    first 12 s of a fixture) is solved by our `solve` exactly as the original."""
+    name = 'our solve reads a rosbags-written SourceSet + PulseArrival bag and gives the same fixes'
+    try:
+        src = Path(args.solve_source)
+        out = Path(args.workdir) / 'rosbags_solve'
+        if out.exists():
+            for p in out.iterdir():
+                p.unlink()
+            out.rmdir()
+        cut = 12 * 10**9
+        with AnyReader([src], default_typestore=get_typestore(Stores.EMPTY)) as reader, \
+                Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+            conns = {}
+            n = 0
+            for conn, lt, raw in reader.messages():
+                if lt > cut or conn.msgtype not in ('pulsar_nav_msgs/msg/SourceSet', 'pulsar_nav_msgs/msg/PulseArrival'):
+                    continue
+                msg = reader.deserialize(raw, conn.msgtype)
+                if conn.topic not in conns:
+                    topic = '/rx/arrivals' if conn.msgtype.endswith('PulseArrival') else '/rx/sources'
+                    conns[conn.topic] = w.add_connection(topic, conn.msgtype, typestore=ts)
+                w.write(conns[conn.topic], lt, ts.serialize_cdr(msg, conn.msgtype))
+                n += 1
+        flags = ['--method', 'octet', '--fix-interval-s', '0.25']
+        mcaps = sorted(out.glob('*.mcap'))
+        fixes_a = Path(args.workdir) / 'solve_rosbags.mcap'
+        fixes_b = Path(args.workdir) / 'solve_ours.mcap'
+        # The same first 12 s, as written by our simulate (via our own solve on the source).
+        for bag, dest in ((out, fixes_a), (src, fixes_b)):
+            res = subprocess.run([args.pulsar_nav, 'solve', str(bag), '-o', str(dest), *flags],
+                                 capture_output=True, text=True, timeout=600)
+            if res.returncode != 0:
+                raise RuntimeError(f'solve {bag} exited {res.returncode}: {res.stderr.strip()}')
+        a = read_ours(args.read_bag, fixes_a)
+        b = read_ours(args.read_bag, fixes_b)
+        fa = [v[1] for k, v in sorted(a.items()) if v[0] == 'pulsar_nav_msgs/msg/NavFix']
+        fb = {v[1]['epoch']['sec'] * 10**18 + v[1]['epoch']['attos']: v[1] for k, v in b.items() if v[0] == 'pulsar_nav_msgs/msg/NavFix'}
+        problems = []
+        if len(mcaps) != 1:
+            problems.append(f'{len(mcaps)} mcap files in the rosbags bag')
+        if len(fa) < 40:
+            problems.append(f'only {len(fa)} fixes from {n} messages')
+        # Fixes at the same epochs are identical until the end of the cut, where
+        # the shorter bag's last windows close early.
+        same = 0
+        for f in fa:
+            e = f['epoch']['sec'] * 10**18 + f['epoch']['attos']
+            if e > (12 - 1) * 10**18:
+                continue
+            g = fb.get(e)
+            if g is None:
+                problems.append(f'no fix at epoch {e} in the original')
+                continue
+            if json.dumps(f, sort_keys=True) != json.dumps(g, sort_keys=True):
+                problems.append(f'fix at epoch {e} differs')
+            same += 1
+        report(not problems and same >= 40, name, '; '.join(problems[:3]) if problems else f'{same} identical fixes from {n} messages')
+    except Exception as exc:  # noqa: BLE001
+        report(False, name, repr(exc))
+
+
 def check_colcon_hashes(args, expected, ts):
     name = 'RIHS01 in the colcon-built share/pulsar_nav_msgs/msg/*.json = ours = rosbags'
     share = Path(args.install) / 'share' / 'pulsar_nav_msgs' / 'msg'
@@ -277,11 +422,17 @@ def main():
     ap.add_argument('--workdir', required=True)
     ap.add_argument('--install')
     ap.add_argument('--ros-venv')
+    ap.add_argument('--our-bag', action='append', default=[], help='a bag of ours whose every message both libraries must decode to our values')
+    ap.add_argument('--pulsar-nav', help='the pulsar-nav binary (for the solve check)')
+    ap.add_argument('--solve-source', help='a simulated arrivals bag to re-write with rosbags and solve')
     args = ap.parse_args()
     expected = json.loads(Path(args.expected).read_text())
     ts = our_typestore(args.msg_dir)
     check_written_bag(args, expected, ts)
     check_rosbags_written_bag(args, ts)
+    check_our_bags(args)
+    if args.pulsar_nav and args.solve_source:
+        check_rosbags_bag_solves(args, ts)
     if args.install:
         check_colcon_hashes(args, expected, ts)
     else:
