@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The project's one test command (README "Test"). CI (.ci/run) calls exactly this.
-# It needs only the Rust toolchain; peer checks that need Python venvs set
-# them up themselves.
+# It needs the Rust toolchain and Python 3.11 with PyPI access: the peer
+# checks (scripts/peers/bags.sh: rosbags, mcap-ros2-support, a colcon build
+# of msg/ from the ROS 2 wheels) set up their own venvs (.venv-bags,
+# .venv-ros; ~1.5 min cold, ~1 min warm). No DDS sockets are opened.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -14,3 +16,6 @@ cargo clippy --release --all-targets -- -D warnings
 echo "== cargo test --release (unit, integration, doc, bench smoke)"
 cargo test --release --all-targets
 cargo test --release --doc
+
+echo "== peer checks (rosbags, mcap-ros2-support, colcon-built type hashes)"
+bash scripts/peers/bags.sh
