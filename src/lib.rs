@@ -6,9 +6,11 @@
 //! [`dd`], [`dd_matrix`], [`time`], [`phase`], [`source`], [`frame`],
 //! [`tracker`], [`solver`], [`engine`], [`sim`], [`crb`], [`evaluate`].
 //!
-//! Thin adapters around it: [`msg`] (ROS 2 wire types), [`bag`] (rosbag2 MCAP),
-//! [`timing`] (tempo2 text), [`plot`], and the CLI
-//! in `main.rs`.
+//! Thin adapters around it: [`msg`] (ROS 2 wire types, and in
+//! [`msg::convert`] the conversions at the border), [`bag`] (rosbag2 MCAP),
+//! [`timing`] (tempo2 text), [`params`] (ROS 2 parameter files → one typed
+//! configuration), [`offline`] (simulate / solve / import / export / report
+//! on bags), [`plot`], and the CLI ([`cli`], `main.rs`).
 
 pub mod arrival;
 pub mod bag;

@@ -130,3 +130,51 @@ fn simulate_and_solve_take_the_files() {
     );
     std::fs::remove_dir_all(d).ok();
 }
+
+#[test]
+fn par_files_are_read_relative_to_the_parameter_file() {
+    let pint = std::env::var_os("PULSAR_NAV_PINT_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pint"));
+    let d = std::env::temp_dir().join(format!("pulsar-nav-lp-par-{}", std::process::id()));
+    std::fs::create_dir_all(d.join("par")).unwrap();
+    let names = [
+        "J1730-2304",
+        "J2322+2057",
+        "B0021-72N",
+        "B1937+21",
+        "J0437-4715",
+    ];
+    for n in names {
+        std::fs::copy(
+            pint.join("gbt_6h_10s/par").join(format!("{n}.par")),
+            d.join("par").join(format!("{n}.par")),
+        )
+        .unwrap();
+    }
+    let list: Vec<String> = names.iter().map(|n| format!("par/{n}.par")).collect();
+    let yaml = d.join("p.yaml");
+    std::fs::write(
+        &yaml,
+        format!(
+            "pulsar_nav:\n  ros__parameters:\n    sources:\n      par_files: [{}]\n",
+            list.join(", ")
+        ),
+    )
+    .unwrap();
+    let s = nav_setup(&load_params_file(&yaml, NODE_NAME).unwrap()).unwrap();
+    assert_eq!(s.sources.len(), 5);
+    assert_eq!(s.sources[0].name, "J1730-2304");
+    let want = pulsar_nav::dd::Dd::parse_decimal("123.1072263941893389141943").unwrap();
+    assert!(((s.sources[0].spin.f0_hz - want).to_f64()).abs() < 1e-25);
+    // A name that does not match its .par is refused.
+    std::fs::write(&yaml, format!("pulsar_nav:\n  ros__parameters:\n    sources:\n      par_files: [{}]\n      names: [a, b, c, d, e]\n", list.join(", "))).unwrap();
+    let e = nav_setup(&load_params_file(&yaml, NODE_NAME).unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("sources.names[0] = \"a\" is invalid: must equal the PSR name \"J1730-2304\""),
+        "{e}"
+    );
+    std::fs::remove_dir_all(d).ok();
+}

@@ -303,6 +303,98 @@ mod tests {
         assert_eq!((s.sec, s.nanosec), (3, 5));
     }
 
+    fn sample_fix() -> Fix {
+        use crate::solver::SourceResidual as Res;
+        use nalgebra::{Matrix4, Vector4};
+        let frame = NullFrame::new(six_msp_set()).unwrap();
+        let mut cov = Matrix4::zeros();
+        for r in 0..4 {
+            for c in 0..4 {
+                cov[(r, c)] = (10 * r + c) as f64 + if r == c { 100.0 } else { 0.0 };
+            }
+        }
+        Fix {
+            epoch: ClockTime::from_attos(7 * AS_PER_S + 123),
+            event: Event {
+                ct_m: Dd::from_f64(7.5 * C_M_PER_S),
+                pos_m: Vector3::new(1.5e11, -2.0, 3.0),
+            },
+            four_velocity: Vector4::new(C_M_PER_S, 1.0, 2.0, 3.0),
+            velocity_mps: Vector3::new(1.0, 2.0, 3.0),
+            clock_rate: 1e-9,
+            covariance: cov,
+            velocity_covariance: Matrix4::identity(),
+            dops: frame.dops(&[true; 6]).unwrap(),
+            sources: (0..6)
+                .map(|i| Res {
+                    source: crate::source::SourceId(i),
+                    used: i != 2,
+                    note: String::new(),
+                    prefit_m: (i > 0).then_some(i as f64),
+                    postfit_m: -(i as f64),
+                    normalized: 0.5,
+                    sigma_m: 1.0,
+                    pulses_in_window: 100 + i,
+                    fit_chi2: 0.0,
+                    fit_dof: 0,
+                })
+                .collect(),
+            chi2: 3.5,
+            dof: 2,
+            status: FixStatus::Degraded("source excluded".into()),
+            method: "window",
+        }
+    }
+
+    #[test]
+    fn nav_fix_and_pose_carry_the_fix() {
+        let frame = NullFrame::new(six_msp_set()).unwrap();
+        let f = sample_fix();
+        let m = nav_fix(&f, &frame, "icrs").unwrap();
+        assert_eq!(m.epoch.to_clock_time().unwrap(), f.epoch);
+        assert_eq!((m.header.stamp.sec, m.header.stamp.nanosec), (7, 0));
+        assert_eq!(m.header.frame_id, "icrs");
+        assert!((m.t.seconds_dd().to_f64() - 7.5).abs() < 1e-15);
+        assert_eq!(
+            (m.x, m.y, m.z, m.vx, m.vy, m.vz),
+            (1.5e11, -2.0, 3.0, 1.0, 2.0, 3.0)
+        );
+        assert_eq!(m.covariance[4 * 2 + 3], f.covariance[(2, 3)]);
+        assert_eq!(m.covariance[4 * 3 + 2], f.covariance[(3, 2)]);
+        assert_eq!(
+            (m.gdop, m.pdop, m.tdop),
+            (f.dops.gdop, f.dops.pdop, f.dops.tdop)
+        );
+        assert_eq!((m.chi2, m.dof, m.clock_rate), (3.5, 2, 1e-9));
+        assert_eq!(
+            (m.status, m.status_reason.as_str()),
+            (NavFix::DEGRADED, "source excluded")
+        );
+        assert_eq!(m.sources.len(), 6);
+        assert_eq!(m.sources[4].source_id, "J0437-4715");
+        assert!(!m.sources[2].used && m.sources[3].used);
+        assert!(m.sources[0].prefit_residual_m.is_nan());
+        assert_eq!(m.sources[5].prefit_residual_m, 5.0);
+        assert_eq!(m.sources[5].pulses_in_window, 105);
+
+        let p = pose_with_covariance(&f, "icrs");
+        assert_eq!(p.header, m.header);
+        assert_eq!(p.pose.pose.position.x, 1.5e11);
+        assert_eq!(p.pose.pose.orientation, Quaternion::default());
+        for r in 0..6 {
+            for c in 0..6 {
+                let want = if r < 3 && c < 3 {
+                    f.covariance[(r + 1, c + 1)]
+                } else if r == c {
+                    ORIENTATION_UNKNOWN
+                } else {
+                    0.0
+                };
+                assert_eq!(p.pose.covariance[6 * r + c], want, "({r}, {c})");
+            }
+        }
+    }
+
     #[test]
     fn source_set_round_trips_the_frame() {
         let frame = NullFrame::new(six_msp_set()).unwrap();
