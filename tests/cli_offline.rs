@@ -431,9 +431,19 @@ fn bad_tempo2_files_are_clear_errors_without_output() {
         o,
     ];
     fails(&a, &out, &["2 --par but 1 --tim"]);
-    // And the good files import.
+    // A key the engine does not interpret is imported with a warning.
+    std::fs::write(par, format!("{good_par}NEWKEY 42\n")).unwrap();
     let a = args(&files);
     let a: Vec<&str> = a.iter().map(String::as_str).collect();
+    let o = pn(&a);
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("warning: ") && err.contains("NEWKEY 42 is not interpreted"),
+        "{err}"
+    );
+    std::fs::write(par, &good_par).unwrap();
+    // And the good files import.
     ok(&a);
     assert!(out.is_file());
     std::fs::remove_dir_all(d).ok();

@@ -43,12 +43,15 @@ pub struct WriterOptions {
 }
 
 impl WriterOptions {
-    /// Options whose output depends only on the messages written: no
-    /// wall-clock flushes (chunks end by log time and size alone), so the
-    /// same messages give the same bytes. For offline tools; a live recorder
-    /// wants the wall-clock flush of the default.
+    /// Options for offline tools, whose output depends only on the messages
+    /// written: no periodic flush at all (chunks end by size alone), so the
+    /// same messages give the same bytes, and sparse data (one message per
+    /// second of log time or less) still fills well-compressed chunks. An
+    /// offline tool that dies leaves its `.partial` file, not a bag; a live
+    /// recorder wants the periodic flush of the default.
     pub fn deterministic() -> WriterOptions {
         WriterOptions {
+            flush_interval_ns: u64::MAX,
             flush_interval_wall: Duration::MAX,
             ..WriterOptions::default()
         }

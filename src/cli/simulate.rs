@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 
 use super::progress::{bar, updater};
-use crate::offline::simulate::{write_simulation, SimBagOptions};
+use crate::offline::simulate::{default_truth_interval_s, write_simulation, SimBagOptions};
 use crate::params::{load_params_file, nav_setup, NODE_NAME};
 use crate::sim::{FaultConfig, Scenario};
 
@@ -62,9 +62,11 @@ pub struct SimulateArgs {
     /// fixes are relative to the first reception).
     #[arg(long)]
     pub no_pulse_numbers: bool,
-    /// Spacing of the truth samples, s of receiver clock.
-    #[arg(long, default_value_t = 0.1, value_name = "S")]
-    pub truth_interval_s: f64,
+    /// Spacing of the truth samples, s of receiver clock (default: 0.1 s, or
+    /// the smallest of 0.2, 0.5, 1, 2, 5, 10 s that keeps the run to 100 000
+    /// samples).
+    #[arg(long, value_name = "S")]
+    pub truth_interval_s: Option<f64>,
     /// Output bag (.mcap).
     #[arg(short = 'o', long = "output", value_name = "OUT.mcap")]
     pub output: PathBuf,
@@ -114,7 +116,9 @@ pub fn run(a: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
     let sim = sc.build()?;
     pb.set_message("writing the bag");
     let opts = SimBagOptions {
-        truth_interval_s: a.truth_interval_s,
+        truth_interval_s: a
+            .truth_interval_s
+            .unwrap_or_else(|| default_truth_interval_s(sc.duration_s)),
         pulse_numbers: !a.no_pulse_numbers,
         ..SimBagOptions::default()
     };

@@ -1,7 +1,8 @@
 //! A [`Simulation`] → an arrivals bag: the `SourceSet` once (latched) on
 //! [`TOPIC_SOURCE_SET`], every arrival as a `PulseArrival` on
 //! [`TOPIC_ARRIVALS`], and the true world-line as `Truth` on [`TOPIC_TRUTH`]
-//! at every multiple of `truth_interval_s` of receiver clock within the run.
+//! at the first arrival's clock reading and at every multiple of
+//! `truth_interval_s` of receiver clock after it, up to the last arrival.
 //!
 //! Everything is written in log-time order (log time = the clock reading in
 //! ns, [`crate::msg::convert`]); arrivals are ordered by their clock reading
@@ -42,6 +43,17 @@ impl Default for SimBagOptions {
             receiver_frame_id: "receiver".into(),
         }
     }
+}
+
+/// The truth spacing `simulate` uses unless told: the smallest of 0.1, 0.2,
+/// 0.5, 1, 2, 5 and 10 s that keeps a run of `duration_s` to at most 100 000
+/// samples (fix grids on multiples of these get their truth exactly; others
+/// are interpolated, [`super::fixes::TruthTable::at`]).
+pub fn default_truth_interval_s(duration_s: f64) -> f64 {
+    [0.1, 0.2, 0.5, 1.0, 2.0, 5.0]
+        .into_iter()
+        .find(|i| duration_s / i <= 100_000.0)
+        .unwrap_or(10.0)
 }
 
 /// Writes `sim` to the bag `out` (via `out.partial`).
@@ -128,4 +140,18 @@ fn write_truth(
     let lt = ros_time_ns(at);
     w.write(tt, lt, lt, &m)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_truth_spacing_keeps_runs_to_100k_samples() {
+        assert_eq!(default_truth_interval_s(30.0), 0.1);
+        assert_eq!(default_truth_interval_s(10_000.0), 0.1);
+        assert_eq!(default_truth_interval_s(86_400.0), 1.0);
+        assert_eq!(default_truth_interval_s(3.0 * 86_400.0), 5.0);
+        assert_eq!(default_truth_interval_s(400.0 * 86_400.0), 10.0);
+    }
 }
