@@ -203,6 +203,27 @@ fn import_tim_of_the_pint_set_solves_to_the_reference_accuracy() {
     for f in pulsar_nav::offline::report::REPORT_FILES {
         assert!(rep.join(f).is_file(), "{f}");
     }
+    // A report replaces an old report, but not a directory with other files.
+    ok(&[
+        "report",
+        fixes.to_str().unwrap(),
+        "-o",
+        rep.to_str().unwrap(),
+    ]);
+    std::fs::write(rep.join("notes.txt"), "mine").unwrap();
+    let o = pn(&[
+        "report",
+        fixes.to_str().unwrap(),
+        "-o",
+        rep.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("notes.txt, which is not a report file"));
+    assert_eq!(
+        std::fs::read_to_string(rep.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    assert!(!d.join("report.partial").exists());
     std::fs::remove_dir_all(d).ok();
 }
 

@@ -172,8 +172,16 @@ fn write_all(
         },
     )?;
 
-    // Trajectory, x-y relative to the first fix, km.
-    let origin = Vector3::new(fb.fixes[0].x, fb.fixes[0].y, fb.fixes[0].z);
+    // Trajectory, x-y relative to the truth at the first fix (or to the
+    // first fix without truth), km.
+    let first = Vector3::new(fb.fixes[0].x, fb.fixes[0].y, fb.fixes[0].z);
+    let truth0 = fb.truth_for(t0).map(|(e, _)| e.pos_m);
+    let origin = truth0.unwrap_or(first);
+    let title = if truth0.is_some() {
+        "Trajectory: ICRS x-y relative to the truth at the first fix"
+    } else {
+        "Trajectory: ICRS x-y relative to the first fix"
+    };
     let km = |p: Vector3<f64>| ((p.x - origin.x) / 1e3, (p.y - origin.y) / 1e3);
     let valid: Vec<&NavFix> = fb
         .fixes
@@ -189,7 +197,7 @@ fn write_all(
     }
     xy_chart(
         &dir.join("trajectory.svg"),
-        "Trajectory: ICRS x-y relative to the first fix",
+        title,
         "x [km]",
         "y [km]",
         &[
