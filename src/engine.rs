@@ -282,6 +282,53 @@ impl Navigator {
         })
     }
 
+    /// A navigator for a new frame and configuration that keeps what the
+    /// old one learned about the sources it shares with the new frame: a
+    /// source whose name and model (frequency, direction) are unchanged keeps
+    /// its pulse history, counters and origin offset, so the next grid epoch
+    /// is solved in the new frame without waiting for a new window. Dropping
+    /// sources or changing solver settings therefore takes effect at the next
+    /// fix. When the new frame has a source the old one lacks (or changed),
+    /// and the coordinates are relative to the first reception, that source
+    /// has no origin: the navigator then starts afresh (fixes resume after
+    /// one window). Validation failures leave `self` untouched.
+    pub fn reconfigured(&self, frame: NullFrame, cfg: NavConfig) -> Result<Navigator, ConfigError> {
+        let mut next = Navigator::new(frame, cfg)?;
+        let same_tracking = self.cfg.tracker == next.cfg.tracker;
+        let mut map = Vec::with_capacity(next.frame.len());
+        for s in next.frame.sources() {
+            let old = self
+                .frame
+                .id_of(&s.name)
+                .filter(|id| self.frame.source(*id) == s && same_tracking);
+            map.push(old.map(|id| id.0));
+        }
+        let all_known = map.iter().all(|m| m.is_some());
+        let relative = self.absolute == Some(false);
+        if self.first_reception.is_none() || (relative && !all_known) {
+            return Ok(next);
+        }
+        for (i, m) in map.iter().enumerate() {
+            if let Some(j) = *m {
+                next.trackers[i] = self.trackers[j].clone();
+                next.stats[i] = self.stats[j].clone();
+            }
+        }
+        next.newest_any = self.newest_any;
+        next.first_reception = self.first_reception;
+        next.absolute = self.absolute;
+        next.origin = self
+            .origin
+            .as_ref()
+            .map(|o| map.iter().map(|m| m.map_or((0.0, 0.0), |j| o[j])).collect());
+        next.prior = self.prior;
+        next.solved_until = self.solved_until;
+        // Keep the grid: the next epoch is the old next epoch, on the new
+        // interval's grid from there.
+        next.next_epoch = self.next_epoch;
+        Ok(next)
+    }
+
     /// The frame in use.
     pub fn frame(&self) -> &NullFrame {
         &self.frame

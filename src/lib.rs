@@ -22,6 +22,7 @@ pub mod frame;
 pub mod msg;
 pub mod phase;
 pub mod plot;
+pub mod ros;
 pub mod sim;
 pub mod solver;
 pub mod source;

@@ -2,6 +2,9 @@
 //! library.
 
 pub mod demo;
+pub mod node;
+pub mod record;
+pub mod replay;
 
 use clap::{Parser, Subcommand};
 
@@ -21,11 +24,21 @@ pub enum Command {
     /// with 1 µs noise), with the octet and the window solver; print a table
     /// and write plots to ./out/.
     Demo(demo::DemoArgs),
+    /// Run the ROS 2 navigator node (pulse_arrivals in; ~/fix, ~/odom,
+    /// ~/fix_detail, /diagnostics out); see docs/ros2.md.
+    Node(node::NodeArgs),
+    /// Record topics over DDS into a rosbag2-compatible .mcap.
+    Record(record::RecordArgs),
+    /// Publish a bag's messages over DDS (paced, or as fast as subscribers take them).
+    Replay(replay::ReplayArgs),
 }
 
 /// Runs the parsed command; returns the process exit code.
 pub fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     match cli.command {
         Command::Demo(a) => demo::run(&a),
+        Command::Node(a) => node::run(&a),
+        Command::Record(a) => record::run(&a),
+        Command::Replay(a) => replay::run(&a),
     }
 }

@@ -1,0 +1,376 @@
+//! `/diagnostics` in `diagnostic_updater` style: one `DiagnosticStatus` per
+//! task, named `<node>: <task>`, with key/value details and a message a
+//! person can act on.
+//!
+//! Tasks and keys (docs/ros2.md lists them):
+//! * `fix`: `status`, `gdop`, `pdop`, `tdop`, `sources_used`,
+//!   `sources_total`, `residual_rms_m`, `chi2`, `dof`, `chi2_per_dof`,
+//!   `clock_rate`, `sigma_x_m`/`sigma_y_m`/`sigma_z_m`, `fix_epoch_s`,
+//!   `fixes_published`, `fix_errors`, `last_error`.
+//! * `sources`: `live`, `stale`, `missing` (never heard), `excluded`, and per
+//!   source `<name>.rate_hz`, `.accepted`, `.missing_pulses`, `.slips`,
+//!   `.rejected`, `.late`, `.age_s`.
+//! * `input`: `arrivals_total`, `arrival_rate_hz`, and the bad-message
+//!   counters `unknown_source`, `bad_value`, `time_backwards`, `duplicates`,
+//!   `off_grid`, `decode_errors` (totals, and `*_recent` for the last period).
+//! * `frame`: `generation`, `sources`, `method`, `last_change`,
+//!   `last_rejected`.
+
+use crate::engine::SourceStats;
+use crate::frame::NullFrame;
+use crate::msg::{DiagnosticStatus, KeyValue};
+use crate::solver::{Fix, FixStatus};
+use crate::time::ClockTime;
+
+use super::convert::residual_rms_m;
+
+const OK: u8 = DiagnosticStatus::LEVEL_OK;
+const WARN: u8 = DiagnosticStatus::LEVEL_WARN;
+const ERROR: u8 = DiagnosticStatus::LEVEL_ERROR;
+const STALE: u8 = DiagnosticStatus::LEVEL_STALE;
+
+/// Bad-message counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct InputCounters {
+    /// `source_id` not in the frame (nor excluded).
+    pub unknown_source: u64,
+    /// NaN, infinite or negative sigma; clock reading out of range.
+    pub bad_value: u64,
+    /// Older than data already solved, or out of order for its source.
+    pub time_backwards: u64,
+    /// The same pulse twice.
+    pub duplicates: u64,
+    /// Between pulses of the predicted grid.
+    pub off_grid: u64,
+    /// Messages that did not decode.
+    pub decode_errors: u64,
+}
+
+impl InputCounters {
+    /// Sum of all counters.
+    pub fn total(&self) -> u64 {
+        self.unknown_source
+            + self.bad_value
+            + self.time_backwards
+            + self.duplicates
+            + self.off_grid
+            + self.decode_errors
+    }
+
+    /// Field-wise `self - earlier`.
+    pub fn since(&self, earlier: &InputCounters) -> InputCounters {
+        InputCounters {
+            unknown_source: self.unknown_source - earlier.unknown_source,
+            bad_value: self.bad_value - earlier.bad_value,
+            time_backwards: self.time_backwards - earlier.time_backwards,
+            duplicates: self.duplicates - earlier.duplicates,
+            off_grid: self.off_grid - earlier.off_grid,
+            decode_errors: self.decode_errors - earlier.decode_errors,
+        }
+    }
+
+    fn pairs(&self) -> [(&'static str, u64); 6] {
+        [
+            ("unknown_source", self.unknown_source),
+            ("bad_value", self.bad_value),
+            ("time_backwards", self.time_backwards),
+            ("duplicates", self.duplicates),
+            ("off_grid", self.off_grid),
+            ("decode_errors", self.decode_errors),
+        ]
+    }
+}
+
+/// Everything a diagnostics publication reports.
+pub struct DiagInput<'a> {
+    /// Node name (status names are `<node>: <task>`).
+    pub node_name: &'a str,
+    /// `hardware_id`.
+    pub hardware_id: &'a str,
+    /// The arrivals topic (for messages).
+    pub input_topic: &'a str,
+    /// The frame in force.
+    pub frame: &'a NullFrame,
+    /// Per-source counters, frame order.
+    pub stats: &'a [SourceStats],
+    /// Per-source arrival rates over the last period, Hz (wall clock).
+    pub rates_hz: &'a [f64],
+    /// Sources named in `sources.names` but excluded.
+    pub excluded: &'a [String],
+    /// Seconds after which a silent source is stale.
+    pub stale_after_s: f64,
+    /// The newest fix.
+    pub last_fix: Option<&'a Fix>,
+    /// Why the newest attempt failed, if it did.
+    pub last_error: Option<&'a str>,
+    /// Fixes published.
+    pub fixes_published: u64,
+    /// Attempts without a fix.
+    pub fix_errors: u64,
+    /// Wall seconds since the last arrival (None: none yet).
+    pub since_arrival_s: Option<f64>,
+    /// Wall seconds since the last fix attempt (None: none yet).
+    pub since_attempt_s: Option<f64>,
+    /// Arrivals received.
+    pub arrivals_total: u64,
+    /// Bad-message totals.
+    pub counters: InputCounters,
+    /// Bad messages in the last period.
+    pub recent: InputCounters,
+    /// Frame generation (bumps at every accepted parameter change).
+    pub generation: u64,
+    /// Solver method label.
+    pub method: &'a str,
+    /// The last accepted change, described.
+    pub last_change: &'a str,
+    /// The last rejected change with its reason.
+    pub last_rejected: &'a str,
+}
+
+fn kv(k: impl Into<String>, v: impl ToString) -> KeyValue {
+    KeyValue {
+        key: k.into(),
+        value: v.to_string(),
+    }
+}
+
+fn g(x: f64) -> String {
+    format!("{x:.6e}")
+}
+
+/// The statuses of one publication.
+pub fn statuses(d: &DiagInput) -> Vec<DiagnosticStatus> {
+    vec![
+        fix_status(d),
+        sources_status(d),
+        input_status(d),
+        frame_status(d),
+    ]
+}
+
+fn status(
+    d: &DiagInput,
+    task: &str,
+    level: u8,
+    message: String,
+    values: Vec<KeyValue>,
+) -> DiagnosticStatus {
+    DiagnosticStatus {
+        level,
+        name: format!("{}: {task}", d.node_name),
+        message,
+        hardware_id: d.hardware_id.to_string(),
+        values,
+    }
+}
+
+fn fix_status(d: &DiagInput) -> DiagnosticStatus {
+    let mut v = Vec::new();
+    let (mut level, mut msg) = match (d.since_arrival_s, d.last_fix) {
+        (None, _) => (
+            STALE,
+            format!("waiting for pulse arrivals on {}: is the receiver publishing, and the topic remapped right?", d.input_topic),
+        ),
+        (Some(age), _) if age > 5.0 => (
+            STALE,
+            format!("no pulse arrivals for {age:.0} s on {}: check the receiver", d.input_topic),
+        ),
+        (Some(_), None) => match d.last_error {
+            Some(e) => (ERROR, format!("no fix yet: {e}")),
+            None => (OK, "collecting the first window of pulses".to_string()),
+        },
+        (Some(_), Some(f)) => match &f.status {
+            FixStatus::Ok => (
+                OK,
+                format!("fix OK from {} sources, GDOP {:.3}", f.n_used(), f.dops.gdop),
+            ),
+            FixStatus::Degraded(r) => (WARN, format!("fix degraded: {r}")),
+            FixStatus::Invalid(r) => (ERROR, format!("fix invalid: {r}")),
+        },
+    };
+    if let (Some(e), Some(_)) = (d.last_error, d.last_fix) {
+        if level < ERROR {
+            level = ERROR;
+            msg = format!("latest fix attempt failed: {e}");
+        }
+    }
+    if let Some(f) = d.last_fix {
+        let s = f.position_sigma();
+        v.extend([
+            kv("status", f.status.label()),
+            kv("status_reason", f.status.reason()),
+            kv("gdop", g(f.dops.gdop)),
+            kv("pdop", g(f.dops.pdop)),
+            kv("tdop", g(f.dops.tdop)),
+            kv("sources_used", f.n_used()),
+            kv("sources_total", f.sources.len()),
+            kv("residual_rms_m", g(residual_rms_m(f))),
+            kv("chi2", g(f.chi2)),
+            kv("dof", f.dof),
+            kv(
+                "chi2_per_dof",
+                g(if f.dof > 0 {
+                    f.chi2 / f.dof as f64
+                } else {
+                    f64::NAN
+                }),
+            ),
+            kv("clock_rate", g(f.clock_rate)),
+            kv("sigma_x_m", g(s.x)),
+            kv("sigma_y_m", g(s.y)),
+            kv("sigma_z_m", g(s.z)),
+            kv("fix_epoch_s", format!("{:.9}", f.epoch.seconds_f64())),
+        ]);
+    }
+    v.extend([
+        kv("fixes_published", d.fixes_published),
+        kv("fix_errors", d.fix_errors),
+        kv("last_error", d.last_error.unwrap_or("")),
+        kv(
+            "since_last_attempt_s",
+            d.since_attempt_s
+                .map_or("never".into(), |s| format!("{s:.1}")),
+        ),
+    ]);
+    status(d, "fix", level, msg, v)
+}
+
+fn source_age(newest_any: Option<ClockTime>, st: &SourceStats) -> Option<f64> {
+    Some((newest_any? - st.newest?).seconds_f64())
+}
+
+fn sources_status(d: &DiagInput) -> DiagnosticStatus {
+    let newest_any = d.stats.iter().filter_map(|s| s.newest).max();
+    let mut live = Vec::new();
+    let mut stale = Vec::new();
+    let mut missing = Vec::new();
+    let mut v = Vec::new();
+    let mut slips = 0;
+    for (i, src) in d.frame.sources().iter().enumerate() {
+        let st = &d.stats[i];
+        let age = source_age(newest_any, st);
+        match age {
+            None => missing.push(src.name.clone()),
+            Some(a) if a > d.stale_after_s => stale.push(src.name.clone()),
+            Some(_) => live.push(src.name.clone()),
+        }
+        slips += st.slips;
+        let n = &src.name;
+        v.extend([
+            kv(
+                format!("{n}.rate_hz"),
+                format!("{:.3}", d.rates_hz.get(i).copied().unwrap_or(0.0)),
+            ),
+            kv(format!("{n}.accepted"), st.accepted),
+            kv(format!("{n}.missing_pulses"), st.missing),
+            kv(format!("{n}.slips"), st.slips),
+            kv(format!("{n}.rejected"), st.rejected),
+            kv(format!("{n}.late"), st.late),
+            kv(
+                format!("{n}.age_s"),
+                age.map_or("never".into(), |a| format!("{a:.3}")),
+            ),
+        ]);
+    }
+    let mut head = vec![
+        kv("live", live.join(",")),
+        kv("stale", stale.join(",")),
+        kv("missing", missing.join(",")),
+        kv("excluded", d.excluded.join(",")),
+        kv("cycle_slips", slips),
+    ];
+    head.append(&mut v);
+    let n = d.frame.len();
+    let (level, msg) = if d.since_arrival_s.is_none() {
+        (STALE, "no arrivals yet".to_string())
+    } else if live.len() < crate::frame::MIN_SOURCES {
+        (
+            ERROR,
+            format!(
+                "only {} of {n} sources live (stale: [{}], never heard: [{}]); a fix needs four: check the receiver tracks them, or drop them with sources.exclude",
+                live.len(),
+                stale.join(", "),
+                missing.join(", ")
+            ),
+        )
+    } else if !stale.is_empty() || !missing.is_empty() {
+        (
+            WARN,
+            format!(
+                "{} of {n} sources live; stale: [{}], never heard: [{}]",
+                live.len(),
+                stale.join(", "),
+                missing.join(", ")
+            ),
+        )
+    } else if slips > 0 {
+        (
+            OK,
+            format!("all {n} sources live ({slips} cycle slips so far, re-anchored)"),
+        )
+    } else {
+        (OK, format!("all {n} sources live"))
+    };
+    status(d, "sources", level, msg, head)
+}
+
+fn input_status(d: &DiagInput) -> DiagnosticStatus {
+    let rate: f64 = d.rates_hz.iter().sum();
+    let mut v = vec![
+        kv("arrivals_total", d.arrivals_total),
+        kv("arrival_rate_hz", format!("{rate:.3}")),
+    ];
+    for (k, n) in d.counters.pairs() {
+        v.push(kv(k, n));
+    }
+    for (k, n) in d.recent.pairs() {
+        v.push(kv(format!("{k}_recent"), n));
+    }
+    let (level, msg) = if d.recent.total() == 0 {
+        (
+            OK,
+            format!(
+                "{} arrivals, {} bad messages in total",
+                d.arrivals_total,
+                d.counters.total()
+            ),
+        )
+    } else {
+        let parts: Vec<String> = d
+            .recent
+            .pairs()
+            .iter()
+            .filter(|(_, n)| *n > 0)
+            .map(|(k, n)| format!("{n} {k}"))
+            .collect();
+        (
+            WARN,
+            format!(
+                "bad messages ignored in the last period: {}; check source_id against sources.names and the receiver clock",
+                parts.join(", ")
+            ),
+        )
+    };
+    status(d, "input", level, msg, v)
+}
+
+fn frame_status(d: &DiagInput) -> DiagnosticStatus {
+    let names: Vec<&str> = d.frame.sources().iter().map(|s| s.name.as_str()).collect();
+    let v = vec![
+        kv("generation", d.generation),
+        kv("sources", names.join(",")),
+        kv("method", d.method),
+        kv("last_change", d.last_change),
+        kv("last_rejected", d.last_rejected),
+    ];
+    let msg = if d.last_change.is_empty() {
+        format!(
+            "frame of {} sources (generation {})",
+            names.len(),
+            d.generation
+        )
+    } else {
+        format!("generation {}: {}", d.generation, d.last_change)
+    };
+    status(d, "frame", OK, msg, v)
+}
