@@ -10,6 +10,7 @@ pub mod bagio;
 pub mod context;
 pub mod convert;
 pub mod diagnostics;
+pub mod fixture;
 pub mod node;
 pub mod offline;
 pub mod params;
