@@ -218,7 +218,7 @@ fn replay_node_record_equals_offline_solve() {
             "orientation marked not estimated"
         );
         assert_eq!(p.header.stamp, f.header.stamp);
-        let epoch_ns = f.epoch.sec as i64 * 1_000_000_000 + (f.epoch.attos / 1_000_000_000) as i64;
+        let epoch_ns = f.epoch.sec * 1_000_000_000 + (f.epoch.attos / 1_000_000_000) as i64;
         assert_eq!(
             f.header.stamp.as_nanos(),
             1_750_000_000_000_000_000 + epoch_ns
