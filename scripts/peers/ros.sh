@@ -1,0 +1,108 @@
+#!/usr/bin/env bash
+# The pulsar-nav ROS 2 node against real peers: rclpy (ROS 2 Kilted wheels,
+# with our pulsar_nav_msgs built by scripts/peers/build_msgs.sh) and Cyclone
+# DDS (Python). Prints PASS/FAIL lines; exits non-zero on any failure.
+#
+#   scripts/peers/ros.sh            (~1.5 min warm; the first run also creates
+#                                    .venv-ros and .venv-cyclone, ~1 min)
+#   SKIP_CYCLONE=1 scripts/peers/ros.sh
+#
+# NETWORK SAFETY: every process that opens a DDS socket runs inside a private
+# network namespace with only `lo` (this script re-executes itself under
+# `unshare -n`, which needs root) and in loopback-only mode
+# (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, loopback-only CYCLONEDDS_URI).
+# It refuses to run the DDS part anywhere else.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+ROOT=$PWD
+V=$ROOT/.venv-ros
+VC=$ROOT/.venv-cyclone
+INSTALL=$ROOT/target/ros_msgs_install
+WORK=$ROOT/target/peers-ros
+BIN=$ROOT/target/release/pulsar-nav
+PY=${PYTHON311:-python3.11}
+
+only_lo() { [ "$(tail -n +3 /proc/self/net/dev | cut -d: -f1 | tr -d ' ' | sort | tr '\n' ' ')" = "lo " ]; }
+
+if [ "${PULSAR_NAV_IN_NETNS:-0}" != 1 ]; then
+  # ---- set-up, outside the namespace: pip and cargo only, no DDS.
+  scripts/peers/build_msgs.sh "$INSTALL"
+  if ! "$V/bin/python" -c 'import nav_msgs, diagnostic_msgs' 2>/dev/null; then
+    "$V/bin/pip" install -q ros-nav-msgs==5.5.1 ros-diagnostic-msgs==5.5.1
+  fi
+  if [ "${SKIP_CYCLONE:-0}" != 1 ] && ! "$VC/bin/python" -c 'import cyclonedds' 2>/dev/null; then
+    echo "== creating $VC"
+    "$PY" -m venv "$VC"
+    "$VC/bin/pip" install -q 'cyclonedds==11.0.1'
+  fi
+  echo "== building pulsar-nav and the fixture"
+  cargo build --release --quiet --bin pulsar-nav --example ros_fixture
+  rm -rf "$WORK"; mkdir -p "$WORK"
+  "$ROOT/target/release/examples/ros_fixture" "$WORK/fixture" 60
+  echo "== entering a private network namespace (only lo)"
+  exec unshare -n env PULSAR_NAV_IN_NETNS=1 bash -c 'ip link set lo up && exec bash "$0"' "$ROOT/scripts/peers/ros.sh"
+fi
+
+# ---- inside the namespace.
+if ! only_lo; then
+  echo "FAIL: refusing to open DDS sockets: this network namespace has $(tail -n +3 /proc/self/net/dev | cut -d: -f1 | tr -d ' ' | tr '\n' ' ')" >&2
+  exit 1
+fi
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=23
+export RMW_IMPLEMENTATION=rmw_fastrtps_cpp ROS_LOG_DIR=$WORK/roslog
+export LD_LIBRARY_PATH=$INSTALL/lib PYTHONPATH=$INSTALL/lib/python3.11/site-packages AMENT_PREFIX_PATH=$INSTALL:$V
+FX=$WORK/fixture
+cd "$WORK"   # no folder named pulsar_nav_msgs here
+RC=0
+PIDS=()
+cleanup() { for p in "${PIDS[@]}"; do kill -TERM "$p" 2>/dev/null || true; done; }
+trap cleanup EXIT
+
+start_node() { # LOG
+  "$BIN" node --ros-args --params-file "$FX/params.yaml" >"$1" 2>&1 &
+  NODE=$!; PIDS+=("$NODE")
+}
+stop_node() { # LOG
+  kill -TERM "$NODE"
+  if wait "$NODE"; then echo "PASS: node shut down cleanly on SIGTERM"; else echo "FAIL: node exit status $? (log: $1)"; RC=1; fi
+}
+peer() { "$V/bin/python" "$ROOT/tests/peers/ros_peer.py" "$@"; }
+
+echo "== 1. rclpy publisher -> node -> rclpy echo (fix, odom, fix_detail, diagnostics)"
+start_node "$WORK/node1.log"
+N=$(python3 -c "import json;print(len(json.load(open('$FX/offline.json'))['fixes'])-1)")
+peer echo --fixture "$FX" --out "$WORK/echo1.json" --expect "$N" --timeout 60 > "$WORK/echo1.log" 2>&1 &
+ECHO=$!
+peer publish --fixture "$FX" || RC=1
+wait "$ECHO" || RC=1
+head -30 "$WORK/echo1.log"
+stop_node "$WORK/node1.log"
+peer check --fixture "$FX" --echo "$WORK/echo1.json" --bad || RC=1
+
+echo "== 2. rclpy parameter client; a source dropped mid-stream"
+start_node "$WORK/node2.log"
+peer echo --fixture "$FX" --out "$WORK/echo2.json" --timeout 40 --expect 40 > "$WORK/echo2.log" 2>&1 &
+ECHO=$!
+peer params --fixture "$FX" --out "$WORK/params.json" --after 3 --drop J0437-4715 > "$WORK/params.log" 2>&1 &
+PAR=$!
+peer publish --fixture "$FX" --rate 6 || RC=1
+wait "$PAR" || { RC=1; cat "$WORK/params.log"; }
+wait "$ECHO" || RC=1
+stop_node "$WORK/node2.log"
+peer check --fixture "$FX" --echo "$WORK/echo2.json" --params "$WORK/params.json" --dropped J0437-4715 || RC=1
+
+if [ "${SKIP_CYCLONE:-0}" != 1 ]; then
+  echo "== 3. Cyclone DDS publisher -> node -> rclpy echo"
+  export CYCLONEDDS_URI="<CycloneDDS><Domain><General><Interfaces><NetworkInterface address=\"127.0.0.1\"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>"
+  start_node "$WORK/node3.log"
+  peer echo --fixture "$FX" --out "$WORK/echo3.json" --expect "$N" --timeout 60 > "$WORK/echo3.log" 2>&1 &
+  ECHO=$!
+  "$VC/bin/python" "$ROOT/tests/peers/cyclone_pub.py" --fixture "$FX" --domain "$ROS_DOMAIN_ID" || RC=1
+  wait "$ECHO" || RC=1
+  stop_node "$WORK/node3.log"
+  peer check --fixture "$FX" --echo "$WORK/echo3.json" || RC=1
+fi
+
+trap - EXIT
+if [ "$RC" = 0 ]; then echo "PASS: ROS peers"; else echo "FAIL: ROS peers (logs in $WORK)"; fi
+exit "$RC"
