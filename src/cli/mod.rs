@@ -1,10 +1,16 @@
 //! The command line (adapter): each subcommand parses its flags and calls the
-//! library.
+//! library ([`crate::offline`] for the offline pipeline).
 
 pub mod demo;
 pub mod node;
 pub mod record;
 pub mod replay;
+pub mod export;
+pub mod import_tim;
+pub mod progress;
+pub mod report;
+pub mod simulate;
+pub mod solve;
 
 use clap::{Parser, Subcommand};
 
@@ -31,14 +37,31 @@ pub enum Command {
     Record(record::RecordArgs),
     /// Publish a bag's messages over DDS (paced, or as fast as subscribers take them).
     Replay(replay::ReplayArgs),
+    /// Simulate a scenario into a bag: PulseArrival on /pulse_arrivals, the
+    /// SourceSet on /source_set, the true world-line on /truth.
+    Simulate(simulate::SimulateArgs),
+    /// Solve a bag of pulse arrivals: NavFix on /pulsar_nav/fix_detail and
+    /// PoseWithCovarianceStamped on /pulsar_nav/fix (the node's topics).
+    Solve(solve::SolveArgs),
+    /// Import tempo2 .par/.tim pairs into a bag of pulse arrivals.
+    ImportTim(import_tim::ImportTimArgs),
+    /// Export the fixes of a bag to CSV.
+    Export(export::ExportArgs),
+    /// Error statistics against the truth and SVG plots of a fixes bag.
+    Report(report::ReportArgs),
 }
 
-/// Runs the parsed command; returns the process exit code.
+/// Runs the parsed command.
 pub fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     match cli.command {
         Command::Demo(a) => demo::run(&a),
         Command::Node(a) => node::run(&a),
         Command::Record(a) => record::run(&a),
         Command::Replay(a) => replay::run(&a),
+        Command::Simulate(a) => simulate::run(&a),
+        Command::Solve(a) => solve::run(&a),
+        Command::ImportTim(a) => import_tim::run(&a),
+        Command::Export(a) => export::run(&a),
+        Command::Report(a) => report::run(&a),
     }
 }
