@@ -16,6 +16,13 @@
 //! message's `ClockReading`, never the stamp. [`ros_time_ns`] gives the bag
 //! log time, [`ros_stamp`] the `header.stamp`.
 //!
+//! The ROS node does the same with a clock zero: its stamps are
+//! [`ros_stamp_at`]`(t, clock_zero_ns)` = `clock_zero_ns + floor(attos / 1e9)`
+//! (parameter `stamp.clock_zero_ns`, or learned from the first arrival as
+//! its `header.stamp` minus its clock reading; 0 for the committed bags, so
+//! the node and `solve` stamp alike). The `*_with_header` functions take the
+//! header ready-made; the others stamp with [`header_at`].
+//!
 //! # Pose covariance
 //!
 //! `PoseWithCovarianceStamped.pose.covariance` is the row-major 6×6
@@ -27,12 +34,22 @@
 //! convention for "this quantity is not estimated". Consumers must ignore the
 //! orientation (robot_localization: leave roll/pitch/yaw `false` in the
 //! sensor's config).
+//!
+//! # Odometry
+//!
+//! `nav_msgs/Odometry` ([`odometry`]): the pose as above; the twist's linear
+//! part is the coordinate velocity dx/dt = c u_xyz / u_t from the fix's
+//! 4-velocity u, ICRS axes (the receiver's orientation is unknown, so
+//! `child_frame_id`'s axes are taken parallel to ICRS), with the covariance
+//! propagated from the 4-velocity covariance ([`velocity_covariance`]);
+//! angular velocity is not measured (0, variances −1).
 
 use nalgebra::Vector3;
 
 use super::{
-    ClockReading, CoordinateTime, Header, MsgError, NavFix, Point, Pose, PoseWithCovariance,
-    PoseWithCovarianceStamped, Quaternion, SourceDef, SourceResidual, SourceSet, Time, Truth,
+    ClockReading, CoordinateTime, Header, MsgError, NavFix, Odometry, Point, Pose,
+    PoseWithCovariance, PoseWithCovarianceStamped, Quaternion, SourceDef, SourceResidual,
+    SourceSet, Time, Truth, Twist, TwistWithCovariance, Vector3 as Vector3Msg,
 };
 use crate::dd::Dd;
 use crate::frame::{Event, NullFrame};
@@ -49,8 +66,20 @@ pub const ORIENTATION_UNKNOWN: f64 = -1.0;
 
 /// The ROS time, ns, of a receiver clock reading (see the module docs).
 pub fn ros_time_ns(t: ClockTime) -> u64 {
-    let ns = t.attos().div_euclid(1_000_000_000);
+    ros_time_ns_at(t, 0)
+}
+
+/// The ROS time, ns, of a receiver clock reading when clock reading 0 is at
+/// ROS time `clock_zero_ns`, clamped to `[0, 2^63)`.
+pub fn ros_time_ns_at(t: ClockTime, clock_zero_ns: i64) -> u64 {
+    let ns = clock_zero_ns as i128 + t.attos().div_euclid(1_000_000_000);
     ns.clamp(0, i64::MAX as i128) as u64
+}
+
+/// `header.stamp` of a clock reading with the node's clock zero (see the
+/// module docs).
+pub fn ros_stamp_at(t: ClockTime, clock_zero_ns: i64) -> Time {
+    Time::from_nanos(ros_time_ns_at(t, clock_zero_ns) as i64)
 }
 
 /// `header.stamp` for a receiver clock reading (see the module docs).
@@ -78,6 +107,15 @@ fn status_code(s: &FixStatus) -> u8 {
 /// pre-fit residual that does not exist (the first fix) is NaN; the header is
 /// stamped at the fix epoch.
 pub fn nav_fix(fix: &Fix, frame: &NullFrame, frame_id: &str) -> Result<NavFix, MsgError> {
+    nav_fix_with_header(fix, frame, header_at(fix.epoch, frame_id))
+}
+
+/// [`nav_fix`] with a given header.
+pub fn nav_fix_with_header(
+    fix: &Fix,
+    frame: &NullFrame,
+    header: Header,
+) -> Result<NavFix, MsgError> {
     let mut cov = [0.0; 16];
     for r in 0..4 {
         for c in 0..4 {
@@ -101,7 +139,7 @@ pub fn nav_fix(fix: &Fix, frame: &NullFrame, frame_id: &str) -> Result<NavFix, M
         })
         .collect();
     Ok(NavFix {
-        header: header_at(fix.epoch, frame_id),
+        header,
         epoch: ClockReading::from_clock_time(fix.epoch)?,
         t: CoordinateTime::from_seconds_dd(fix.event.t_s())?,
         x: fix.event.pos_m.x,
@@ -126,27 +164,76 @@ pub fn nav_fix(fix: &Fix, frame: &NullFrame, frame_id: &str) -> Result<NavFix, M
 /// The `PoseWithCovarianceStamped` of a fix (covariance convention in the
 /// module docs).
 pub fn pose_with_covariance(fix: &Fix, frame_id: &str) -> PoseWithCovarianceStamped {
+    pose_with_covariance_with_header(fix, header_at(fix.epoch, frame_id))
+}
+
+/// [`pose_with_covariance`] with a given header.
+pub fn pose_with_covariance_with_header(fix: &Fix, header: Header) -> PoseWithCovarianceStamped {
+    PoseWithCovarianceStamped {
+        header,
+        pose: pose_of(fix),
+    }
+}
+
+/// A 6×6 covariance: `block` in the upper left, the rotational diagonal
+/// [`ORIENTATION_UNKNOWN`].
+fn cov6(block: impl Fn(usize, usize) -> f64) -> [f64; 36] {
     let mut cov = [0.0; 36];
     for r in 0..3 {
         for c in 0..3 {
-            cov[6 * r + c] = fix.covariance[(r + 1, c + 1)];
+            cov[6 * r + c] = block(r, c);
         }
     }
     for k in 3..6 {
         cov[6 * k + k] = ORIENTATION_UNKNOWN;
     }
-    PoseWithCovarianceStamped {
-        header: header_at(fix.epoch, frame_id),
-        pose: PoseWithCovariance {
-            pose: Pose {
-                position: Point {
-                    x: fix.event.pos_m.x,
-                    y: fix.event.pos_m.y,
-                    z: fix.event.pos_m.z,
-                },
-                orientation: Quaternion::default(),
+    cov
+}
+
+fn pose_of(fix: &Fix) -> PoseWithCovariance {
+    PoseWithCovariance {
+        pose: Pose {
+            position: Point {
+                x: fix.event.pos_m.x,
+                y: fix.event.pos_m.y,
+                z: fix.event.pos_m.z,
             },
-            covariance: cov,
+            orientation: Quaternion::default(),
+        },
+        covariance: cov6(|r, c| fix.covariance[(r + 1, c + 1)]),
+    }
+}
+
+/// Covariance, (m/s)², of the coordinate velocity v = c u_xyz / u_t,
+/// propagated (first order) from the fix's 4-velocity covariance.
+pub fn velocity_covariance(fix: &Fix) -> nalgebra::Matrix3<f64> {
+    let u = fix.four_velocity;
+    let u0 = u[0];
+    let mut j = nalgebra::Matrix3x4::zeros();
+    for i in 0..3 {
+        j[(i, 0)] = -C_M_PER_S * u[i + 1] / (u0 * u0);
+        j[(i, i + 1)] = C_M_PER_S / u0;
+    }
+    j * fix.velocity_covariance * j.transpose()
+}
+
+/// The `nav_msgs/Odometry` of a fix (conventions in the module docs).
+pub fn odometry(fix: &Fix, header: Header, child_frame_id: &str) -> Odometry {
+    let vc = velocity_covariance(fix);
+    Odometry {
+        header,
+        child_frame_id: child_frame_id.to_string(),
+        pose: pose_of(fix),
+        twist: TwistWithCovariance {
+            twist: Twist {
+                linear: Vector3Msg {
+                    x: fix.velocity_mps.x,
+                    y: fix.velocity_mps.y,
+                    z: fix.velocity_mps.z,
+                },
+                angular: Vector3Msg::default(),
+            },
+            covariance: cov6(|r, c| vc[(r, c)]),
         },
     }
 }

@@ -146,7 +146,7 @@ pub fn solve_bag(
     let mut nav: Option<Navigator> = None;
     let mut pending_set: Option<SourceSet> = None;
     if from_params {
-        let frame = NullFrame::new(setup.sources.clone())
+        let frame = NullFrame::new(setup.frame_sources(&[])?)
             .map_err(|e| OfflineError::Input(format!("--params sources: {e}")))?;
         pending_set = Some(source_set(
             &frame,
@@ -162,7 +162,7 @@ pub fn solve_bag(
     for m in reader.messages() {
         let m = m?;
         read += 1;
-        if read % 4096 == 0 {
+        if read.is_multiple_of(4096) {
             progress(read, total);
         }
         last_ns = last_ns.max(m.log_time_ns);
@@ -193,15 +193,27 @@ pub fn solve_bag(
                     continue;
                 }
                 if nav.is_none() {
-                    let frame = frame_from_set(&s).map_err(|e| {
+                    let bad = |e: String| {
                         OfflineError::Input(format!(
                             "{}: topic {}: {e}",
                             input.display(),
                             m.channel.topic
                         ))
-                    })?;
+                    };
+                    let all = frame_from_set(&s).map_err(|e| bad(e.to_string()))?;
+                    let kept = setup
+                        .frame_sources(all.sources())
+                        .map_err(|e| bad(e.to_string()))?;
+                    let frame = if kept.len() == all.len() {
+                        all
+                    } else {
+                        NullFrame::new(kept).map_err(|e| bad(e.to_string()))?
+                    };
+                    // The SourceSet written is the frame used (less sources.exclude).
+                    let mut used = s.clone();
+                    used.sources.retain(|d| !setup.exclude.contains(&d.name));
                     nav = Some(Navigator::new(frame, setup.cfg.clone())?);
-                    pending_set = Some(s.clone());
+                    pending_set = Some(used);
                 }
                 bag_set = Some(s);
             }

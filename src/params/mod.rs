@@ -33,9 +33,9 @@ use std::fmt;
 
 use thiserror::Error;
 
-pub use setup::{nav_setup, NavSetup};
+pub use setup::{nav_setup, NavSetup, NodeSettings};
 pub use table::{describe, ParamDescriptor, ParamRange};
-pub use yaml::{load_params_file, parse_params_yaml, NODE_NAME};
+pub use yaml::{load_params_file, node_matches, parse_param_value, parse_params_yaml, NODE_NAME};
 
 /// A ROS 2 parameter value (the types of `rcl_interfaces/msg/ParameterType`
 /// that pulsar-nav uses).

@@ -26,9 +26,71 @@ pub struct NavSetup {
     pub frame_id: String,
     /// `child_frame_id`.
     pub child_frame_id: String,
+    /// `sources.exclude`: names left out of the frame ([`NavSetup::frame_sources`]).
+    pub exclude: Vec<String>,
+    /// The settings only the ROS node reads.
+    pub node: NodeSettings,
+}
+
+/// The parameters only the ROS node reads (validated with the rest; the
+/// offline commands ignore them).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NodeSettings {
+    /// `use_sim_time`.
+    pub use_sim_time: bool,
+    /// `stamp.clock_zero_ns`: `None` (-1) means learned from the first arrival.
+    pub clock_zero_ns: Option<i64>,
+    /// `diagnostics.period_s`.
+    pub diagnostics_period_s: f64,
+    /// `diagnostics.hardware_id`.
+    pub hardware_id: String,
+    /// `input.queue_depth`.
+    pub queue_depth: usize,
 }
 
 impl NavSetup {
+    /// The sources of the null frame: the parameters' sources if any, else
+    /// `input` (a `SourceSet`'s), less [`NavSetup::exclude`]. Refused with a
+    /// reason: an excluded name that is not a source, or fewer than
+    /// `solver.min_sources` left.
+    pub fn frame_sources(&self, input: &[Source]) -> Result<Vec<Source>, ParamError> {
+        let all = if self.sources.is_empty() {
+            input
+        } else {
+            &self.sources[..]
+        };
+        for (k, x) in self.exclude.iter().enumerate() {
+            if !all.iter().any(|s| &s.name == x) {
+                return Err(invalid(
+                    &format!("sources.exclude[{k}]"),
+                    format!("{x:?}"),
+                    format!(
+                        "must name a source of the frame ({})",
+                        all.iter()
+                            .map(|s| s.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ));
+            }
+        }
+        let kept: Vec<Source> = all
+            .iter()
+            .filter(|s| !self.exclude.contains(&s.name))
+            .cloned()
+            .collect();
+        let need = self.min_sources.max(crate::frame::MIN_SOURCES);
+        if kept.len() < need {
+            return Err(ParamError::Inconsistent(format!(
+                "excluding [{}] leaves {} of {} sources; the frame needs at least {need} (solver.min_sources)",
+                self.exclude.join(", "),
+                kept.len(),
+                all.len()
+            )));
+        }
+        Ok(kept)
+    }
+
     /// The sigma to use for an arrival that says `sigma_s`: itself when
     /// positive and finite, `default_sigma_s` when exactly 0, else `None`
     /// (negative, NaN or infinite: refuse the arrival).
@@ -231,6 +293,14 @@ pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
         min_sources: g.integer("solver.min_sources")? as usize,
         frame_id: g.text("frame_id")?,
         child_frame_id: g.text("child_frame_id")?,
+        exclude: g.strings("sources.exclude").unwrap_or_default(),
+        node: NodeSettings {
+            use_sim_time: g.boolean("use_sim_time"),
+            clock_zero_ns: Some(g.integer("stamp.clock_zero_ns")?).filter(|z| *z >= 0),
+            diagnostics_period_s: g.double("diagnostics.period_s")?,
+            hardware_id: g.text("diagnostics.hardware_id")?,
+            queue_depth: g.integer("input.queue_depth")? as usize,
+        },
     })
 }
 
@@ -248,7 +318,7 @@ fn sources(g: &Get) -> Result<Vec<Source>, ParamError> {
     let given: Vec<&str> = g
         .map
         .keys()
-        .filter(|k| k.starts_with("sources."))
+        .filter(|k| k.starts_with("sources.") && *k != "sources.exclude")
         .map(String::as_str)
         .collect();
     if given.is_empty() {

@@ -41,9 +41,12 @@ pub struct ParamDescriptor {
     /// The allowed strings of a `string`/`string_array` choice (empty:
     /// free text).
     pub choices: &'static [&'static str],
-    /// Whether a running node refuses to change it (the source set defines
-    /// the null frame: changing it means a restart).
+    /// Whether a running node refuses to change it (set it at start-up).
+    /// Source parameters are writable: the node rebuilds the null frame
+    /// from them atomically (or rejects the change as a whole).
     pub read_only: bool,
+    /// Read only by the ROS node; the offline commands accept and ignore it.
+    pub node_only: bool,
 }
 
 impl ParamDescriptor {
@@ -80,7 +83,8 @@ fn src(
         description,
         range,
         choices,
-        read_only: true,
+        read_only: false,
+        node_only: false,
     }
 }
 
@@ -99,6 +103,26 @@ fn solver(
         range,
         choices,
         read_only: false,
+        node_only: false,
+    }
+}
+
+fn node(
+    name: &'static str,
+    default: ParamValue,
+    description: &'static str,
+    range: Option<ParamRange>,
+    read_only: bool,
+) -> ParamDescriptor {
+    ParamDescriptor {
+        name,
+        ty: default.param_type(),
+        default: Some(default),
+        description,
+        range,
+        choices: &[],
+        read_only,
+        node_only: true,
     }
 }
 
@@ -110,7 +134,7 @@ pub fn describe() -> Vec<ParamDescriptor> {
     let i = |from, to| Some(ParamRange::Integer { from, to });
     vec![
         src("sources.names", StringArray,
-            "Source names, one per source (at least 4, unique); PulseArrival.source_id refers to them. Optional with sources.par_files (then they must equal the PSR names). Absent: the source set comes from the input (a bag's SourceSet).",
+            "Source names, one per source (at least 4, unique); PulseArrival.source_id refers to them. Optional with sources.par_files (then they must equal the PSR names). Absent: the source set comes from the input (a bag's SourceSet; for the node, the first SourceSet on its source_set topic).",
             None, &[]),
         src("sources.par_files", StringArray,
             "tempo2 .par files, one per source (name, F0, F1, RAJ/DECJ or ELONG/ELAT); paths relative to the parameter file's directory. Exclusive with the other sources.* arrays.",
@@ -172,6 +196,24 @@ pub fn describe() -> Vec<ParamDescriptor> {
         solver("child_frame_id", V::String("receiver".into()),
             "child_frame_id of published odometry / transforms (the receiver).",
             None, &[]),
+        solver("sources.exclude", V::StringArray(Vec::new()),
+            "Names of sources to leave out of the null frame (e.g. a faulty pulsar); they must be sources of the frame (from sources.* or the input's SourceSet), and the rest must still make a frame of at least solver.min_sources. The node applies a change atomically.",
+            None, &[]),
+        node("use_sim_time", V::Bool(false),
+            "Take ROS time from /clock (for replay with --clock). Node only.",
+            None, false),
+        node("stamp.clock_zero_ns", V::Integer(-1),
+            "ROS time, ns, of receiver clock reading 0; -1: learned from the first arrival (its header.stamp minus its clock reading as ROS time, or now minus that when the stamp is 0 but the reading is not). Node only; the offline commands use 0.",
+            i(-1, i64::MAX), false),
+        node("diagnostics.period_s", V::Double(1.0),
+            "Period of /diagnostics, s of wall clock. Node only.",
+            d(0.05, 60.0), false),
+        node("diagnostics.hardware_id", V::String("pulsar_nav".into()),
+            "hardware_id of the node's diagnostic statuses. Node only.",
+            None, false),
+        node("input.queue_depth", V::Integer(100_000),
+            "KEEP_LAST depth of the Reliable pulse_arrivals subscription (bursts of 100k arrivals/s); also the most arrivals held while waiting for a SourceSet. Node only, start-up only.",
+            i(1, 10_000_000), true),
     ]
 }
 
@@ -253,7 +295,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(t.len(), 21);
+        assert_eq!(t.len(), 27);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(m.constraints(), "one of: octet, window");
     }

@@ -27,13 +27,55 @@ use super::{ParamError, ParamMap, ParamValue};
 /// The node name the CLI uses and the ROS node runs under.
 pub const NODE_NAME: &str = "pulsar_nav";
 
-/// Whether a top-level key of a parameter file addresses node `node`.
+/// Whether a node key of a parameter file (nested namespace keys joined
+/// with `/`) addresses node `node`.
+///
+/// * `node` a fully qualified name (`/ns/name`, as the ROS node passes it):
+///   rcl's rule — tokens split at `/`, `*` matches one token, `**` any
+///   number; a key without a leading `/` is absolute all the same.
+/// * `node` a plain name (the CLI, which has no namespace): `/**`, `name`,
+///   `/name`, `/**/name` or any `/ns/name`.
 fn applies(key: &str, node: &str) -> bool {
+    if node.starts_with('/') {
+        return node_matches(key, node);
+    }
     key == "/**"
         || key == node
         || key.strip_prefix('/') == Some(node)
         || key.strip_prefix("/**/") == Some(node)
         || (key.starts_with('/') && key.rsplit('/').next() == Some(node))
+}
+
+/// Whether a parameter-file node pattern matches a fully qualified node
+/// name (`*` one token, `**` any number of tokens).
+pub fn node_matches(pattern: &str, fqn: &str) -> bool {
+    let p: Vec<&str> = pattern.split('/').filter(|t| !t.is_empty()).collect();
+    let n: Vec<&str> = fqn.split('/').filter(|t| !t.is_empty()).collect();
+    fn m(p: &[&str], n: &[&str]) -> bool {
+        match p.first() {
+            None => n.is_empty(),
+            Some(&"**") => (0..=n.len()).any(|k| m(&p[1..], &n[k..])),
+            Some(&tok) => !n.is_empty() && (tok == "*" || tok == n[0]) && m(&p[1..], &n[1..]),
+        }
+    }
+    m(&p, &n)
+}
+
+/// Parses the VALUE of a command-line `-p NAME:=VALUE` (YAML, typed as in
+/// a parameter file; an empty VALUE is the empty string).
+pub fn parse_param_value(name: &str, text: &str) -> Result<ParamValue, ParamError> {
+    let yerr = |why: String| ParamError::Yaml {
+        origin: format!("-p {name}:={text}"),
+        why,
+    };
+    if text.trim().is_empty() {
+        return Ok(ParamValue::String(String::new()));
+    }
+    let v: Value = serde_yaml::from_str(text).map_err(|e| yerr(format!("not valid YAML: {e}")))?;
+    if let Value::Mapping(_) = v {
+        return Err(yerr("a mapping is not a parameter value".into()));
+    }
+    scalar_or_list(name, &v).map_err(yerr)
 }
 
 /// Parses parameter-file text for node `node`. `base_dir`: the directory
@@ -81,32 +123,21 @@ fn parse_with_origin(
             ))
         }
     };
-    // Wildcards first, then the entries naming the node, each in file order.
+    // Node keys (namespace keys may nest: `/ns: {node: {ros__parameters:
+    // ...}}`), then wildcards first, then the rest, each in file order.
     let mut entries: Vec<(String, Value)> = Vec::new();
     for (k, v) in top {
         let Value::String(k) = k else {
             return Err(yerr(format!("top-level key {k:?} is not a node name")));
         };
-        entries.push((k, v));
+        node_entries(&k, v, &mut entries).map_err(yerr)?;
     }
     entries.sort_by_key(|(k, _)| k != "/**");
-    for (key, v) in entries {
+    for (key, params) in entries {
         if !applies(&key, node) {
             continue;
         }
-        let Value::Mapping(m) = v else {
-            return Err(yerr(format!(
-                "{key}: expected `ros__parameters:` under the node name"
-            )));
-        };
-        for (k, params) in m {
-            if k.as_str() != Some("ros__parameters") {
-                return Err(yerr(format!(
-                    "{key}: found {k:?} where `ros__parameters` was expected"
-                )));
-            }
-            flatten("", &params, &mut out).map_err(|why| yerr(format!("{key}: {why}")))?;
-        }
+        flatten("", &params, &mut out).map_err(|why| yerr(format!("{key}: {why}")))?;
     }
     if let (Some(dir), Some(ParamValue::StringArray(files))) =
         (base_dir, out.get_mut("sources.par_files"))
@@ -118,6 +149,33 @@ fn parse_with_origin(
         }
     }
     Ok(out)
+}
+
+/// Collects `(node key, ros__parameters value)` under key `key`.
+fn node_entries(key: &str, v: Value, out: &mut Vec<(String, Value)>) -> Result<(), String> {
+    let Value::Mapping(m) = v else {
+        return Err(format!(
+            "{key}: expected `ros__parameters:` under the node name"
+        ));
+    };
+    for (k, v) in m {
+        match k.as_str() {
+            Some("ros__parameters") => out.push((key.to_string(), v)),
+            Some(sub) if !sub.is_empty() && v.is_mapping() => node_entries(
+                &format!(
+                    "{}/{}",
+                    key.trim_end_matches('/'),
+                    sub.trim_start_matches('/')
+                ),
+                v,
+                out,
+            )?,
+            _ => return Err(format!(
+                "{key}: found {k:?} where `ros__parameters` (or a nested node name) was expected"
+            )),
+        }
+    }
+    Ok(())
 }
 
 fn flatten(prefix: &str, v: &Value, out: &mut ParamMap) -> Result<(), String> {
@@ -244,6 +302,70 @@ other_node:
         // The wildcard alone for another node.
         let o = parse_params_yaml(text, "x", None).unwrap();
         assert_eq!(o["solver.window_s"], ParamValue::Integer(10));
+    }
+
+    #[test]
+    fn fully_qualified_names_follow_rcl_patterns_and_nesting() {
+        let text = "\
+/**:
+  ros__parameters:
+    solver: {window_s: 5.0, method: window}
+/robot1/nav:
+  ros__parameters:
+    solver.window_s: 7.5
+/other:
+  ros__parameters:
+    solver.degree: 3
+/robot1:
+  \"*\":
+    ros__parameters:
+      frame_id: gcrs
+";
+        let m = parse_params_yaml(text, "/robot1/nav", None).unwrap();
+        assert_eq!(m["solver.window_s"], ParamValue::Double(7.5));
+        assert_eq!(m["solver.method"], ParamValue::String("window".into()));
+        assert_eq!(m["frame_id"], ParamValue::String("gcrs".into()));
+        assert!(!m.contains_key("solver.degree"));
+        let m = parse_params_yaml(text, "/other", None).unwrap();
+        assert_eq!(m["solver.degree"], ParamValue::Integer(3));
+        assert!(!m.contains_key("frame_id"));
+        assert!(node_matches("/**", "/a/b"));
+        assert!(node_matches("/**/b", "/b"));
+        assert!(node_matches("/*/b", "/a/b"));
+        assert!(!node_matches("/*/b", "/b"));
+        assert!(node_matches("pulsar_nav", "/pulsar_nav"));
+        assert!(!node_matches("/pulsar_nav", "/ns/pulsar_nav"));
+    }
+
+    #[test]
+    fn command_line_values_are_typed_yaml() {
+        let p = |t| parse_param_value("x", t);
+        assert_eq!(p("1").unwrap(), ParamValue::Integer(1));
+        assert_eq!(p("1.5").unwrap(), ParamValue::Double(1.5));
+        assert_eq!(p("true").unwrap(), ParamValue::Bool(true));
+        assert_eq!(p("octet").unwrap(), ParamValue::String("octet".into()));
+        assert_eq!(
+            p("'173.68794581218430678'").unwrap(),
+            ParamValue::String("173.68794581218430678".into())
+        );
+        assert_eq!(
+            p("[1, 2.5]").unwrap(),
+            ParamValue::DoubleArray(vec![1.0, 2.5])
+        );
+        assert_eq!(
+            p("[a, b]").unwrap(),
+            ParamValue::StringArray(vec!["a".into(), "b".into()])
+        );
+        assert_eq!(p("").unwrap(), ParamValue::String(String::new()));
+        for (t, want) in [
+            ("[1, a]", "one kind"),
+            ("{a: 1}", "mapping"),
+            ("[unclosed", "YAML"),
+            ("[]", "empty list"),
+        ] {
+            let e = p(t).unwrap_err().to_string();
+            assert!(e.contains(want) && e.contains("-p x:="), "{t}: {e}");
+        }
     }
 
     #[test]
