@@ -1,7 +1,13 @@
-//! End to end over DDS: `replay` of a bag → `node` → `record`; the recorded
-//! fixes equal the offline solve of the same bag with the same parameters
-//! (trailing window), bit for bit. Proves that the DDS path and the offline
-//! path are one computation.
+//! End to end over DDS, for each committed bag in `bags/`: `replay` →
+//! `node` → `record`. The node has no `sources.*` parameters, so it takes
+//! the null frame from the bag's SourceSet (replayed latched on
+//! `/source_set`), as `solve` does. The recorded `~/fix_detail` (NavFix) and
+//! `~/fix` (PoseWithCovarianceStamped) messages are **byte for byte** the
+//! ones the offline `solve` ([`pulsar_nav::offline::solve::solve_bag`]) of
+//! the same bag with the same parameter file (trailing window) writes,
+//! stamps included; the live run may lack only the last epoch(s), which
+//! `solve` flushes at the end of the data. Proves that the DDS path and the
+//! offline path are one computation.
 //!
 //! NETWORK SAFETY: every DDS process runs inside a private network namespace
 //! that has only `lo` (the test re-executes itself under `unshare -n`, which
@@ -11,12 +17,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use pulsar_nav::bag::BagReader;
+use pulsar_nav::bag::{BagMessage, BagReader};
 use pulsar_nav::msg::{DiagnosticArray, NavFix, Odometry, PoseWithCovarianceStamped, RosMessage};
-use pulsar_nav::ros::args::load_params_file;
+use pulsar_nav::offline::solve::{solve_bag, SolveOptions};
+use pulsar_nav::params::{load_params_file, nav_setup, NODE_NAME};
 use pulsar_nav::ros::context::{network_interfaces, only_loopback_interface};
-use pulsar_nav::ros::fixture::write_fixture;
-use pulsar_nav::ros::offline::solve_bag;
 
 const BIN: &str = env!("CARGO_BIN_EXE_pulsar-nav");
 
@@ -47,13 +52,13 @@ fn in_private_netns(test: &str) -> bool {
     false
 }
 
-fn spawn(dir: &Path, log: &str, args: &[&str]) -> Child {
+fn spawn(dir: &Path, domain: u16, log: &str, args: &[&str]) -> Child {
     let f = std::fs::File::create(dir.join(log)).unwrap();
     Command::new(BIN)
         .args(args)
         .current_dir(dir)
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        .env("ROS_DOMAIN_ID", "17")
+        .env("ROS_DOMAIN_ID", domain.to_string())
         .stdout(Stdio::null())
         .stderr(f)
         .spawn()
@@ -91,20 +96,42 @@ fn workdir(name: &str) -> PathBuf {
     d
 }
 
-#[test]
-fn replay_node_record_equals_offline_solve() {
-    if !in_private_netns("replay_node_record_equals_offline_solve") {
-        return;
-    }
-    let dir = workdir("ros-e2e");
-    let (_, n_offline) = write_fixture(&dir, 60.0).unwrap();
+fn bag(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("bags")
+        .join(format!("{name}.mcap"))
+}
+
+/// The messages of `schema` in a bag, in log order.
+fn messages(path: &Path, schema: &str) -> Vec<BagMessage> {
+    BagReader::open(path)
+        .unwrap()
+        .messages()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.schema_name == schema)
+        .collect()
+}
+
+/// replay BAG → node (parameter file `solver`, no sources) → record, and
+/// the comparison with `solve` (see the module docs).
+fn replay_node_record(name: &str, domain: u16, solver: &str) {
+    let dir = workdir(&format!("ros-e2e-{name}"));
+    std::fs::write(
+        dir.join("params.yaml"),
+        format!("{NODE_NAME}:\n  ros__parameters:\n    solver:\n{solver}"),
+    )
+    .unwrap();
+    let input = bag(name);
+    let started = Instant::now();
     let node = spawn(
         &dir,
+        domain,
         "node.log",
         &["node", "--ros-args", "--params-file", "params.yaml"],
     );
     let rec = spawn(
         &dir,
+        domain,
         "record.log",
         &[
             "record",
@@ -120,127 +147,121 @@ fn replay_node_record_equals_offline_solve() {
     let st = Command::new(BIN)
         .args([
             "replay",
-            "arrivals.mcap",
+            input.to_str().unwrap(),
             "--fast",
             "--wait-s",
             "20",
-            "--localhost-only",
         ])
+        .arg("--localhost-only")
         .current_dir(&dir)
-        .env("ROS_DOMAIN_ID", "17")
+        .env("ROS_DOMAIN_ID", domain.to_string())
         .status()
         .unwrap();
-    assert!(st.success(), "replay failed");
+    assert!(st.success(), "replay of {name} failed");
     std::thread::sleep(Duration::from_millis(2500));
     signal(&rec, "-INT");
     wait_ok(rec, "record", &dir, "record.log");
     signal(&node, "-TERM");
     wait_ok(node, "node", &dir, "node.log");
+    let live_s = started.elapsed().as_secs_f64();
 
-    let params = load_params_file(&dir.join("params.yaml"), "/pulsar_nav").unwrap();
-    let offline: Vec<_> = solve_bag(&dir.join("arrivals.mcap"), &params, &dir)
-        .unwrap()
-        .into_iter()
-        .filter_map(|a| a.result.ok())
-        .collect();
-    assert_eq!(offline.len(), n_offline);
-
-    let r = BagReader::open(dir.join("rec.mcap")).unwrap();
-    let (mut fixes, mut poses, mut odoms, mut diags) = (vec![], vec![], vec![], vec![]);
-    for m in r.messages() {
-        let m = m.unwrap();
-        match m.channel.schema_name.as_str() {
-            NavFix::TYPE_NAME => fixes.push(m.decode::<NavFix>().unwrap()),
-            PoseWithCovarianceStamped::TYPE_NAME => {
-                poses.push(m.decode::<PoseWithCovarianceStamped>().unwrap())
-            }
-            Odometry::TYPE_NAME => odoms.push(m.decode::<Odometry>().unwrap()),
-            DiagnosticArray::TYPE_NAME => diags.push(m.decode::<DiagnosticArray>().unwrap()),
-            _ => {}
-        }
-    }
-    // Trailing alignment: every offline epoch is ready live except, at
-    // most, the last one (offline `finish` flushes it at the end of data).
-    assert!(
-        fixes.len() + 1 >= offline.len() && fixes.len() <= offline.len(),
-        "node published {} fixes, offline solve has {}",
-        fixes.len(),
-        offline.len()
-    );
-    let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
-    for (live, off) in fixes.iter().zip(&offline) {
-        let e = live.epoch.to_clock_time().unwrap();
-        assert_eq!(e, off.epoch, "fix epochs differ");
-        for (a, b) in [
-            (live.x, off.event.pos_m.x),
-            (live.y, off.event.pos_m.y),
-            (live.z, off.event.pos_m.z),
-            (live.vx, off.velocity_mps.x),
-            (live.vy, off.velocity_mps.y),
-            (live.vz, off.velocity_mps.z),
-            (live.gdop, off.dops.gdop),
-            (live.chi2, off.chi2),
-        ] {
-            assert!(
-                a == b || rel(a, b) <= 1e-9,
-                "live {a} vs offline {b} at epoch {e}"
-            );
-            assert_eq!(
-                a.to_bits(),
-                b.to_bits(),
-                "not bit-identical at epoch {e}: {a} vs {b}"
-            );
-        }
-        let t = live.t.seconds_dd() - off.event.t_s();
-        assert!(
-            t.to_f64().abs() <= 1e-15,
-            "coordinate time differs by {} s",
-            t.to_f64()
-        );
-        for i in 0..4 {
-            for j in 0..4 {
-                assert_eq!(live.covariance[4 * i + j], off.covariance[(i, j)]);
-            }
-        }
-        assert_eq!(live.sources.len(), 6);
-    }
-    // The pose and odometry carry the same position, the stamp is the
-    // measurement epoch mapped to ROS time (bag clock zero = t0).
-    assert_eq!(poses.len(), fixes.len());
-    assert_eq!(odoms.len(), fixes.len());
-    for ((p, o), f) in poses.iter().zip(&odoms).zip(&fixes) {
-        assert_eq!(p.pose.pose.position.x, f.x);
-        assert_eq!(o.pose.pose.position.z, f.z);
-        assert_eq!(o.twist.twist.linear.x, f.vx);
-        assert_eq!(p.pose.covariance[0], f.covariance[5]);
-        assert_eq!(
-            p.pose.covariance[21], -1.0,
-            "orientation marked not estimated"
-        );
-        assert_eq!(p.header.stamp, f.header.stamp);
-        let epoch_ns = f.epoch.sec * 1_000_000_000 + (f.epoch.attos / 1_000_000_000) as i64;
-        assert_eq!(
-            f.header.stamp.as_nanos(),
-            1_750_000_000_000_000_000 + epoch_ns
-        );
-        assert_eq!(o.child_frame_id, "receiver");
-        assert_eq!(p.header.frame_id, "icrs");
-    }
-    assert!(!diags.is_empty(), "no /diagnostics recorded");
-    let last = diags.last().unwrap();
-    let fix = last
-        .status
-        .iter()
-        .find(|s| s.name == "pulsar_nav: fix")
-        .expect("fix status");
-    let val = |k: &str| {
-        fix.values
-            .iter()
-            .find(|v| v.key == k)
-            .map(|v| v.value.clone())
+    let setup = nav_setup(&load_params_file(dir.join("params.yaml"), NODE_NAME).unwrap()).unwrap();
+    let opts = SolveOptions {
+        setup,
+        skip_unknown: false,
     };
-    assert_eq!(val("sources_used").as_deref(), Some("6"));
-    assert!(val("gdop").unwrap().parse::<f64>().unwrap() > 1.0);
+    solve_bag(&input, &dir.join("offline.mcap"), &opts, &mut |_, _| {}).unwrap();
+
+    let rec = dir.join("rec.mcap");
+    let off = dir.join("offline.mcap");
+    for schema in [NavFix::TYPE_NAME, PoseWithCovarianceStamped::TYPE_NAME] {
+        let live = messages(&rec, schema);
+        let offline = messages(&off, schema);
+        eprintln!(
+            "{name}: {schema}: node {} / solve {} ({live_s:.1} s live)",
+            live.len(),
+            offline.len()
+        );
+        assert!(!offline.is_empty());
+        // Trailing alignment: every epoch but the last one(s) is ready live.
+        assert!(
+            live.len() <= offline.len() && live.len() + 2 >= offline.len(),
+            "{name}: the node published {} {schema}, solve wrote {}",
+            live.len(),
+            offline.len()
+        );
+        for (k, (a, b)) in live.iter().zip(&offline).enumerate() {
+            if a.data != b.data {
+                panic!(
+                    "{name}: {schema} #{k} differs:\n node: {:?}\nsolve: {:?}",
+                    a.decode_known().unwrap(),
+                    b.decode_known().unwrap()
+                );
+            }
+        }
+    }
+    // Numbers, to 1e-9 relative, as well as bytes (the task's own words).
+    let live: Vec<NavFix> = messages(&rec, NavFix::TYPE_NAME)
+        .iter()
+        .map(|m| m.decode().unwrap())
+        .collect();
+    let offline: Vec<NavFix> = messages(&off, NavFix::TYPE_NAME)
+        .iter()
+        .map(|m| m.decode().unwrap())
+        .collect();
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
+    for (l, o) in live.iter().zip(&offline) {
+        assert_eq!(l.epoch, o.epoch);
+        for (a, b) in [
+            (l.x, o.x),
+            (l.y, o.y),
+            (l.z, o.z),
+            (l.vx, o.vx),
+            (l.gdop, o.gdop),
+        ] {
+            assert!(a == b || rel(a, b) <= 1e-9, "{name}: {a} vs {b}");
+        }
+    }
+    // Odometry: the fix's pose, the NavFix velocity, the documented frames.
+    let odoms: Vec<Odometry> = messages(&rec, Odometry::TYPE_NAME)
+        .iter()
+        .map(|m| m.decode().unwrap())
+        .collect();
+    let poses: Vec<PoseWithCovarianceStamped> =
+        messages(&rec, PoseWithCovarianceStamped::TYPE_NAME)
+            .iter()
+            .map(|m| m.decode().unwrap())
+            .collect();
+    assert_eq!(odoms.len(), poses.len());
+    let valid: Vec<&NavFix> = live
+        .iter()
+        .filter(|f| f.status != NavFix::INVALID)
+        .collect();
+    for ((o, p), f) in odoms.iter().zip(&poses).zip(&valid) {
+        assert_eq!(o.header, p.header);
+        assert_eq!(o.pose, p.pose);
+        assert_eq!(o.child_frame_id, "receiver");
+        assert_eq!(
+            [
+                o.twist.twist.linear.x,
+                o.twist.twist.linear.y,
+                o.twist.twist.linear.z
+            ],
+            [f.vx, f.vy, f.vz]
+        );
+        assert!(o.twist.covariance[0] > 0.0);
+        assert_eq!(
+            o.twist.covariance[21], -1.0,
+            "angular velocity not estimated"
+        );
+        assert_eq!(p.pose.covariance[21], -1.0, "orientation not estimated");
+    }
+
+    let diags: Vec<DiagnosticArray> = messages(&rec, DiagnosticArray::TYPE_NAME)
+        .iter()
+        .map(|m| m.decode().unwrap())
+        .collect();
+    let last = diags.last().expect("no /diagnostics recorded");
     let names: Vec<&str> = last.status.iter().map(|s| s.name.as_str()).collect();
     assert_eq!(
         names,
@@ -250,5 +271,54 @@ fn replay_node_record_equals_offline_solve() {
             "pulsar_nav: input",
             "pulsar_nav: frame"
         ]
+    );
+    let frame = &last.status[3];
+    assert!(
+        frame.message.contains("SourceSet")
+            || frame.values.iter().any(|v| v.value.contains("SourceSet")),
+        "the frame task says where the frame came from: {frame:?}"
+    );
+    let n_sources = offline[0].sources.len().to_string();
+    let used = last.status[0]
+        .values
+        .iter()
+        .find(|v| v.key == "sources_used")
+        .map(|v| v.value.clone());
+    assert_eq!(used.as_deref(), Some(n_sources.as_str()));
+}
+
+#[test]
+fn rest_1ns_replay_node_record_equals_offline_solve() {
+    if !in_private_netns("rest_1ns_replay_node_record_equals_offline_solve") {
+        return;
+    }
+    replay_node_record(
+        "rest_1ns",
+        17,
+        "      method: window\n      window_s: 10.0\n      degree: 1\n      alignment: trailing\n      fix_interval_s: 1.0\n",
+    );
+}
+
+#[test]
+fn parkes_1us_replay_node_record_equals_offline_solve() {
+    if !in_private_netns("parkes_1us_replay_node_record_equals_offline_solve") {
+        return;
+    }
+    replay_node_record(
+        "parkes_1us",
+        18,
+        "      method: window\n      window_s: 10.0\n      degree: 2\n      alignment: trailing\n      fix_interval_s: 1.0\n",
+    );
+}
+
+#[test]
+fn leo_dropouts_replay_node_record_equals_offline_solve() {
+    if !in_private_netns("leo_dropouts_replay_node_record_equals_offline_solve") {
+        return;
+    }
+    replay_node_record(
+        "leo_dropouts",
+        19,
+        "      method: window\n      window_s: 20.0\n      degree: 2\n      alignment: trailing\n      fix_interval_s: 5.0\n",
     );
 }

@@ -2,12 +2,12 @@
 //! library ([`crate::offline`] for the offline pipeline).
 
 pub mod demo;
-pub mod node;
-pub mod record;
-pub mod replay;
 pub mod export;
 pub mod import_tim;
+pub mod node;
 pub mod progress;
+pub mod record;
+pub mod replay;
 pub mod report;
 pub mod simulate;
 pub mod solve;

@@ -37,7 +37,6 @@ pub fn run(a: &NodeArgs) -> Result<(), Box<dyn std::error::Error>> {
         ros,
         localhost_only: a.localhost_only,
         domain_id: a.domain_id,
-        base_dir: std::env::current_dir()?,
     })?;
     Ok(())
 }

@@ -11,16 +11,17 @@
 //! * `-p`/`--param NAME:=VALUE`: VALUE is YAML (`1` integer, `1.0` double,
 //!   `true` bool, `[a, b]` array, anything else a string).
 //! * `--params-file FILE`: the standard `node: ros__parameters:` YAML,
-//!   `/**` and `*` wildcards included (see [`parse_params_yaml`]).
+//!   `/**` and `*` wildcards included (read by the shared
+//!   [`crate::params::load_params_file`] for the node's fully qualified name).
 //! * `-r`/`--remap FROM:=TO`: a topic remap, or `__ns:=/ns` / `__node:=name`;
 //!   `NODE:FROM:=TO` applies only to node NODE.
 //! * Parameters apply in command-line order: a later `-p` or file wins.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use thiserror::Error;
 
-use super::value::{ParamMap, ParamValue};
+use crate::params::{load_params_file, parse_param_value, ParamMap, ParamValue};
 
 /// A malformed ROS argument.
 #[derive(Debug, Error, PartialEq)]
@@ -149,12 +150,14 @@ pub fn split_ros_args(args: &[String]) -> Result<(Vec<String>, RosArgs), ArgsErr
                 let v = next(i, "-p solver.window_s:=20.0")?;
                 let (name, text) = assignment(a, v, "-p solver.window_s:=20.0")?;
                 check_param_name(name)?;
-                let value =
-                    ParamValue::parse_yaml_text(text).map_err(|why| ArgsError::BadValue {
-                        name: name.into(),
-                        text: text.into(),
-                        why,
-                    })?;
+                let value = parse_param_value(name, text).map_err(|e| ArgsError::BadValue {
+                    name: name.into(),
+                    text: text.into(),
+                    why: match e {
+                        crate::params::ParamError::Yaml { why, .. } => why,
+                        other => other.to_string(),
+                    },
+                })?;
                 ros.params.push(ParamSource::Single(name.into(), value));
                 i += 2;
             }
@@ -277,14 +280,15 @@ impl RosArgs {
                     out.insert(n.clone(), v.clone());
                 }
                 ParamSource::File(path) => {
-                    let text =
-                        std::fs::read_to_string(path).map_err(|e| ArgsError::ParamsFile {
-                            path: path.clone(),
-                            why: format!("cannot read it: {e}"),
-                        })?;
-                    let m = parse_params_yaml(&text, fqn).map_err(|why| ArgsError::ParamsFile {
+                    let m = load_params_file(path, fqn).map_err(|e| ArgsError::ParamsFile {
                         path: path.clone(),
-                        why,
+                        why: match e {
+                            crate::params::ParamError::Io { why, .. } => {
+                                format!("cannot read it: {why}")
+                            }
+                            crate::params::ParamError::Yaml { why, .. } => why,
+                            other => other.to_string(),
+                        },
                     })?;
                     out.extend(m);
                 }
@@ -308,103 +312,6 @@ impl RosArgs {
     }
 }
 
-/// Parses a standard ROS 2 parameter file and returns the parameters that
-/// apply to the node with fully qualified name `fqn`: each top-level key
-/// (`/**`, `/ns/node`, `node`, `/**/node`, with `*` for one token and `**`
-/// for any number) whose pattern matches, in file order, nested dicts
-/// flattened with `.`.
-pub fn parse_params_yaml(text: &str, fqn: &str) -> Result<ParamMap, String> {
-    use serde_yaml::Value as Y;
-    let doc: Y = serde_yaml::from_str(text).map_err(|e| format!("not valid YAML: {e}"))?;
-    let Y::Mapping(top) = doc else {
-        return Err("the top level must be a mapping of node names (e.g. /**:)".into());
-    };
-    let mut out = ParamMap::new();
-    fn walk(
-        prefix: &str,
-        v: &serde_yaml::Value,
-        fqn: &str,
-        out: &mut ParamMap,
-    ) -> Result<(), String> {
-        let Y::Mapping(m) = v else {
-            return Err(format!("{prefix}: expected a mapping with ros__parameters"));
-        };
-        for (k, v) in m {
-            let k = k
-                .as_str()
-                .ok_or_else(|| format!("{prefix}: keys must be strings"))?;
-            if k == "ros__parameters" {
-                let pat = if prefix.starts_with('/') {
-                    prefix.to_string()
-                } else {
-                    format!("/{prefix}")
-                };
-                if node_matches(&pat, fqn) {
-                    flatten("", v, out)?;
-                }
-            } else {
-                let p = if prefix.is_empty() {
-                    k.to_string()
-                } else {
-                    format!(
-                        "{}/{}",
-                        prefix.trim_end_matches('/'),
-                        k.trim_start_matches('/')
-                    )
-                };
-                walk(&p, v, fqn, out)?;
-            }
-        }
-        Ok(())
-    }
-    fn flatten(prefix: &str, v: &serde_yaml::Value, out: &mut ParamMap) -> Result<(), String> {
-        match v {
-            Y::Mapping(m) => {
-                for (k, v) in m {
-                    let k = match k {
-                        Y::String(s) => s.clone(),
-                        Y::Number(n) => n.to_string(),
-                        Y::Bool(b) => b.to_string(),
-                        _ => return Err(format!("{prefix}: parameter keys must be strings")),
-                    };
-                    let name = if prefix.is_empty() {
-                        k
-                    } else {
-                        format!("{prefix}.{k}")
-                    };
-                    flatten(&name, v, out)?;
-                }
-                Ok(())
-            }
-            other => {
-                if prefix.is_empty() {
-                    return Err("ros__parameters must be a mapping of names to values".into());
-                }
-                let val = ParamValue::from_yaml(other).map_err(|e| format!("{prefix}: {e}"))?;
-                out.insert(prefix.to_string(), val);
-                Ok(())
-            }
-        }
-    }
-    walk("", &Y::Mapping(top), fqn, &mut out)?;
-    Ok(out)
-}
-
-/// Whether a parameter-file node pattern matches a fully qualified node
-/// name: tokens split at `/`, `*` matches one token, `**` any number.
-pub fn node_matches(pattern: &str, fqn: &str) -> bool {
-    let p: Vec<&str> = pattern.split('/').filter(|t| !t.is_empty()).collect();
-    let n: Vec<&str> = fqn.split('/').filter(|t| !t.is_empty()).collect();
-    fn m(p: &[&str], n: &[&str]) -> bool {
-        match p.first() {
-            None => n.is_empty(),
-            Some(&"**") => (0..=n.len()).any(|k| m(&p[1..], &n[k..])),
-            Some(&tok) => !n.is_empty() && (tok == "*" || tok == n[0]) && m(&p[1..], &n[1..]),
-        }
-    }
-    m(&p, &n)
-}
-
 /// The fully qualified name of node `name` in namespace `ns`.
 pub fn fully_qualified(ns: &str, name: &str) -> String {
     if ns == "/" || ns.is_empty() {
@@ -412,15 +319,6 @@ pub fn fully_qualified(ns: &str, name: &str) -> String {
     } else {
         format!("{}/{name}", ns.trim_end_matches('/'))
     }
-}
-
-/// Reads and parses a parameter file for node `fqn`.
-pub fn load_params_file(path: &Path, fqn: &str) -> Result<ParamMap, ArgsError> {
-    RosArgs {
-        params: vec![ParamSource::File(path.to_path_buf())],
-        ..Default::default()
-    }
-    .parameters_for(fqn)
 }
 
 #[cfg(test)]
@@ -464,7 +362,7 @@ mod tests {
                 ParamSource::Single("solver.window_s".into(), ParamValue::Double(20.0)),
                 ParamSource::Single(
                     "sources.names".into(),
-                    ParamValue::StrArray(v(&["a", "b", "c", "d"]))
+                    ParamValue::StringArray(v(&["a", "b", "c", "d"]))
                 ),
                 ParamSource::File("x.yaml".into()),
             ]
@@ -532,57 +430,7 @@ mod tests {
     }
 
     #[test]
-    fn params_file_wildcards_and_nesting() {
-        let text = r#"
-/**:
-  ros__parameters:
-    solver:
-      window_s: 5.0
-      method: window
-    frame_id: icrs
-/robot1/nav:
-  ros__parameters:
-    solver:
-      window_s: 7.5
-/other:
-  ros__parameters:
-    solver.degree: 3
-/robot1:
-  "*":
-    ros__parameters:
-      sources.f0_hz: ["173.6879458121843067861936", "1000"]
-"#;
-        let m = parse_params_yaml(text, "/robot1/nav").unwrap();
-        assert_eq!(m["solver.window_s"], ParamValue::Double(7.5));
-        assert_eq!(m["solver.method"], ParamValue::Str("window".into()));
-        assert_eq!(m["frame_id"], ParamValue::Str("icrs".into()));
-        assert!(!m.contains_key("solver.degree"));
-        assert_eq!(
-            m["sources.f0_hz"],
-            ParamValue::StrArray(v(&["173.6879458121843067861936", "1000"]))
-        );
-        let m = parse_params_yaml(text, "/other").unwrap();
-        assert_eq!(m["solver.degree"], ParamValue::Int(3));
-        assert_eq!(m["solver.window_s"], ParamValue::Double(5.0));
-        assert!(parse_params_yaml("[1, 2]", "/n").is_err());
-        assert!(parse_params_yaml("/**:\n  ros__parameters: 3\n", "/n").is_err());
-        assert!(
-            parse_params_yaml("/**:\n  ros__parameters:\n    a: [1, x]\n", "/n")
-                .unwrap_err()
-                .contains("a:")
-        );
-    }
-
-    #[test]
-    fn node_patterns() {
-        assert!(node_matches("/**", "/a/b"));
-        assert!(node_matches("/**", "/a"));
-        assert!(node_matches("/**/b", "/a/b"));
-        assert!(node_matches("/**/b", "/b"));
-        assert!(node_matches("/*/b", "/a/b"));
-        assert!(!node_matches("/*/b", "/b"));
-        assert!(node_matches("/pulsar_nav", "/pulsar_nav"));
-        assert!(!node_matches("/pulsar_nav", "/ns/pulsar_nav"));
+    fn fully_qualified_names() {
         assert_eq!(fully_qualified("/", "n"), "/n");
         assert_eq!(fully_qualified("/a/", "n"), "/a/n");
     }
@@ -604,9 +452,15 @@ mod tests {
         ]))
         .unwrap();
         let m = ros.parameters_for("/n").unwrap();
-        assert_eq!(m["a"], ParamValue::Int(1));
-        assert_eq!(m["b"], ParamValue::Int(20));
-        let missing = load_params_file(&dir.join("nope.yaml"), "/n").unwrap_err();
-        assert!(missing.to_string().contains("cannot read"));
+        assert_eq!(m["a"], ParamValue::Integer(1));
+        assert_eq!(m["b"], ParamValue::Integer(20));
+        let (_, ros) = split_ros_args(&v(&[
+            "--ros-args",
+            "--params-file",
+            dir.join("nope.yaml").to_str().unwrap(),
+        ]))
+        .unwrap();
+        let missing = ros.parameters_for("/n").unwrap_err();
+        assert!(missing.to_string().contains("cannot read"), "{missing}");
     }
 }

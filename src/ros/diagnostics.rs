@@ -12,7 +12,8 @@
 //!   `.rejected`, `.late`, `.age_s`.
 //! * `input`: `arrivals_total`, `arrival_rate_hz`, and the bad-message
 //!   counters `unknown_source`, `bad_value`, `time_backwards`, `duplicates`,
-//!   `off_grid`, `decode_errors` (totals, and `*_recent` for the last period).
+//!   `off_grid`, `decode_errors`, `no_frame` (totals, and `*_recent` for the
+//!   last period).
 //! * `frame`: `generation`, `sources`, `method`, `last_change`,
 //!   `last_rejected`.
 
@@ -22,7 +23,19 @@ use crate::msg::{DiagnosticStatus, KeyValue};
 use crate::solver::{Fix, FixStatus};
 use crate::time::ClockTime;
 
-use super::convert::residual_rms_m;
+/// RMS of the post-fit residuals of the sources used, m.
+fn residual_rms_m(fix: &Fix) -> f64 {
+    let used: Vec<f64> = fix
+        .sources
+        .iter()
+        .filter(|s| s.used)
+        .map(|s| s.postfit_m)
+        .collect();
+    if used.is_empty() {
+        return f64::NAN;
+    }
+    (used.iter().map(|r| r * r).sum::<f64>() / used.len() as f64).sqrt()
+}
 
 const OK: u8 = DiagnosticStatus::LEVEL_OK;
 const WARN: u8 = DiagnosticStatus::LEVEL_WARN;
@@ -44,6 +57,10 @@ pub struct InputCounters {
     pub off_grid: u64,
     /// Messages that did not decode.
     pub decode_errors: u64,
+    /// Arrivals dropped while no null frame was known (no `sources.*`
+    /// parameters and no SourceSet yet) because the hold-back buffer
+    /// (`input.queue_depth`) was full.
+    pub no_frame: u64,
 }
 
 impl InputCounters {
@@ -55,6 +72,7 @@ impl InputCounters {
             + self.duplicates
             + self.off_grid
             + self.decode_errors
+            + self.no_frame
     }
 
     /// Field-wise `self - earlier`.
@@ -66,10 +84,11 @@ impl InputCounters {
             duplicates: self.duplicates - earlier.duplicates,
             off_grid: self.off_grid - earlier.off_grid,
             decode_errors: self.decode_errors - earlier.decode_errors,
+            no_frame: self.no_frame - earlier.no_frame,
         }
     }
 
-    fn pairs(&self) -> [(&'static str, u64); 6] {
+    fn pairs(&self) -> [(&'static str, u64); 7] {
         [
             ("unknown_source", self.unknown_source),
             ("bad_value", self.bad_value),
@@ -77,6 +96,7 @@ impl InputCounters {
             ("duplicates", self.duplicates),
             ("off_grid", self.off_grid),
             ("decode_errors", self.decode_errors),
+            ("no_frame", self.no_frame),
         ]
     }
 }
@@ -146,6 +166,39 @@ pub fn statuses(d: &DiagInput) -> Vec<DiagnosticStatus> {
         input_status(d),
         frame_status(d),
     ]
+}
+
+/// The statuses while no null frame is known (no `sources.*` parameters
+/// and no SourceSet received yet): one `frame` task at ERROR saying what to
+/// do, and the `input` counters.
+pub fn waiting_for_frame(
+    node_name: &str,
+    hardware_id: &str,
+    source_set_topic: &str,
+    held: usize,
+    arrivals_total: u64,
+    counters: &InputCounters,
+) -> Vec<DiagnosticStatus> {
+    let kv = |k: &str, v: String| KeyValue {
+        key: k.to_string(),
+        value: v,
+    };
+    let mut values = vec![
+        kv("arrivals_total", arrivals_total.to_string()),
+        kv("held_back", held.to_string()),
+    ];
+    for (k, n) in counters.pairs() {
+        values.push(kv(k, n.to_string()));
+    }
+    vec![DiagnosticStatus {
+        level: ERROR,
+        name: format!("{node_name}: frame"),
+        message: format!(
+            "no null frame: waiting for a SourceSet on {source_set_topic} (or give the sources.* parameters); {held} arrivals held back"
+        ),
+        hardware_id: hardware_id.to_string(),
+        values,
+    }]
 }
 
 fn status(

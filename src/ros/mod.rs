@@ -2,17 +2,13 @@
 //! parsing, the DDS participant, the navigator node with its parameters and
 //! diagnostics, and the DDS side of `record` / `replay`.
 //!
-//! The core never imports this module; messages become core values at the
-//! border ([`convert`], [`crate::msg`]).
+//! The core never imports this module. Parameters come from the shared
+//! [`crate::params`] table, messages from [`crate::msg::convert`] (the same
+//! conversions as the offline `solve`).
 
 pub mod args;
 pub mod bagio;
 pub mod context;
-pub mod convert;
 pub mod diagnostics;
-pub mod fixture;
 pub mod node;
-pub mod offline;
 pub mod params;
-pub mod setup;
-pub mod value;

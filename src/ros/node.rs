@@ -1,7 +1,13 @@
-//! The navigator node: `pulse_arrivals` in; `~/fix`, `~/odom`,
-//! `~/fix_detail` and `/diagnostics` out; parameters served with
-//! descriptors and applied atomically. The same [`Navigator`] as the offline
-//! `solve` does the work.
+//! The navigator node: `pulse_arrivals` (and `source_set`) in; `~/fix`,
+//! `~/odom`, `~/fix_detail` and `/diagnostics` out; parameters served with
+//! descriptors and applied atomically. The same parameters
+//! ([`crate::params`]), the same [`Navigator`] and the same message
+//! conversions ([`crate::msg::convert`]) as the offline `solve`.
+//!
+//! The null frame is the `sources.*` parameters' or, when they give none,
+//! the first `SourceSet` received on `source_set` (latched), exactly as
+//! `solve` takes a bag's; arrivals that come before it are held back (up to
+//! `input.queue_depth`) and pushed in order once it is known.
 //!
 //! One thread runs the ros2-client Spinner (discovery, `/clock`); the main
 //! thread polls the subscription and the six parameter services with mio
@@ -9,7 +15,6 @@
 //! SIGTERM end the loop; the node is dropped cleanly.
 
 use std::collections::HashMap;
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -27,21 +32,22 @@ use thiserror::Error;
 
 use crate::engine::{ArrivalError, FixAttempt, Method, Navigator};
 use crate::frame::NullFrame;
+use crate::msg::convert::{
+    nav_fix_with_header, odometry, pose_with_covariance_with_header, ros_stamp_at, sources_from_set,
+};
 use crate::msg::{
     DiagnosticArray, Header, NavFix, Odometry, PoseWithCovarianceStamped, PulseArrival, RosMessage,
-    Time,
+    SourceSet, Time,
 };
+use crate::params::{nav_setup, NavSetup, ParamMap};
 use crate::solver::{Fix, FixStatus};
-use crate::source::SourceId;
+use crate::source::{Source, SourceId};
 use crate::tracker::{RejectReason, SlipReason, TrackOutcome};
 
 use super::args::{fully_qualified, ArgsError, RosArgs};
 use super::context::{create_context, ContextError, DdsOptions};
-use super::convert;
 use super::diagnostics::{self, DiagInput, InputCounters};
 use super::params::ParamStore;
-use super::setup::{nav_setup, NavSetup};
-use super::value::ParamMap;
 
 /// Why the node could not start.
 #[derive(Debug, Error)]
@@ -93,8 +99,6 @@ pub struct NodeConfig {
     pub localhost_only: bool,
     /// `--domain-id` (overrides `ROS_DOMAIN_ID`).
     pub domain_id: Option<u16>,
-    /// Directory that relative `.par` paths are resolved against.
-    pub base_dir: PathBuf,
 }
 
 /// Default node name.
@@ -125,38 +129,21 @@ fn type_name<T: RosMessage>() -> MessageTypeName {
     MessageTypeName::new(pkg, ty)
 }
 
-/// The setup a parameter map gives: the shared mapping plus the node's
-/// `sources.exclude`.
+/// The setup a parameter map gives ([`nav_setup`]) and its null frame:
+/// the parameters' sources, else `input` (a SourceSet's), less
+/// `sources.exclude` ([`NavSetup::frame_sources`]); `None` while neither
+/// gives any source.
 pub fn build_setup(
     m: &ParamMap,
-    base: &std::path::Path,
-) -> Result<(NavSetup, NullFrame, Vec<String>), String> {
-    let mut setup = nav_setup(m, base)?;
-    let excluded = match m.get("sources.exclude") {
-        Some(super::value::ParamValue::StrArray(v)) => v.clone(),
-        _ => Vec::new(),
-    };
-    for x in &excluded {
-        if !setup.sources.iter().any(|s| &s.name == x) {
-            return Err(format!(
-                "sources.exclude names {x:?}, which is not in sources.names"
-            ));
-        }
+    input: &[Source],
+) -> Result<(NavSetup, Option<NullFrame>), String> {
+    let setup = nav_setup(m).map_err(|e| e.to_string())?;
+    if setup.sources.is_empty() && input.is_empty() {
+        return Ok((setup, None));
     }
-    setup.sources.retain(|s| !excluded.contains(&s.name));
-    let min = match m.get("solver.min_sources") {
-        Some(super::value::ParamValue::Int(i)) => (*i).max(4) as usize,
-        _ => 4,
-    };
-    if setup.sources.len() < min {
-        return Err(format!(
-            "excluding [{}] leaves {} sources; the frame needs at least {min} (solver.min_sources)",
-            excluded.join(", "),
-            setup.sources.len()
-        ));
-    }
-    let frame = setup.frame()?;
-    Ok((setup, frame, excluded))
+    let sources = setup.frame_sources(input).map_err(|e| e.to_string())?;
+    let frame = NullFrame::new(sources).map_err(|e| e.to_string())?;
+    Ok((setup, Some(frame)))
 }
 
 /// Rate-limited logging to stderr (one line per key per 5 s, with the
@@ -213,15 +200,21 @@ struct Outputs {
 struct State {
     name: String,
     input_topic: String,
-    base_dir: PathBuf,
+    source_set_topic: String,
     store: ParamStore,
     setup: NavSetup,
-    excluded: Vec<String>,
-    nav: Navigator,
+    /// `None` until a frame is known (parameters or SourceSet).
+    nav: Option<Navigator>,
+    /// The sources of the first SourceSet received (empty: none yet).
+    input_sources: Vec<Source>,
+    /// Arrivals received before the frame was known, in order.
+    held: Vec<PulseArrival>,
+    /// Whether `held` is being pushed (not counted again).
+    replaying: bool,
     generation: u64,
     last_change: String,
     last_rejected: String,
-    clock_zero_ns: Option<i128>,
+    clock_zero_ns: Option<i64>,
     counters: InputCounters,
     counters_at_diag: InputCounters,
     arrivals_total: u64,
@@ -242,6 +235,7 @@ const T_SET: Token = Token(3);
 const T_SET_ATOMIC: Token = Token(4);
 const T_LIST: Token = Token(5);
 const T_DESCRIBE: Token = Token(6);
+const T_SOURCE_SET: Token = Token(7);
 
 /// Runs the node until SIGINT or SIGTERM.
 pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
@@ -254,10 +248,11 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
     let fqn = fully_qualified(&ns, &node_name);
     let initial = cfg.ros.parameters_for(&fqn)?;
     let store = ParamStore::new(&initial).map_err(NodeError::Params)?;
-    let (setup, frame, excluded) =
-        build_setup(store.values(), &cfg.base_dir).map_err(NodeError::Params)?;
-    let nav =
-        Navigator::new(frame, setup.cfg.clone()).map_err(|e| NodeError::Params(e.to_string()))?;
+    let (setup, frame) = build_setup(store.given(), &[]).map_err(NodeError::Params)?;
+    let nav = frame
+        .map(|f| Navigator::new(f, setup.cfg.clone()))
+        .transpose()
+        .map_err(|e| NodeError::Params(e.to_string()))?;
 
     let mut dds = DdsOptions::from_env()?;
     if cfg.localhost_only {
@@ -272,7 +267,7 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
     };
     log.info(&format!("{}; node {fqn}", dds.describe()));
     let context: Context = create_context(dds)?;
-    let use_sim_time = store.boolean("use_sim_time");
+    let use_sim_time = setup.node.use_sim_time;
     let mut node: Node = context
         .new_node(
             NodeName::new(&ns, &node_name).map_err(|_| NodeError::BadName(fqn.clone()))?,
@@ -288,7 +283,7 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
 
     let remap = |n: &str| resolve_topic(&cfg.ros.remap(n, &node_name), &ns, &node_name);
     let input_topic = remap("pulse_arrivals");
-    let depth = store.int("input.queue_depth").max(1) as usize;
+    let depth = setup.node.queue_depth.max(1);
     let in_qos = QosProfile::subscription_default()
         .reliability(Reliability::Reliable {
             when_full: WhenFull::DEFAULT,
@@ -310,6 +305,23 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
     let mut sub: Subscription<PulseArrival> = node
         .create_subscription(&t_in, Some(in_qos.clone()))
         .map_err(create_err("subscription"))?;
+    let source_set_topic = remap("source_set");
+    let set_qos = QosProfile::subscription_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::DEFAULT,
+        })
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 });
+    let t_set = node
+        .create_topic(
+            &ros_name(&source_set_topic)?,
+            type_name::<SourceSet>(),
+            &set_qos,
+        )
+        .map_err(create_err("topic source_set"))?;
+    let mut set_sub: Subscription<SourceSet> = node
+        .create_subscription(&t_set, Some(set_qos.clone()))
+        .map_err(create_err("subscription source_set"))?;
     let publisher =
         |n: &str, t: MessageTypeName| -> Result<ros2_client::dds::rustdds::Topic, NodeError> {
             node.create_topic(&ros_name(&remap(n))?, t, &out_qos)
@@ -393,6 +405,8 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
     let r = poll.registry();
     r.register(&mut sub, T_SUB, Interest::READABLE)
         .map_err(io)?;
+    r.register(&mut set_sub, T_SOURCE_SET, Interest::READABLE)
+        .map_err(io)?;
     r.register(&mut ps.get, T_GET, Interest::READABLE)
         .map_err(io)?;
     r.register(&mut ps.types, T_TYPES, Interest::READABLE)
@@ -406,20 +420,22 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
     r.register(&mut ps.describe, T_DESCRIBE, Interest::READABLE)
         .map_err(io)?;
 
-    let n_src = nav.frame().len();
-    let clock_zero = store.int("stamp.clock_zero_ns");
+    let n_src = nav.as_ref().map_or(0, |n| n.frame().len());
+    let clock_zero = setup.node.clock_zero_ns;
     let mut st = State {
         name: node_name.clone(),
         input_topic: input_topic.clone(),
-        base_dir: cfg.base_dir.clone(),
+        source_set_topic: source_set_topic.clone(),
         store,
         setup,
-        excluded,
         nav,
+        input_sources: Vec::new(),
+        held: Vec::new(),
+        replaying: false,
         generation: 0,
         last_change: String::new(),
         last_rejected: String::new(),
-        clock_zero_ns: (clock_zero >= 0).then_some(clock_zero as i128),
+        clock_zero_ns: clock_zero,
         counters: InputCounters::default(),
         counters_at_diag: InputCounters::default(),
         arrivals_total: 0,
@@ -433,11 +449,15 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
         log,
     };
     st.log.info(&format!(
-        "subscribing {input_topic} (Reliable, depth {depth}); publishing {}, {}, {}, /diagnostics; frame of {} sources",
+        "subscribing {input_topic} (Reliable, depth {depth}) and {source_set_topic}; publishing {}, {}, {}, /diagnostics; {}",
         remap("~/fix"),
         remap("~/odom"),
         remap("~/fix_detail"),
-        n_src
+        if n_src > 0 {
+            format!("frame of {n_src} sources from the parameters")
+        } else {
+            format!("no sources.* parameters: the frame comes from the first SourceSet on {source_set_topic}")
+        }
     ));
 
     let mut events = Events::with_capacity(64);
@@ -453,6 +473,20 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
             }
         }
         // Edge-triggered: drain everything each wake-up, whatever woke us.
+        // The source set first: arrivals may wait for it.
+        loop {
+            match set_sub.take() {
+                Ok(Some((m, _info))) => st.on_source_set(&node, &out, m),
+                Ok(None) => break,
+                Err(e) => {
+                    st.counters.decode_errors += 1;
+                    st.log.limited("decode_set", || {
+                        format!("a SourceSet did not decode: {e:?}")
+                    });
+                    break;
+                }
+            }
+        }
         loop {
             match sub.take() {
                 Ok(Some((m, _info))) => st.on_arrival(&node, &out, m),
@@ -466,9 +500,9 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
                 }
             }
         }
-        st.serve_params(&node, &ps);
+        st.serve_params(&node, &out, &ps);
         if Instant::now() >= next_diag {
-            let period = st.store.double("diagnostics.period_s").clamp(0.05, 60.0);
+            let period = st.setup.node.diagnostics_period_s.clamp(0.05, 60.0);
             let elapsed = last_diag.elapsed().as_secs_f64().max(1e-3);
             last_diag = Instant::now();
             st.publish_diagnostics(&node, &out, elapsed);
@@ -479,6 +513,7 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
     node.stop_spinner();
     drop(out);
     drop(sub);
+    drop(set_sub);
     drop(ps);
     let _ = spin_thread.join();
     drop(node);
@@ -491,29 +526,106 @@ fn time_of_ns(ns: i128) -> Time {
 }
 
 impl State {
+    /// The header of a fix: its epoch as ROS time with the clock zero
+    /// ([`ros_stamp_at`], the same mapping as `solve` with zero 0).
     fn header(&self, epoch: crate::time::ClockTime) -> Header {
-        let ns = self.clock_zero_ns.unwrap_or(0) + epoch.attos().div_euclid(1_000_000_000);
         Header {
-            stamp: time_of_ns(ns),
+            stamp: ros_stamp_at(epoch, self.clock_zero_ns.unwrap_or(0)),
             frame_id: self.setup.frame_id.clone(),
         }
     }
 
+    fn frame_names(&self) -> Vec<String> {
+        self.nav.as_ref().map_or(Vec::new(), |n| {
+            n.frame().sources().iter().map(|s| s.name.clone()).collect()
+        })
+    }
+
+    /// A SourceSet: the frame when the parameters give none (the first one
+    /// wins, as in `solve`; a different later one is reported and ignored).
+    fn on_source_set(&mut self, node: &Node, out: &Outputs, m: SourceSet) {
+        let sources = match sources_from_set(&m) {
+            Ok(s) => s,
+            Err(e) => {
+                self.counters.bad_value += 1;
+                self.log
+                    .limited("set", || format!("SourceSet ignored: {e}"));
+                return;
+            }
+        };
+        if !self.setup.sources.is_empty() {
+            self.log.limited("set_params", || {
+                "SourceSet ignored: the sources.* parameters define the frame".to_string()
+            });
+            return;
+        }
+        if !self.input_sources.is_empty() {
+            if self.input_sources != sources {
+                self.log.limited("set_changed", || {
+                    "a different SourceSet ignored: the first one defines the frame (restart the node, or set sources.* parameters)".to_string()
+                });
+            }
+            return;
+        }
+        match build_setup(self.store.given(), &sources) {
+            Ok((_, Some(frame))) => {
+                let nav = match Navigator::new(frame, self.setup.cfg.clone()) {
+                    Ok(n) => n,
+                    Err(e) => {
+                        self.log.warn(&format!("SourceSet refused: {e}"));
+                        return;
+                    }
+                };
+                self.input_sources = sources;
+                self.period_counts = vec![0; nav.frame().len()];
+                self.nav = Some(nav);
+                self.generation += 1;
+                self.last_change = format!(
+                    "frame from the SourceSet on {}: [{}]",
+                    self.source_set_topic,
+                    self.frame_names().join(", ")
+                );
+                self.log.info(&self.last_change);
+                self.replaying = true;
+                for a in std::mem::take(&mut self.held) {
+                    self.on_arrival(node, out, a);
+                }
+                self.replaying = false;
+            }
+            Ok((_, None)) => {}
+            Err(e) => {
+                self.log.warn(&format!("SourceSet refused: {e}"));
+            }
+        }
+    }
+
     fn on_arrival(&mut self, node: &Node, out: &Outputs, m: PulseArrival) {
-        self.arrivals_total += 1;
-        self.last_arrival = Some(Instant::now());
-        let Some(id) = self.nav.frame().id_of(&m.source_id) else {
-            if self.excluded.contains(&m.source_id) {
+        let Some(nav) = self.nav.as_ref() else {
+            self.arrivals_total += 1;
+            self.last_arrival = Some(Instant::now());
+            if self.held.len() < self.setup.node.queue_depth {
+                self.held.push(m);
+            } else {
+                self.counters.no_frame += 1;
+                let topic = self.source_set_topic.clone();
+                self.log.limited("no_frame", || {
+                    format!("pulse arrival dropped: no null frame yet (no sources.* parameters, no SourceSet on {topic}) and the hold-back buffer is full")
+                });
+            }
+            return;
+        };
+        let id = nav.frame().id_of(&m.source_id);
+        // Held-back arrivals were counted when they came.
+        if !self.replaying {
+            self.arrivals_total += 1;
+            self.last_arrival = Some(Instant::now());
+        }
+        let Some(id) = id else {
+            if self.setup.exclude.contains(&m.source_id) {
                 return;
             }
             self.counters.unknown_source += 1;
-            let names: Vec<String> = self
-                .nav
-                .frame()
-                .sources()
-                .iter()
-                .map(|s| s.name.clone())
-                .collect();
+            let names = self.frame_names();
             self.log.limited("unknown", || {
                 format!(
                     "pulse arrival for unknown source {:?} ignored (the frame has {}): fix the receiver's source_id or sources.names",
@@ -523,17 +635,13 @@ impl State {
             });
             return;
         };
-        let mut sigma = m.sigma_s;
-        if sigma == 0.0 {
-            sigma = self.setup.default_sigma_s;
-        }
-        if !(sigma.is_finite() && sigma > 0.0) {
+        let Some(sigma) = self.setup.effective_sigma(m.sigma_s) else {
             self.counters.bad_value += 1;
             self.log.limited("sigma", || {
                 format!("pulse arrival from {} with sigma_s = {} ignored: sigma must be positive and finite (0 means solver.default_sigma_s)", m.source_id, m.sigma_s)
             });
             return;
-        }
+        };
         let mut a = match m.to_arrival(SourceId(id.0)) {
             Ok(a) => a,
             Err(e) => {
@@ -546,16 +654,24 @@ impl State {
         };
         a.sigma_s = sigma;
         if self.clock_zero_ns.is_none() {
-            let clock_ns = a.clock.attos().div_euclid(1_000_000_000);
+            // The mapping of `solve` (msg::convert::ros_time_ns): then a
+            // bag stamped by pulsar-nav gives clock zero 0 exactly.
+            let clock_ns = crate::msg::convert::ros_time_ns(a.clock) as i128;
             let stamp = m.header.stamp.as_nanos() as i128;
-            let base = if stamp != 0 {
+            // A stamp of 0 means "unstamped", unless the reading maps to
+            // 0 too (then 0 is the stamp `solve` would give it).
+            let base = if stamp != 0 || clock_ns == 0 {
                 stamp
             } else {
                 node.time_now().to_nanos() as i128
             };
-            self.clock_zero_ns = Some(base - clock_ns);
+            self.clock_zero_ns =
+                Some((base - clock_ns).clamp(i64::MIN as i128, i64::MAX as i128) as i64);
         }
-        match self.nav.push(a) {
+        let Some(nav) = self.nav.as_mut() else {
+            return;
+        };
+        match nav.push(a) {
             Ok(TrackOutcome::Accepted { .. }) => self.period_counts[id.0] += 1,
             Ok(TrackOutcome::Slip(reason)) => {
                 self.period_counts[id.0] += 1;
@@ -591,29 +707,40 @@ impl State {
                     .limited("arrival", || format!("pulse arrival ignored: {e}"));
             }
         }
-        for att in self.nav.drain_ready() {
+        let ready = self
+            .nav
+            .as_mut()
+            .map(|n| n.drain_ready())
+            .unwrap_or_default();
+        for att in ready {
             self.publish_attempt(out, att);
         }
     }
 
+    /// Publishes a fix exactly as `solve` writes it: `solver.min_sources`
+    /// applied, NavFix always, pose (and odometry) unless invalid.
     fn publish_attempt(&mut self, out: &Outputs, att: FixAttempt) {
         self.last_attempt = Some(Instant::now());
+        let Some(frame) = self.nav.as_ref().map(|n| n.frame().clone()) else {
+            return;
+        };
         match att.result {
-            Ok(fix) => {
+            Ok(mut fix) => {
+                self.setup.apply_min_sources(&mut fix);
                 let header = self.header(fix.epoch);
                 if !matches!(fix.status, FixStatus::Invalid(_)) {
-                    if let Err(e) = out.fix.publish(convert::to_pose(&fix, header.clone())) {
+                    let pose = pose_with_covariance_with_header(&fix, header.clone());
+                    if let Err(e) = out.fix.publish(pose) {
                         self.log
                             .limited("pub", || format!("publishing ~/fix failed: {e:?}"));
                     }
-                    let odom =
-                        convert::to_odometry(&fix, header.clone(), &self.setup.child_frame_id);
+                    let odom = odometry(&fix, header.clone(), &self.setup.child_frame_id);
                     if let Err(e) = out.odom.publish(odom) {
                         self.log
                             .limited("pub", || format!("publishing ~/odom failed: {e:?}"));
                     }
                 }
-                match convert::to_navfix(&fix, self.nav.frame(), header) {
+                match nav_fix_with_header(&fix, &frame, header) {
                     Ok(m) => {
                         if let Err(e) = out.detail.publish(m) {
                             self.log.limited("pub", || {
@@ -645,7 +772,30 @@ impl State {
             .map(|&n| n as f64 / elapsed_s)
             .collect();
         let recent = self.counters.since(&self.counters_at_diag);
-        let method = match self.nav.config().method {
+        let stamp = Header {
+            stamp: time_of_ns(node.time_now().to_nanos() as i128),
+            frame_id: String::new(),
+        };
+        let Some(nav) = self.nav.as_ref() else {
+            let msg = DiagnosticArray {
+                header: stamp,
+                status: diagnostics::waiting_for_frame(
+                    &self.name,
+                    &self.setup.node.hardware_id,
+                    &self.source_set_topic,
+                    self.held.len(),
+                    self.arrivals_total,
+                    &self.counters,
+                ),
+            };
+            if let Err(e) = out.diag.publish(msg) {
+                self.log
+                    .limited("pub", || format!("publishing /diagnostics failed: {e:?}"));
+            }
+            self.counters_at_diag = self.counters;
+            return;
+        };
+        let method = match nav.config().method {
             Method::Octet => "octet".to_string(),
             Method::Window {
                 width_s,
@@ -653,16 +803,15 @@ impl State {
                 alignment,
             } => format!("window {width_s} s, degree {degree}, {alignment:?}").to_lowercase(),
         };
-        let hw = self.store.string("diagnostics.hardware_id");
         let d = DiagInput {
             node_name: &self.name,
-            hardware_id: &hw,
+            hardware_id: &self.setup.node.hardware_id,
             input_topic: &self.input_topic,
-            frame: self.nav.frame(),
-            stats: self.nav.stats(),
+            frame: nav.frame(),
+            stats: nav.stats(),
             rates_hz: &rates,
-            excluded: &self.excluded,
-            stale_after_s: self.nav.config().stale_after_s,
+            excluded: &self.setup.exclude,
+            stale_after_s: nav.config().stale_after_s,
             last_fix: self.last_fix.as_ref(),
             last_error: self.last_error.as_deref(),
             fixes_published: self.fixes_published,
@@ -678,10 +827,7 @@ impl State {
             last_rejected: &self.last_rejected,
         };
         let msg = DiagnosticArray {
-            header: Header {
-                stamp: time_of_ns(node.time_now().to_nanos() as i128),
-                frame_id: String::new(),
-            },
+            header: stamp,
             status: diagnostics::statuses(&d),
         };
         if let Err(e) = out.diag.publish(msg) {
@@ -693,21 +839,34 @@ impl State {
     }
 
     /// Validates and applies a set of changes as one transaction.
-    fn apply(&mut self, node: &Node, changes: &[(String, RclValue)]) -> Result<(), String> {
+    fn apply(
+        &mut self,
+        node: &Node,
+        out: &Outputs,
+        changes: &[(String, RclValue)],
+    ) -> Result<(), String> {
         let m = self.store.candidate(changes)?;
-        let (setup, frame, excluded) = build_setup(&m, &self.base_dir)?;
-        let old_names: Vec<String> = self
-            .nav
-            .frame()
-            .sources()
-            .iter()
-            .map(|s| s.name.clone())
-            .collect();
-        let new_names: Vec<String> = frame.sources().iter().map(|s| s.name.clone()).collect();
-        let nav = self
-            .nav
-            .reconfigured(frame, setup.cfg.clone())
-            .map_err(|e| e.to_string())?;
+        let (setup, frame) = build_setup(&m, &self.input_sources)?;
+        let old_names = self.frame_names();
+        let nav = match (frame, self.nav.as_ref()) {
+            (Some(f), Some(old)) => Some(
+                old.reconfigured(f, setup.cfg.clone())
+                    .map_err(|e| e.to_string())?,
+            ),
+            (Some(f), None) => {
+                Some(Navigator::new(f, setup.cfg.clone()).map_err(|e| e.to_string())?)
+            }
+            (None, Some(_)) => {
+                return Err(
+                    "the change leaves no null frame (no sources.* and no SourceSet received)"
+                        .into(),
+                )
+            }
+            (None, None) => None,
+        };
+        let new_names: Vec<String> = nav.as_ref().map_or(Vec::new(), |n| {
+            n.frame().sources().iter().map(|s| s.name.clone()).collect()
+        });
         if let Some(RclValue::Boolean(b)) = changes
             .iter()
             .find(|(n, _)| n == "use_sim_time")
@@ -715,12 +874,8 @@ impl State {
         {
             node.set_parameter("use_sim_time", RclValue::Boolean(*b))?;
         }
-        if let Some(RclValue::Integer(z)) = changes
-            .iter()
-            .find(|(n, _)| n == "stamp.clock_zero_ns")
-            .map(|(_, v)| v)
-        {
-            self.clock_zero_ns = (*z >= 0).then_some(*z as i128);
+        if changes.iter().any(|(n, _)| n == "stamp.clock_zero_ns") {
+            self.clock_zero_ns = setup.node.clock_zero_ns;
         }
         let dropped: Vec<&String> = old_names
             .iter()
@@ -765,22 +920,30 @@ impl State {
                 )
             },
         );
-        self.period_counts = vec![0; nav.frame().len()];
+        self.period_counts = vec![0; new_names.len()];
+        let first_frame = self.nav.is_none() && nav.is_some();
         self.nav = nav;
         self.setup = setup;
-        self.excluded = excluded;
         self.store.commit(m);
         self.log
             .info(&format!("parameters changed: {}", self.last_change));
+        if first_frame {
+            self.replaying = true;
+            for a in std::mem::take(&mut self.held) {
+                self.on_arrival(node, out, a);
+            }
+            self.replaying = false;
+        }
         Ok(())
     }
 
     fn apply_logged(
         &mut self,
         node: &Node,
+        out: &Outputs,
         changes: &[(String, RclValue)],
     ) -> raw::SetParametersResult {
-        match self.apply(node, changes) {
+        match self.apply(node, out, changes) {
             Ok(()) => raw::SetParametersResult {
                 successful: true,
                 reason: String::new(),
@@ -800,7 +963,7 @@ impl State {
         }
     }
 
-    fn serve_params(&mut self, node: &Node, ps: &ParamServers) {
+    fn serve_params(&mut self, node: &Node, out: &Outputs, ps: &ParamServers) {
         while let Ok(Some((id, req))) = ps.list.receive_request() {
             let result = self.store.list(&req.prefixes, req.depth);
             let _ = ps.list.send_response(id, ListParametersResponse { result });
@@ -827,7 +990,7 @@ impl State {
                 .into_iter()
                 .map(|p| {
                     let p = ros2_client::Parameter::from(p);
-                    self.apply_logged(node, &[(p.name, p.value)])
+                    self.apply_logged(node, out, &[(p.name, p.value)])
                 })
                 .collect();
             let _ = ps.set.send_response(id, SetParametersResponse { results });
@@ -841,7 +1004,7 @@ impl State {
                     (p.name, p.value)
                 })
                 .collect();
-            let result = self.apply_logged(node, &changes);
+            let result = self.apply_logged(node, out, &changes);
             let _ = ps
                 .set_atomic
                 .send_response(id, SetParametersAtomicallyResponse { result });

@@ -1,134 +1,129 @@
-//! The node's ROS parameters: every parameter declared with a descriptor
-//! (type, description, constraints, range, read-only), and the
-//! `rcl_interfaces` services (list, get, get types, describe, set, set
-//! atomically) answered from them.
+//! The node's ROS parameters: every parameter of the shared table
+//! ([`crate::params::describe`]) declared with its descriptor (type,
+//! description, constraints, range, read-only), and the `rcl_interfaces`
+//! services (list, get, get types, describe, set, set atomically) answered
+//! from them.
 //!
 //! ros2-client's built-in parameter services cannot describe parameters and
 //! validate one parameter at a time, so they are switched off and served
 //! here: a set request is turned into a *candidate* parameter map, the node
-//! rebuilds the whole setup from it, and only when that succeeds is the map
-//! (and the new frame) swapped in. A rejected change leaves everything as it
-//! was and returns the reason to the client.
+//! rebuilds the whole setup from it with [`crate::params::nav_setup`], and
+//! only when that succeeds is the map (and the new frame) swapped in. A
+//! rejected change leaves everything as it was and returns the reason to the
+//! client.
+//!
+//! Parameters without a default (the optional `sources.*` arrays) are
+//! declared but NOT_SET until given; setting one to NOT_SET unsets it again.
 
 use ros2_client::parameters::raw;
 use ros2_client::rcl_interfaces::ListParametersResult;
 use ros2_client::ParameterValue as RclValue;
 
-use super::setup::{self, ParamDescriptor, Range};
-use super::value::{ParamMap, ParamValue};
+use crate::params::table::{check_known, compatible};
+use crate::params::{describe, ParamDescriptor, ParamMap, ParamRange, ParamType, ParamValue};
 
-/// The node-only parameters (besides the navigation ones of
-/// [`setup::describe`]).
-pub fn node_descriptors() -> Vec<ParamDescriptor> {
-    use ParamValue as P;
-    let d = |name, default, description, constraints, range, read_only| ParamDescriptor {
-        name,
-        default,
-        description,
-        constraints,
-        range,
-        read_only,
-    };
-    vec![
-        d("use_sim_time", P::Bool(false), "Take ROS time from /clock (for replay)", "", Range::None, false),
-        d("sources.exclude", P::StrArray(vec![]), "Names of sources.names to leave out of the frame (e.g. a faulty pulsar)", "names must be in sources.names; at least solver.min_sources must remain", Range::None, false),
-        d("diagnostics.period_s", P::Double(1.0), "Period of /diagnostics, s (wall clock)", "", Range::Float(0.05, 60.0), false),
-        d("diagnostics.hardware_id", P::Str("pulsar_nav".into()), "hardware_id of the diagnostic statuses", "", Range::None, false),
-        d("stamp.clock_zero_ns", P::Int(-1), "ROS time (ns) of receiver clock reading 0; -1: learned from the first arrival (header.stamp - clock, or now - clock when the stamp is 0)", "-1 or >= 0", Range::Int(-1, i64::MAX), false),
-        d("input.queue_depth", P::Int(100_000), "KEEP_LAST depth of the Reliable pulse_arrivals subscription (bursts of 100k arrivals/s)", "set at start-up", Range::Int(1, 10_000_000), true),
-    ]
+/// A shared parameter value as ros2-client's.
+pub fn to_rcl(v: &ParamValue) -> RclValue {
+    match v.clone() {
+        ParamValue::Bool(b) => RclValue::Boolean(b),
+        ParamValue::Integer(i) => RclValue::Integer(i),
+        ParamValue::Double(f) => RclValue::Double(f),
+        ParamValue::String(s) => RclValue::String(s),
+        ParamValue::BoolArray(v) => RclValue::BooleanArray(v),
+        ParamValue::IntegerArray(v) => RclValue::IntegerArray(v),
+        ParamValue::DoubleArray(v) => RclValue::DoubleArray(v),
+        ParamValue::StringArray(v) => RclValue::StringArray(v),
+    }
 }
 
-/// The declared parameters and their current values.
+/// ros2-client's value as a shared one; `None` for NOT_SET and byte arrays.
+pub fn from_rcl(v: &RclValue) -> Option<ParamValue> {
+    Some(match v.clone() {
+        RclValue::Boolean(b) => ParamValue::Bool(b),
+        RclValue::Integer(i) => ParamValue::Integer(i),
+        RclValue::Double(f) => ParamValue::Double(f),
+        RclValue::String(s) => ParamValue::String(s),
+        RclValue::BooleanArray(v) => ParamValue::BoolArray(v),
+        RclValue::IntegerArray(v) => ParamValue::IntegerArray(v),
+        RclValue::DoubleArray(v) => ParamValue::DoubleArray(v),
+        RclValue::StringArray(v) => ParamValue::StringArray(v),
+        RclValue::NotSet | RclValue::ByteArray(_) => return None,
+    })
+}
+
+/// `rcl_interfaces/msg/ParameterType` of a type.
+fn type_code(t: ParamType) -> u8 {
+    match t {
+        ParamType::Bool => 1,
+        ParamType::Integer => 2,
+        ParamType::Double => 3,
+        ParamType::String => 4,
+        ParamType::BoolArray => 6,
+        ParamType::IntegerArray => 7,
+        ParamType::DoubleArray => 8,
+        ParamType::StringArray => 9,
+    }
+}
+
+/// `value` as the declared type (an integer for a double, element-wise).
+fn as_declared(value: ParamValue, want: ParamType) -> ParamValue {
+    match (value, want) {
+        (ParamValue::Integer(i), ParamType::Double) => ParamValue::Double(i as f64),
+        (ParamValue::IntegerArray(v), ParamType::DoubleArray) => {
+            ParamValue::DoubleArray(v.into_iter().map(|i| i as f64).collect())
+        }
+        (v, _) => v,
+    }
+}
+
+/// The declared parameters and the values given (explicitly) so far.
 #[derive(Clone, Debug)]
 pub struct ParamStore {
     descriptors: Vec<ParamDescriptor>,
-    values: ParamMap,
+    /// Only the parameters given; the others are at their defaults.
+    given: ParamMap,
 }
 
 impl ParamStore {
-    /// All parameters at their defaults, overridden by `initial` (unknown
-    /// names and wrong types are errors naming the parameter).
+    /// All parameters declared, `initial` given (unknown names and wrong
+    /// types are errors naming the parameter).
     pub fn new(initial: &ParamMap) -> Result<ParamStore, String> {
-        let mut descriptors = setup::describe();
-        descriptors.extend(node_descriptors());
-        let mut values: ParamMap = descriptors
+        check_known(initial).map_err(|e| e.to_string())?;
+        let descriptors = describe();
+        let given = initial
             .iter()
-            .map(|d| (d.name.to_string(), d.default.clone()))
-            .collect();
-        for (k, v) in initial {
-            let d = descriptors.iter().find(|d| d.name == k).ok_or_else(|| {
-                format!("parameter {k:?} is not a pulsar-nav parameter (see `ros2 param list` or docs/ros2.md)")
-            })?;
-            let v = v.coerce_to(&d.default).ok_or_else(|| {
-                format!(
-                    "parameter {k} must be of type {}, got {} {v}",
-                    d.default.type_name(),
-                    v.type_name()
+            .map(|(k, v)| {
+                let ty = descriptors.iter().find(|d| d.name == k).map(|d| d.ty);
+                (
+                    k.clone(),
+                    as_declared(v.clone(), ty.unwrap_or(v.param_type())),
                 )
-            })?;
-            values.insert(k.clone(), v);
-        }
-        Ok(ParamStore {
-            descriptors,
-            values,
+            })
+            .collect();
+        Ok(ParamStore { descriptors, given })
+    }
+
+    /// The parameters given (what [`crate::params::nav_setup`] takes).
+    pub fn given(&self) -> &ParamMap {
+        &self.given
+    }
+
+    /// The current value: given, else the default (`None`: NOT_SET).
+    pub fn value(&self, name: &str) -> Option<ParamValue> {
+        self.given.get(name).cloned().or_else(|| {
+            self.descriptors
+                .iter()
+                .find(|d| d.name == name)
+                .and_then(|d| d.default.clone())
         })
-    }
-
-    /// Current values.
-    pub fn values(&self) -> &ParamMap {
-        &self.values
-    }
-
-    /// One value.
-    pub fn get(&self, name: &str) -> Option<&ParamValue> {
-        self.values.get(name)
-    }
-
-    /// A double parameter (declared, so present).
-    pub fn double(&self, name: &str) -> f64 {
-        match self.values.get(name) {
-            Some(ParamValue::Double(x)) => *x,
-            Some(ParamValue::Int(i)) => *i as f64,
-            _ => f64::NAN,
-        }
-    }
-
-    /// An integer parameter.
-    pub fn int(&self, name: &str) -> i64 {
-        match self.values.get(name) {
-            Some(ParamValue::Int(i)) => *i,
-            _ => 0,
-        }
-    }
-
-    /// A string parameter.
-    pub fn string(&self, name: &str) -> String {
-        match self.values.get(name) {
-            Some(ParamValue::Str(s)) => s.clone(),
-            _ => String::new(),
-        }
-    }
-
-    /// A bool parameter.
-    pub fn boolean(&self, name: &str) -> bool {
-        matches!(self.values.get(name), Some(ParamValue::Bool(true)))
-    }
-
-    /// A string array parameter.
-    pub fn strings(&self, name: &str) -> Vec<String> {
-        match self.values.get(name) {
-            Some(ParamValue::StrArray(v)) => v.clone(),
-            _ => Vec::new(),
-        }
     }
 
     /// The map that `changes` would give, checking that each name is
     /// declared, writable and of the declared type (an integer is accepted
-    /// for a double), and within its range. The whole-setup validation is
-    /// the caller's.
+    /// for a double), and within its range. NOT_SET unsets a parameter. The
+    /// whole-setup validation is the caller's.
     pub fn candidate(&self, changes: &[(String, RclValue)]) -> Result<ParamMap, String> {
-        let mut m = self.values.clone();
+        let mut m = self.given.clone();
         for (name, v) in changes {
             let d = self
                 .descriptors
@@ -140,49 +135,63 @@ impl ParamStore {
                     "parameter {name} is read-only: set it at start-up with -p {name}:=VALUE"
                 ));
             }
-            let pv = ParamValue::from_rcl(v).ok_or_else(|| {
-                format!(
-                    "parameter {name} cannot be unset or a byte array; it is {}",
-                    d.default.type_name()
-                )
-            })?;
-            let pv = pv.coerce_to(&d.default).ok_or_else(|| {
-                format!(
-                    "parameter {name} must be of type {}, got {} {pv}",
-                    d.default.type_name(),
-                    pv.type_name()
-                )
-            })?;
-            let num = match &pv {
-                ParamValue::Int(i) => Some(*i as f64),
-                ParamValue::Double(x) => Some(*x),
-                _ => None,
+            let Some(pv) = from_rcl(v) else {
+                if matches!(v, RclValue::NotSet) {
+                    m.remove(name);
+                    continue;
+                }
+                return Err(format!(
+                    "parameter {name} cannot be a byte array; it is a {}",
+                    d.ty
+                ));
             };
-            match (d.range, num) {
-                (Range::Int(lo, hi), Some(x)) if !(x >= lo as f64 && x <= hi as f64) => {
-                    return Err(format!("{name} = {pv} is out of range [{lo}, {hi}]"));
+            if !compatible(pv.param_type(), d.ty) {
+                return Err(format!(
+                    "parameter {name} = {pv} has type {}, but must be a {}",
+                    pv.param_type(),
+                    d.ty
+                ));
+            }
+            let pv = as_declared(pv, d.ty);
+            let nums: Vec<f64> = match &pv {
+                ParamValue::Integer(i) => vec![*i as f64],
+                ParamValue::Double(x) => vec![*x],
+                ParamValue::DoubleArray(v) => v.clone(),
+                _ => vec![],
+            };
+            for x in nums {
+                match d.range {
+                    Some(ParamRange::Integer { from, to })
+                        if !(x >= from as f64 && x <= to as f64) =>
+                    {
+                        return Err(format!(
+                            "parameter {name} = {pv} is out of range [{from}, {to}]"
+                        ));
+                    }
+                    Some(ParamRange::Double { from, to }) if !(x >= from && x <= to) => {
+                        return Err(format!(
+                            "parameter {name} = {pv} is out of range [{from:e}, {to:e}]"
+                        ));
+                    }
+                    _ => {}
                 }
-                (Range::Float(lo, hi), Some(x)) if !(x >= lo && x <= hi) => {
-                    return Err(format!("{name} = {pv} is out of range [{lo}, {hi}]"));
-                }
-                _ => {}
             }
             m.insert(name.clone(), pv);
         }
         Ok(m)
     }
 
-    /// Installs a validated map.
+    /// Installs a validated map of given parameters.
     pub fn commit(&mut self, m: ParamMap) {
-        self.values = m;
+        self.given = m;
     }
 
-    /// `ListParameters`, with rclcpp's semantics.
+    /// `ListParameters`, with rclcpp's semantics (every declared name).
     pub fn list(&self, prefixes: &[String], depth: u64) -> ListParametersResult {
         let within = |s: &str| depth == 0 || (s.matches('.').count() as u64) < depth;
         let mut names = Vec::new();
         let mut pre: Vec<String> = Vec::new();
-        for name in self.values.keys() {
+        for name in self.descriptors.iter().map(|d| d.name) {
             let all = prefixes.is_empty() && within(name);
             let by_prefix = prefixes.iter().any(|p| {
                 name == p
@@ -192,7 +201,7 @@ impl ParamStore {
                         .is_some_and(within)
             });
             if all || by_prefix {
-                names.push(name.clone());
+                names.push(name.to_string());
                 if let Some((ns, _)) = name.rsplit_once('.') {
                     if !pre.iter().any(|p| p == ns) {
                         pre.push(ns.to_string());
@@ -206,24 +215,32 @@ impl ParamStore {
         }
     }
 
-    /// `GetParameters` (NOT_SET for unknown names).
+    /// `GetParameters` (NOT_SET for unknown and unset names).
     pub fn get_many(&self, names: &[String]) -> Vec<raw::ParameterValue> {
         names
             .iter()
             .map(|n| {
                 raw::ParameterValue::from(
-                    self.values
-                        .get(n)
-                        .map(ParamValue::to_rcl)
+                    self.value(n)
+                        .as_ref()
+                        .map(to_rcl)
                         .unwrap_or(RclValue::NotSet),
                 )
             })
             .collect()
     }
 
-    /// `GetParameterTypes`.
+    /// `GetParameterTypes` (the declared type, also for unset parameters).
     pub fn get_types(&self, names: &[String]) -> Vec<u8> {
-        self.get_many(names).iter().map(|v| v.ptype).collect()
+        names
+            .iter()
+            .map(|n| {
+                self.descriptors
+                    .iter()
+                    .find(|d| d.name == n)
+                    .map_or(0, |d| type_code(d.ty))
+            })
+            .collect()
     }
 
     /// `DescribeParameters`.
@@ -232,31 +249,30 @@ impl ParamStore {
             .iter()
             .map(|n| match self.descriptors.iter().find(|d| d.name == n) {
                 Some(d) => {
-                    let ptype = raw::ParameterValue::from(d.default.to_rcl()).ptype;
                     let (floating_point_range, integer_range) = match d.range {
-                        Range::None => (vec![], vec![]),
-                        Range::Float(a, b) => (
+                        None => (vec![], vec![]),
+                        Some(ParamRange::Double { from, to }) => (
                             vec![raw::FloatingPointRange {
-                                from_value: a,
-                                to_value: b,
+                                from_value: from,
+                                to_value: to,
                                 step: 0.0,
                             }],
                             vec![],
                         ),
-                        Range::Int(a, b) => (
+                        Some(ParamRange::Integer { from, to }) => (
                             vec![],
                             vec![raw::IntegerRange {
-                                from_value: a,
-                                to_value: b,
+                                from_value: from,
+                                to_value: to,
                                 step: 0,
                             }],
                         ),
                     };
                     raw::ParameterDescriptor {
                         name: n.clone(),
-                        r#type: ptype,
+                        r#type: type_code(d.ty),
                         description: d.description.to_string(),
-                        additional_constraints: d.constraints.to_string(),
+                        additional_constraints: d.constraints(),
                         read_only: d.read_only,
                         dynamic_typing: false,
                         floating_point_range,
@@ -285,10 +301,10 @@ mod tests {
     #[test]
     fn declared_typed_ranged_read_only() {
         let s = ParamStore::new(&ParamMap::new()).unwrap();
-        assert!(s
-            .list(&[], 0)
-            .names
-            .contains(&"solver.window_s".to_string()));
+        let all = s.list(&[], 0).names;
+        assert_eq!(all.len(), describe().len());
+        assert!(all.contains(&"solver.window_s".to_string()));
+        assert!(all.contains(&"sources.names".to_string()));
         let l = s.list(&["solver".into()], 1);
         assert!(l.names.iter().all(|n| n.starts_with("solver.")));
         assert_eq!(l.prefixes, vec!["solver".to_string()]);
@@ -299,7 +315,7 @@ mod tests {
         let e = s
             .candidate(&[("solver.window_s".into(), RclValue::String("x".into()))])
             .unwrap_err();
-        assert!(e.contains("type double"), "{e}");
+        assert!(e.contains("must be a double"), "{e}");
         let e = s
             .candidate(&[("solver.degree".into(), RclValue::Integer(99))])
             .unwrap_err();
@@ -312,14 +328,39 @@ mod tests {
             .candidate(&[("nope".into(), RclValue::Integer(5))])
             .unwrap_err();
         assert!(e.contains("not declared"), "{e}");
-        let d = s.describe(&["solver.degree".into()]);
-        assert_eq!(d[0].integer_range.len(), 1);
-        assert!(!d[0].description.is_empty());
+        // The descriptors are the shared table's.
+        let d = s.describe(&["solver.degree".into(), "solver.method".into()]);
+        assert_eq!(d[0].integer_range[0].to_value, 8);
+        assert_eq!(d[0].r#type, 2);
+        assert_eq!(d[1].additional_constraints, "one of: octet, window");
+        // Unset optional arrays: declared, typed, NOT_SET.
+        assert_eq!(s.get_types(&["sources.names".into()]), vec![9]);
+        assert_eq!(s.get_many(&["sources.names".into()])[0].ptype, 0);
         assert!(ParamStore::new(
-            &[("bogus".to_string(), ParamValue::Int(1))]
+            &[("bogus".to_string(), ParamValue::Integer(1))]
                 .into_iter()
                 .collect()
         )
-        .is_err());
+        .unwrap_err()
+        .contains("unknown parameter"));
+    }
+
+    #[test]
+    fn values_convert_both_ways() {
+        for v in [
+            ParamValue::Bool(true),
+            ParamValue::Integer(-3),
+            ParamValue::Double(0.5),
+            ParamValue::String("a".into()),
+            ParamValue::DoubleArray(vec![1.0]),
+            ParamValue::StringArray(vec!["x".into()]),
+        ] {
+            assert_eq!(from_rcl(&to_rcl(&v)), Some(v.clone()));
+            assert_eq!(
+                raw::ParameterValue::from(to_rcl(&v)).ptype,
+                type_code(v.param_type())
+            );
+        }
+        assert_eq!(from_rcl(&RclValue::NotSet), None);
     }
 }
