@@ -607,3 +607,125 @@ impl Navigator {
         FixAttempt { epoch, result }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::scenario::Scenario;
+
+    /// Six pulsars, one pulse each per second, 40 s; arrivals in clock order.
+    fn leo() -> (NullFrame, Vec<Arrival>) {
+        let sim = Scenario::leo().duration_s(40.0).seed(11).build().unwrap();
+        let mut a = sim.arrivals.clone();
+        a.sort_by_key(|a| a.clock);
+        (sim.frame, a)
+    }
+
+    fn cfg() -> NavConfig {
+        NavConfig {
+            method: Method::Window {
+                width_s: 10.0,
+                degree: 2,
+                alignment: Alignment::Trailing,
+            },
+            fix_interval_s: 1.0,
+            ..NavConfig::default()
+        }
+    }
+
+    fn feed(nav: &mut Navigator, arrivals: &[Arrival]) -> Vec<FixAttempt> {
+        let mut out = Vec::new();
+        for a in arrivals {
+            let _ = nav.push(*a);
+            out.extend(nav.drain_ready());
+        }
+        out
+    }
+
+    #[test]
+    fn reconfigured_drops_a_source_and_keeps_the_others_histories() {
+        let (frame, arrivals) = leo();
+        let half = arrivals.partition_point(|a| a.clock.seconds_f64() < 20.0);
+        let mut nav = Navigator::new(frame.clone(), cfg()).unwrap();
+        let before = feed(&mut nav, &arrivals[..half]);
+        assert!(before.iter().any(|f| f.result.is_ok()));
+        let dropped = frame.sources()[4].name.clone();
+        let kept: Vec<_> = frame
+            .sources()
+            .iter()
+            .filter(|s| s.name != dropped)
+            .cloned()
+            .collect();
+        let new_frame = NullFrame::new(kept).unwrap();
+        let mut next = nav.reconfigured(new_frame.clone(), cfg()).unwrap();
+        assert_eq!(next.frame().len(), 5);
+        assert!(next.frame().id_of(&dropped).is_none());
+        for (i, s) in next.frame().sources().iter().enumerate() {
+            let j = frame.id_of(&s.name).unwrap().0;
+            assert_eq!(
+                next.trackers()[i].history(),
+                nav.trackers()[j].history(),
+                "{}",
+                s.name
+            );
+            assert!(!next.trackers()[i].history().is_empty());
+            assert_eq!(next.stats()[i], nav.stats()[j]);
+        }
+        // The next epoch is solved at once in the new frame (no new window
+        // to wait for), without the dropped source.
+        let rest: Vec<Arrival> = arrivals[half..]
+            .iter()
+            .filter(|a| frame.source(a.source).name != dropped)
+            .map(|a| Arrival {
+                source: new_frame.id_of(&frame.source(a.source).name).unwrap(),
+                ..*a
+            })
+            .collect();
+        let after = feed(&mut next, &rest);
+        let last_before = before.last().unwrap().epoch;
+        let first = after.first().expect("a fix after the change");
+        assert_eq!(first.epoch.seconds_f64(), last_before.seconds_f64() + 1.0);
+        let fix = first.result.as_ref().unwrap();
+        assert_eq!(fix.sources.len(), 5);
+        assert_eq!(fix.n_used(), 5);
+    }
+
+    #[test]
+    fn an_invalid_reconfiguration_leaves_the_navigator_untouched() {
+        let (frame, arrivals) = leo();
+        let half = arrivals.partition_point(|a| a.clock.seconds_f64() < 20.0);
+        let mut reference = Navigator::new(frame.clone(), cfg()).unwrap();
+        let mut nav = Navigator::new(frame.clone(), cfg()).unwrap();
+        let mut fixes_ref = feed(&mut reference, &arrivals[..half]);
+        let mut fixes = feed(&mut nav, &arrivals[..half]);
+        let history: Vec<_> = nav.trackers().iter().map(|t| t.history().clone()).collect();
+        let bad = NavConfig {
+            fix_interval_s: -1.0,
+            ..cfg()
+        };
+        assert!(nav.reconfigured(frame.clone(), bad).is_err());
+        let bad_degree = NavConfig {
+            method: Method::Window {
+                width_s: 10.0,
+                degree: 99,
+                alignment: Alignment::Trailing,
+            },
+            ..cfg()
+        };
+        assert!(nav.reconfigured(frame.clone(), bad_degree).is_err());
+        assert_eq!(nav.frame().len(), 6);
+        assert_eq!(nav.config(), &cfg());
+        for (t, h) in nav.trackers().iter().zip(&history) {
+            assert_eq!(t.history(), h);
+        }
+        // It goes on exactly as one that was never asked.
+        fixes_ref.extend(feed(&mut reference, &arrivals[half..]));
+        fixes.extend(feed(&mut nav, &arrivals[half..]));
+        assert_eq!(fixes.len(), fixes_ref.len());
+        for (a, b) in fixes.iter().zip(&fixes_ref) {
+            assert_eq!(a.epoch, b.epoch);
+            let (a, b) = (a.result.as_ref().unwrap(), b.result.as_ref().unwrap());
+            assert_eq!(a.event.pos_m, b.event.pos_m);
+        }
+    }
+}

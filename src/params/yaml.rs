@@ -170,9 +170,11 @@ fn node_entries(key: &str, v: Value, out: &mut Vec<(String, Value)>) -> Result<(
                 v,
                 out,
             )?,
-            _ => return Err(format!(
+            _ => {
+                return Err(format!(
                 "{key}: found {k:?} where `ros__parameters` (or a nested node name) was expected"
-            )),
+            ))
+            }
         }
     }
     Ok(())
