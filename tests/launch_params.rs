@@ -178,3 +178,16 @@ fn par_files_are_read_relative_to_the_parameter_file() {
     );
     std::fs::remove_dir_all(d).ok();
 }
+
+#[test]
+fn docs_ros2_lists_every_parameter_of_the_table() {
+    let doc =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/ros2.md")).unwrap();
+    for d in pulsar_nav::params::describe() {
+        assert!(
+            doc.contains(&format!("`{}`", d.name)),
+            "docs/ros2.md does not list parameter {}",
+            d.name
+        );
+    }
+}

@@ -70,7 +70,7 @@ peer() { "$V/bin/python" "$ROOT/tests/peers/ros_peer.py" "$@"; }
 
 echo "== 1. rclpy publisher -> node -> rclpy echo (fix, odom, fix_detail, diagnostics)"
 start_node "$WORK/node1.log"
-N=$(python3 -c "import json;print(len(json.load(open('$FX/offline.json'))['fixes'])-1)")
+N=$(python3 -c "import json;print(len(json.load(open('$FX/offline.json'))['fixes'])-2)")
 peer echo --fixture "$FX" --out "$WORK/echo1.json" --expect "$N" --timeout 60 > "$WORK/echo1.log" 2>&1 &
 ECHO=$!
 peer publish --fixture "$FX" || RC=1

@@ -271,7 +271,9 @@ def cmd_check(a):
     if a.dropped:
         ok(matched >= 5, f"{matched} six-source fixes matched offline epochs before the change")
     else:
-        ok(matched >= len(off["fixes"]) - 1, f"{matched} of {len(off['fixes'])} offline fixes received")
+        # Trailing: solve flushes the last epoch(s) at the end of the data;
+        # a live node waits for arrivals past them.
+        ok(matched >= len(off["fixes"]) - 2, f"{matched} of {len(off['fixes'])} offline fixes received (all but at most the last two)")
     ok(worst <= 1e-9, f"fix_detail equals the offline solve (worst relative difference {worst:.3g})")
     fix = echo["fix"]
     ok(len(fix) == len(det), f"~/fix count {len(fix)} equals ~/fix_detail count {len(det)}")
