@@ -621,16 +621,9 @@ mod tests {
         (sim.frame, a)
     }
 
+    /// The default: a 10 s trailing window of degree 2, a fix every second.
     fn cfg() -> NavConfig {
-        NavConfig {
-            method: Method::Window {
-                width_s: 10.0,
-                degree: 2,
-                alignment: Alignment::Trailing,
-            },
-            fix_interval_s: 1.0,
-            ..NavConfig::default()
-        }
+        NavConfig::default()
     }
 
     fn feed(nav: &mut Navigator, arrivals: &[Arrival]) -> Vec<FixAttempt> {

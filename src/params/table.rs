@@ -115,14 +115,9 @@ fn node(
     read_only: bool,
 ) -> ParamDescriptor {
     ParamDescriptor {
-        name,
-        ty: default.param_type(),
-        default: Some(default),
-        description,
-        range,
-        choices: &[],
         read_only,
         node_only: true,
+        ..solver(name, default, description, range, &[])
     }
 }
 

@@ -31,13 +31,19 @@ pub const NODE_NAME: &str = "pulsar_nav";
 /// with `/`) addresses node `node`.
 ///
 /// * `node` a fully qualified name (`/ns/name`, as the ROS node passes it):
-///   rcl's rule — tokens split at `/`, `*` matches one token, `**` any
-///   number; a key without a leading `/` is absolute all the same.
+///   rcl's rule for keys with a leading `/` — tokens split at `/`, `*`
+///   matches one token, `**` any number. A key without one (`pulsar_nav:`,
+///   as in `launch_params/`) matches that node name in any namespace, so
+///   the shipped files also apply under `-r __ns:=/robot1` (rcl would
+///   need `/**/pulsar_nav`).
 /// * `node` a plain name (the CLI, which has no namespace): `/**`, `name`,
 ///   `/name`, `/**/name` or any `/ns/name`.
 fn applies(key: &str, node: &str) -> bool {
     if node.starts_with('/') {
-        return node_matches(key, node);
+        if key.starts_with('/') {
+            return node_matches(key, node);
+        }
+        return node_matches(&format!("/**/{key}"), node);
     }
     key == "/**"
         || key == node
@@ -336,6 +342,17 @@ other_node:
         assert!(node_matches("/*/b", "/a/b"));
         assert!(!node_matches("/*/b", "/b"));
         assert!(node_matches("pulsar_nav", "/pulsar_nav"));
+        // Relative keys: the node name in any namespace.
+        let rel = "pulsar_nav:\n  ros__parameters:\n    frame_id: x\n";
+        assert_eq!(
+            parse_params_yaml(rel, "/robot1/pulsar_nav", None)
+                .unwrap()
+                .len(),
+            1
+        );
+        assert!(parse_params_yaml(rel, "/robot1/other", None)
+            .unwrap()
+            .is_empty());
         assert!(!node_matches("/pulsar_nav", "/ns/pulsar_nav"));
     }
 
