@@ -3,7 +3,10 @@
 # It needs the Rust toolchain and Python 3.11 with PyPI access: the peer
 # checks (scripts/peers/bags.sh: rosbags, mcap-ros2-support, a colcon build
 # of msg/ from the ROS 2 wheels) set up their own venvs (.venv-bags,
-# .venv-ros; ~1.5 min cold, ~1 min warm). No DDS sockets are opened.
+# .venv-ros; ~1.5 min cold, ~1 min warm). The bag checks open no DDS
+# sockets; the ROS 2 node peers (scripts/peers/ros.sh, last block) and
+# tests/ros_e2e.rs open them only inside a private network namespace
+# (`unshare -n`, only lo), so they need root.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -22,3 +25,12 @@ cargo test --release --doc
 
 echo "== peer checks (rosbags, mcap-ros2-support, colcon-built type hashes)"
 bash scripts/peers/bags.sh
+
+# ---- ROS 2 node peers (branch `node`; keep this block separate) ----
+# rclpy (Kilted wheels) and Cyclone DDS against the node, all inside a
+# private network namespace with only lo (needs root for `unshare -n`).
+# Cold: ~2 min of venvs; warm: ~2 min (the mid-stream parameter change
+# publishes 60 s of arrivals at 3x their pace, so the change lands mid-stream
+# even on a loaded machine).
+echo "== ROS 2 peers (scripts/peers/ros.sh)"
+bash scripts/peers/ros.sh

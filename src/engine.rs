@@ -282,6 +282,53 @@ impl Navigator {
         })
     }
 
+    /// A navigator for a new frame and configuration that keeps what the
+    /// old one learned about the sources it shares with the new frame: a
+    /// source whose name and model (frequency, direction) are unchanged keeps
+    /// its pulse history, counters and origin offset, so the next grid epoch
+    /// is solved in the new frame without waiting for a new window. Dropping
+    /// sources or changing solver settings therefore takes effect at the next
+    /// fix. When the new frame has a source the old one lacks (or changed),
+    /// and the coordinates are relative to the first reception, that source
+    /// has no origin: the navigator then starts afresh (fixes resume after
+    /// one window). Validation failures leave `self` untouched.
+    pub fn reconfigured(&self, frame: NullFrame, cfg: NavConfig) -> Result<Navigator, ConfigError> {
+        let mut next = Navigator::new(frame, cfg)?;
+        let same_tracking = self.cfg.tracker == next.cfg.tracker;
+        let mut map = Vec::with_capacity(next.frame.len());
+        for s in next.frame.sources() {
+            let old = self
+                .frame
+                .id_of(&s.name)
+                .filter(|id| self.frame.source(*id) == s && same_tracking);
+            map.push(old.map(|id| id.0));
+        }
+        let all_known = map.iter().all(|m| m.is_some());
+        let relative = self.absolute == Some(false);
+        if self.first_reception.is_none() || (relative && !all_known) {
+            return Ok(next);
+        }
+        for (i, m) in map.iter().enumerate() {
+            if let Some(j) = *m {
+                next.trackers[i] = self.trackers[j].clone();
+                next.stats[i] = self.stats[j].clone();
+            }
+        }
+        next.newest_any = self.newest_any;
+        next.first_reception = self.first_reception;
+        next.absolute = self.absolute;
+        next.origin = self
+            .origin
+            .as_ref()
+            .map(|o| map.iter().map(|m| m.map_or((0.0, 0.0), |j| o[j])).collect());
+        next.prior = self.prior;
+        next.solved_until = self.solved_until;
+        // Keep the grid: the next epoch is the old next epoch, on the new
+        // interval's grid from there.
+        next.next_epoch = self.next_epoch;
+        Ok(next)
+    }
+
     /// The frame in use.
     pub fn frame(&self) -> &NullFrame {
         &self.frame
@@ -558,5 +605,120 @@ impl Navigator {
             }
         }
         FixAttempt { epoch, result }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::scenario::Scenario;
+
+    /// Six pulsars, one pulse each per second, 40 s; arrivals in clock order.
+    fn leo() -> (NullFrame, Vec<Arrival>) {
+        let sim = Scenario::leo().duration_s(40.0).seed(11).build().unwrap();
+        let mut a = sim.arrivals.clone();
+        a.sort_by_key(|a| a.clock);
+        (sim.frame, a)
+    }
+
+    /// The default: a 10 s trailing window of degree 2, a fix every second.
+    fn cfg() -> NavConfig {
+        NavConfig::default()
+    }
+
+    fn feed(nav: &mut Navigator, arrivals: &[Arrival]) -> Vec<FixAttempt> {
+        let mut out = Vec::new();
+        for a in arrivals {
+            let _ = nav.push(*a);
+            out.extend(nav.drain_ready());
+        }
+        out
+    }
+
+    #[test]
+    fn reconfigured_drops_a_source_and_keeps_the_others_histories() {
+        let (frame, arrivals) = leo();
+        let half = arrivals.partition_point(|a| a.clock.seconds_f64() < 20.0);
+        let mut nav = Navigator::new(frame.clone(), cfg()).unwrap();
+        let before = feed(&mut nav, &arrivals[..half]);
+        assert!(before.iter().any(|f| f.result.is_ok()));
+        let dropped = frame.sources()[4].name.clone();
+        let kept: Vec<_> = frame
+            .sources()
+            .iter()
+            .filter(|s| s.name != dropped)
+            .cloned()
+            .collect();
+        let new_frame = NullFrame::new(kept).unwrap();
+        let mut next = nav.reconfigured(new_frame.clone(), cfg()).unwrap();
+        assert_eq!(next.frame().len(), 5);
+        assert!(next.frame().id_of(&dropped).is_none());
+        for (i, s) in next.frame().sources().iter().enumerate() {
+            let j = frame.id_of(&s.name).unwrap().0;
+            assert_eq!(
+                next.trackers()[i].history(),
+                nav.trackers()[j].history(),
+                "{}",
+                s.name
+            );
+            assert!(!next.trackers()[i].history().is_empty());
+            assert_eq!(next.stats()[i], nav.stats()[j]);
+        }
+        // The next epoch is solved at once in the new frame (no new window
+        // to wait for), without the dropped source.
+        let rest: Vec<Arrival> = arrivals[half..]
+            .iter()
+            .filter(|a| frame.source(a.source).name != dropped)
+            .map(|a| Arrival {
+                source: new_frame.id_of(&frame.source(a.source).name).unwrap(),
+                ..*a
+            })
+            .collect();
+        let after = feed(&mut next, &rest);
+        let last_before = before.last().unwrap().epoch;
+        let first = after.first().expect("a fix after the change");
+        assert_eq!(first.epoch.seconds_f64(), last_before.seconds_f64() + 1.0);
+        let fix = first.result.as_ref().unwrap();
+        assert_eq!(fix.sources.len(), 5);
+        assert_eq!(fix.n_used(), 5);
+    }
+
+    #[test]
+    fn an_invalid_reconfiguration_leaves_the_navigator_untouched() {
+        let (frame, arrivals) = leo();
+        let half = arrivals.partition_point(|a| a.clock.seconds_f64() < 20.0);
+        let mut reference = Navigator::new(frame.clone(), cfg()).unwrap();
+        let mut nav = Navigator::new(frame.clone(), cfg()).unwrap();
+        let mut fixes_ref = feed(&mut reference, &arrivals[..half]);
+        let mut fixes = feed(&mut nav, &arrivals[..half]);
+        let history: Vec<_> = nav.trackers().iter().map(|t| t.history().clone()).collect();
+        let bad = NavConfig {
+            fix_interval_s: -1.0,
+            ..cfg()
+        };
+        assert!(nav.reconfigured(frame.clone(), bad).is_err());
+        let bad_degree = NavConfig {
+            method: Method::Window {
+                width_s: 10.0,
+                degree: 99,
+                alignment: Alignment::Trailing,
+            },
+            ..cfg()
+        };
+        assert!(nav.reconfigured(frame.clone(), bad_degree).is_err());
+        assert_eq!(nav.frame().len(), 6);
+        assert_eq!(nav.config(), &cfg());
+        for (t, h) in nav.trackers().iter().zip(&history) {
+            assert_eq!(t.history(), h);
+        }
+        // It goes on exactly as one that was never asked.
+        fixes_ref.extend(feed(&mut reference, &arrivals[half..]));
+        fixes.extend(feed(&mut nav, &arrivals[half..]));
+        assert_eq!(fixes.len(), fixes_ref.len());
+        for (a, b) in fixes.iter().zip(&fixes_ref) {
+            assert_eq!(a.epoch, b.epoch);
+            let (a, b) = (a.result.as_ref().unwrap(), b.result.as_ref().unwrap());
+            assert_eq!(a.event.pos_m, b.event.pos_m);
+        }
     }
 }

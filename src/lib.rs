@@ -26,6 +26,7 @@ pub mod offline;
 pub mod params;
 pub mod phase;
 pub mod plot;
+pub mod ros;
 pub mod sim;
 pub mod solver;
 pub mod source;

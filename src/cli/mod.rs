@@ -4,7 +4,10 @@
 pub mod demo;
 pub mod export;
 pub mod import_tim;
+pub mod node;
 pub mod progress;
+pub mod record;
+pub mod replay;
 pub mod report;
 pub mod simulate;
 pub mod solve;
@@ -27,6 +30,13 @@ pub enum Command {
     /// with 1 µs noise), with the octet and the window solver; print a table
     /// and write plots to ./out/.
     Demo(demo::DemoArgs),
+    /// Run the ROS 2 navigator node (pulse_arrivals in; ~/fix, ~/odom,
+    /// ~/fix_detail, /diagnostics out); see docs/ros2.md.
+    Node(node::NodeArgs),
+    /// Record topics over DDS into a rosbag2-compatible .mcap.
+    Record(record::RecordArgs),
+    /// Publish a bag's messages over DDS (paced, or as fast as subscribers take them).
+    Replay(replay::ReplayArgs),
     /// Simulate a scenario into a bag: PulseArrival on /pulse_arrivals, the
     /// SourceSet on /source_set, the true world-line on /truth.
     Simulate(simulate::SimulateArgs),
@@ -45,6 +55,9 @@ pub enum Command {
 pub fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     match cli.command {
         Command::Demo(a) => demo::run(&a),
+        Command::Node(a) => node::run(&a),
+        Command::Record(a) => record::run(&a),
+        Command::Replay(a) => replay::run(&a),
         Command::Simulate(a) => simulate::run(&a),
         Command::Solve(a) => solve::run(&a),
         Command::ImportTim(a) => import_tim::run(&a),

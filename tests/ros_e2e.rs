@@ -1,0 +1,324 @@
+//! End to end over DDS, for each committed bag in `bags/`: `replay` →
+//! `node` → `record`. The node has no `sources.*` parameters, so it takes
+//! the null frame from the bag's SourceSet (replayed latched on
+//! `/source_set`), as `solve` does. The recorded `~/fix_detail` (NavFix) and
+//! `~/fix` (PoseWithCovarianceStamped) messages are **byte for byte** the
+//! ones the offline `solve` ([`pulsar_nav::offline::solve::solve_bag`]) of
+//! the same bag with the same parameter file (trailing window) writes,
+//! stamps included; the live run may lack only the last epoch(s), which
+//! `solve` flushes at the end of the data. Proves that the DDS path and the
+//! offline path are one computation.
+//!
+//! NETWORK SAFETY: every DDS process runs inside a private network namespace
+//! that has only `lo` (the test re-executes itself under `unshare -n`, which
+//! needs root), and in loopback-only mode. It refuses to run otherwise.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use pulsar_nav::bag::{BagMessage, BagReader};
+use pulsar_nav::msg::{DiagnosticArray, NavFix, Odometry, PoseWithCovarianceStamped, RosMessage};
+use pulsar_nav::offline::solve::{solve_bag, SolveOptions};
+use pulsar_nav::params::{load_params_file, nav_setup, NODE_NAME};
+use pulsar_nav::ros::context::{network_interfaces, only_loopback_interface};
+
+const BIN: &str = env!("CARGO_BIN_EXE_pulsar-nav");
+
+/// True: run the test body here (a private namespace with only `lo`).
+/// False: the test was re-executed in one and passed there.
+fn in_private_netns(test: &str) -> bool {
+    if only_loopback_interface() {
+        return true;
+    }
+    if std::env::var("PULSAR_NAV_IN_NETNS").as_deref() == Ok("1") {
+        panic!(
+            "refusing to open DDS sockets: this network namespace has {:?}, not only lo",
+            network_interfaces()
+        );
+    }
+    let exe = std::env::current_exe().expect("test executable path");
+    let st = Command::new("unshare")
+        .args(["-n", "sh", "-c", "ip link set lo up && exec \"$0\" \"$@\""])
+        .arg(exe)
+        .args(["--exact", test, "--nocapture", "--test-threads=1"])
+        .env("PULSAR_NAV_IN_NETNS", "1")
+        .status()
+        .expect("running `unshare -n` (needs root and util-linux): DDS tests only run in a private network namespace");
+    assert!(
+        st.success(),
+        "the test failed inside its network namespace (see above)"
+    );
+    false
+}
+
+fn spawn(dir: &Path, domain: u16, log: &str, args: &[&str]) -> Child {
+    let f = std::fs::File::create(dir.join(log)).unwrap();
+    Command::new(BIN)
+        .args(args)
+        .current_dir(dir)
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .stdout(Stdio::null())
+        .stderr(f)
+        .spawn()
+        .expect("spawn pulsar-nav")
+}
+
+fn signal(child: &Child, sig: &str) {
+    let st = Command::new("kill")
+        .args([sig, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+}
+
+fn wait_ok(mut child: Child, what: &str, dir: &Path, log: &str) {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            let text = std::fs::read_to_string(dir.join(log)).unwrap_or_default();
+            assert!(st.success(), "{what} exited with {st}:\n{text}");
+            return;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("{what} did not shut down within 20 s of the signal");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn workdir(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn bag(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("bags")
+        .join(format!("{name}.mcap"))
+}
+
+/// The messages of `schema` in a bag, in log order.
+fn messages(path: &Path, schema: &str) -> Vec<BagMessage> {
+    BagReader::open(path)
+        .unwrap()
+        .messages()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.schema_name == schema)
+        .collect()
+}
+
+/// replay BAG → node (parameter file `solver`, no sources) → record, and
+/// the comparison with `solve` (see the module docs).
+fn replay_node_record(name: &str, domain: u16, solver: &str) {
+    let dir = workdir(&format!("ros-e2e-{name}"));
+    std::fs::write(
+        dir.join("params.yaml"),
+        format!("{NODE_NAME}:\n  ros__parameters:\n    solver:\n{solver}"),
+    )
+    .unwrap();
+    let input = bag(name);
+    let started = Instant::now();
+    let node = spawn(
+        &dir,
+        domain,
+        "node.log",
+        &["node", "--ros-args", "--params-file", "params.yaml"],
+    );
+    let rec = spawn(
+        &dir,
+        domain,
+        "record.log",
+        &[
+            "record",
+            "--localhost-only",
+            "-o",
+            "rec.mcap",
+            "/pulsar_nav/fix_detail",
+            "/pulsar_nav/fix",
+            "/pulsar_nav/odom",
+            "/diagnostics",
+        ],
+    );
+    let st = Command::new(BIN)
+        .args([
+            "replay",
+            input.to_str().unwrap(),
+            "--fast",
+            "--wait-s",
+            "20",
+        ])
+        .arg("--localhost-only")
+        .current_dir(&dir)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .status()
+        .unwrap();
+    assert!(st.success(), "replay of {name} failed");
+    std::thread::sleep(Duration::from_millis(2500));
+    signal(&rec, "-INT");
+    wait_ok(rec, "record", &dir, "record.log");
+    signal(&node, "-TERM");
+    wait_ok(node, "node", &dir, "node.log");
+    let live_s = started.elapsed().as_secs_f64();
+
+    let setup = nav_setup(&load_params_file(dir.join("params.yaml"), NODE_NAME).unwrap()).unwrap();
+    let opts = SolveOptions {
+        setup,
+        skip_unknown: false,
+    };
+    solve_bag(&input, &dir.join("offline.mcap"), &opts, &mut |_, _| {}).unwrap();
+
+    let rec = dir.join("rec.mcap");
+    let off = dir.join("offline.mcap");
+    for schema in [NavFix::TYPE_NAME, PoseWithCovarianceStamped::TYPE_NAME] {
+        let live = messages(&rec, schema);
+        let offline = messages(&off, schema);
+        eprintln!(
+            "{name}: {schema}: node {} / solve {} ({live_s:.1} s live)",
+            live.len(),
+            offline.len()
+        );
+        assert!(!offline.is_empty());
+        // Trailing alignment: every epoch but the last one(s) is ready live.
+        assert!(
+            live.len() <= offline.len() && live.len() + 2 >= offline.len(),
+            "{name}: the node published {} {schema}, solve wrote {}",
+            live.len(),
+            offline.len()
+        );
+        for (k, (a, b)) in live.iter().zip(&offline).enumerate() {
+            if a.data != b.data {
+                panic!(
+                    "{name}: {schema} #{k} differs:\n node: {:?}\nsolve: {:?}",
+                    a.decode_known().unwrap(),
+                    b.decode_known().unwrap()
+                );
+            }
+        }
+    }
+    // Numbers, to 1e-9 relative, as well as bytes (the task's own words).
+    let live: Vec<NavFix> = messages(&rec, NavFix::TYPE_NAME)
+        .iter()
+        .map(|m| m.decode().unwrap())
+        .collect();
+    let offline: Vec<NavFix> = messages(&off, NavFix::TYPE_NAME)
+        .iter()
+        .map(|m| m.decode().unwrap())
+        .collect();
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
+    for (l, o) in live.iter().zip(&offline) {
+        assert_eq!(l.epoch, o.epoch);
+        for (a, b) in [
+            (l.x, o.x),
+            (l.y, o.y),
+            (l.z, o.z),
+            (l.vx, o.vx),
+            (l.gdop, o.gdop),
+        ] {
+            assert!(a == b || rel(a, b) <= 1e-9, "{name}: {a} vs {b}");
+        }
+    }
+    // Odometry: the fix's pose, the NavFix velocity, the documented frames.
+    let odoms: Vec<Odometry> = messages(&rec, Odometry::TYPE_NAME)
+        .iter()
+        .map(|m| m.decode().unwrap())
+        .collect();
+    let poses: Vec<PoseWithCovarianceStamped> =
+        messages(&rec, PoseWithCovarianceStamped::TYPE_NAME)
+            .iter()
+            .map(|m| m.decode().unwrap())
+            .collect();
+    assert_eq!(odoms.len(), poses.len());
+    let valid: Vec<&NavFix> = live
+        .iter()
+        .filter(|f| f.status != NavFix::INVALID)
+        .collect();
+    for ((o, p), f) in odoms.iter().zip(&poses).zip(&valid) {
+        assert_eq!(o.header, p.header);
+        assert_eq!(o.pose, p.pose);
+        assert_eq!(o.child_frame_id, "receiver");
+        assert_eq!(
+            [
+                o.twist.twist.linear.x,
+                o.twist.twist.linear.y,
+                o.twist.twist.linear.z
+            ],
+            [f.vx, f.vy, f.vz]
+        );
+        assert!(o.twist.covariance[0] > 0.0);
+        assert_eq!(
+            o.twist.covariance[21], -1.0,
+            "angular velocity not estimated"
+        );
+        assert_eq!(p.pose.covariance[21], -1.0, "orientation not estimated");
+    }
+
+    let diags: Vec<DiagnosticArray> = messages(&rec, DiagnosticArray::TYPE_NAME)
+        .iter()
+        .map(|m| m.decode().unwrap())
+        .collect();
+    let last = diags.last().expect("no /diagnostics recorded");
+    let names: Vec<&str> = last.status.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "pulsar_nav: fix",
+            "pulsar_nav: sources",
+            "pulsar_nav: input",
+            "pulsar_nav: frame"
+        ]
+    );
+    let frame = &last.status[3];
+    assert!(
+        frame.message.contains("SourceSet")
+            || frame.values.iter().any(|v| v.value.contains("SourceSet")),
+        "the frame task says where the frame came from: {frame:?}"
+    );
+    let n_sources = offline[0].sources.len().to_string();
+    let used = last.status[0]
+        .values
+        .iter()
+        .find(|v| v.key == "sources_used")
+        .map(|v| v.value.clone());
+    assert_eq!(used.as_deref(), Some(n_sources.as_str()));
+}
+
+#[test]
+fn rest_1ns_replay_node_record_equals_offline_solve() {
+    if !in_private_netns("rest_1ns_replay_node_record_equals_offline_solve") {
+        return;
+    }
+    replay_node_record(
+        "rest_1ns",
+        17,
+        "      method: window\n      window_s: 10.0\n      degree: 1\n      alignment: trailing\n      fix_interval_s: 1.0\n",
+    );
+}
+
+#[test]
+fn parkes_1us_replay_node_record_equals_offline_solve() {
+    if !in_private_netns("parkes_1us_replay_node_record_equals_offline_solve") {
+        return;
+    }
+    replay_node_record(
+        "parkes_1us",
+        18,
+        "      method: window\n      window_s: 10.0\n      degree: 2\n      alignment: trailing\n      fix_interval_s: 1.0\n",
+    );
+}
+
+#[test]
+fn leo_dropouts_replay_node_record_equals_offline_solve() {
+    if !in_private_netns("leo_dropouts_replay_node_record_equals_offline_solve") {
+        return;
+    }
+    replay_node_record(
+        "leo_dropouts",
+        19,
+        "      method: window\n      window_s: 20.0\n      degree: 2\n      alignment: trailing\n      fix_interval_s: 5.0\n",
+    );
+}
