@@ -322,3 +322,80 @@ fn leo_dropouts_replay_node_record_equals_offline_solve() {
         "      method: window\n      window_s: 20.0\n      degree: 2\n      alignment: trailing\n      fix_interval_s: 5.0\n",
     );
 }
+
+/// `use_sim_time` with `/clock` from `replay --clock`: the node's own
+/// stamps (its diagnostics) follow the bag's clock, not the wall clock.
+#[test]
+fn use_sim_time_follows_replayed_clock() {
+    if !in_private_netns("use_sim_time_follows_replayed_clock") {
+        return;
+    }
+    let dir = workdir("ros-e2e-sim-time");
+    std::fs::write(
+        dir.join("params.yaml"),
+        format!(
+            "{NODE_NAME}:\n  ros__parameters:\n    use_sim_time: true\n    solver:\n      method: octet\n      fix_interval_s: 0.5\n"
+        ),
+    )
+    .unwrap();
+    let domain = 20;
+    let node = spawn(
+        &dir,
+        domain,
+        "node.log",
+        &["node", "--ros-args", "--params-file", "params.yaml"],
+    );
+    let rec = spawn(
+        &dir,
+        domain,
+        "record.log",
+        &[
+            "record",
+            "--localhost-only",
+            "-o",
+            "rec.mcap",
+            "/diagnostics",
+            "/clock",
+        ],
+    );
+    // 30 s of bag at 5x: about 6 s of wall time, /clock at the bag's times.
+    let st = Command::new(BIN)
+        .args([
+            "replay",
+            bag("rest_1ns").to_str().unwrap(),
+            "--rate",
+            "5",
+            "--clock",
+            "--wait-s",
+            "20",
+        ])
+        .arg("--localhost-only")
+        .current_dir(&dir)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .status()
+        .unwrap();
+    assert!(st.success(), "replay failed");
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(&rec, "-INT");
+    wait_ok(rec, "record", &dir, "record.log");
+    signal(&node, "-TERM");
+    wait_ok(node, "node", &dir, "node.log");
+    let diags: Vec<DiagnosticArray> = messages(&dir.join("rec.mcap"), DiagnosticArray::TYPE_NAME)
+        .iter()
+        .map(|m| m.decode().unwrap())
+        .collect();
+    assert!(diags.len() >= 2, "only {} diagnostics", diags.len());
+    // The bag's clock runs from ~0 to 30 s; wall time would be ~1.7e9 s.
+    let stamps: Vec<f64> = diags
+        .iter()
+        .map(|d| d.header.stamp.sec as f64 + d.header.stamp.nanosec as f64 * 1e-9)
+        .collect();
+    let sim = stamps
+        .iter()
+        .filter(|&&s| (0.0..=31.0).contains(&s))
+        .count();
+    assert!(
+        sim >= 2 && stamps.iter().all(|&s| s < 1.0e6),
+        "diagnostics stamps do not follow /clock: {stamps:?}"
+    );
+}
