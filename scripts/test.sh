@@ -23,6 +23,9 @@ echo "== cargo test --release (unit, integration, doc, bench smoke)"
 cargo test --release --all-targets
 cargo test --release --doc
 
+echo "== the example launch file compiles (ros2 launch itself is not on PyPI)"
+python3 -m py_compile launch_params/pulsar_nav.launch.py
+
 echo "== peer checks (rosbags, mcap-ros2-support, colcon-built type hashes)"
 bash scripts/peers/bags.sh
 
