@@ -112,6 +112,35 @@ fn messages(path: &Path, schema: &str) -> Vec<BagMessage> {
         .collect()
 }
 
+/// Runs the node (with `params.yaml` in `dir`) and `record` of `topics` to
+/// `rec.mcap`, replays `replay_args`, lets the last messages settle, then
+/// stops record (SIGINT) and the node (SIGTERM), both of which must exit 0.
+fn live_run(dir: &Path, domain: u16, topics: &[&str], replay_args: &[&str], settle_ms: u64) {
+    let node = spawn(
+        dir,
+        domain,
+        "node.log",
+        &["node", "--ros-args", "--params-file", "params.yaml"],
+    );
+    let mut rec_args = vec!["record", "--localhost-only", "-o", "rec.mcap"];
+    rec_args.extend_from_slice(topics);
+    let rec = spawn(dir, domain, "record.log", &rec_args);
+    let st = Command::new(BIN)
+        .arg("replay")
+        .args(replay_args)
+        .args(["--wait-s", "20", "--localhost-only"])
+        .current_dir(dir)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .status()
+        .unwrap();
+    assert!(st.success(), "replay {replay_args:?} failed");
+    std::thread::sleep(Duration::from_millis(settle_ms));
+    signal(&rec, "-INT");
+    wait_ok(rec, "record", dir, "record.log");
+    signal(&node, "-TERM");
+    wait_ok(node, "node", dir, "node.log");
+}
+
 /// replay BAG → node (parameter file `solver`, no sources) → record, and
 /// the comparison with `solve` (see the module docs).
 fn replay_node_record(name: &str, domain: u16, solver: &str) {
@@ -123,46 +152,18 @@ fn replay_node_record(name: &str, domain: u16, solver: &str) {
     .unwrap();
     let input = bag(name);
     let started = Instant::now();
-    let node = spawn(
+    live_run(
         &dir,
         domain,
-        "node.log",
-        &["node", "--ros-args", "--params-file", "params.yaml"],
-    );
-    let rec = spawn(
-        &dir,
-        domain,
-        "record.log",
         &[
-            "record",
-            "--localhost-only",
-            "-o",
-            "rec.mcap",
             "/pulsar_nav/fix_detail",
             "/pulsar_nav/fix",
             "/pulsar_nav/odom",
             "/diagnostics",
         ],
+        &[input.to_str().unwrap(), "--fast"],
+        2500,
     );
-    let st = Command::new(BIN)
-        .args([
-            "replay",
-            input.to_str().unwrap(),
-            "--fast",
-            "--wait-s",
-            "20",
-        ])
-        .arg("--localhost-only")
-        .current_dir(&dir)
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .status()
-        .unwrap();
-    assert!(st.success(), "replay of {name} failed");
-    std::thread::sleep(Duration::from_millis(2500));
-    signal(&rec, "-INT");
-    wait_ok(rec, "record", &dir, "record.log");
-    signal(&node, "-TERM");
-    wait_ok(node, "node", &dir, "node.log");
     let live_s = started.elapsed().as_secs_f64();
 
     let setup = nav_setup(&load_params_file(dir.join("params.yaml"), NODE_NAME).unwrap()).unwrap();
@@ -338,48 +339,14 @@ fn use_sim_time_follows_replayed_clock() {
         ),
     )
     .unwrap();
-    let domain = 20;
-    let node = spawn(
-        &dir,
-        domain,
-        "node.log",
-        &["node", "--ros-args", "--params-file", "params.yaml"],
-    );
-    let rec = spawn(
-        &dir,
-        domain,
-        "record.log",
-        &[
-            "record",
-            "--localhost-only",
-            "-o",
-            "rec.mcap",
-            "/diagnostics",
-            "/clock",
-        ],
-    );
     // 30 s of bag at 5x: about 6 s of wall time, /clock at the bag's times.
-    let st = Command::new(BIN)
-        .args([
-            "replay",
-            bag("rest_1ns").to_str().unwrap(),
-            "--rate",
-            "5",
-            "--clock",
-            "--wait-s",
-            "20",
-        ])
-        .arg("--localhost-only")
-        .current_dir(&dir)
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .status()
-        .unwrap();
-    assert!(st.success(), "replay failed");
-    std::thread::sleep(Duration::from_millis(1500));
-    signal(&rec, "-INT");
-    wait_ok(rec, "record", &dir, "record.log");
-    signal(&node, "-TERM");
-    wait_ok(node, "node", &dir, "node.log");
+    live_run(
+        &dir,
+        20,
+        &["/diagnostics", "/clock"],
+        &[bag("rest_1ns").to_str().unwrap(), "--rate", "5", "--clock"],
+        1500,
+    );
     let diags: Vec<DiagnosticArray> = messages(&dir.join("rec.mcap"), DiagnosticArray::TYPE_NAME)
         .iter()
         .map(|m| m.decode().unwrap())
