@@ -533,36 +533,74 @@ impl Navigator {
         }
         let n = self.frame.len();
         let offsets = self.origin.clone().unwrap_or_else(|| vec![(0.0, 0.0); n]);
+        let usable = self.usable(epoch);
+        let result = self.solve_with(&usable, &offsets, absolute, epoch);
+        let result = match result {
+            // With too few anchored sources there is no current fix to
+            // re-anchor from: try the previous one carried forward.
+            Err(SolveError::TooFewSources { .. })
+                if usable
+                    .iter()
+                    .zip(&self.trackers)
+                    .any(|(u, t)| !u && !t.is_anchored()) =>
+            {
+                let prior = self.prior;
+                match prior {
+                    Some(prior) if self.reanchor(&prior, &offsets) => {
+                        let usable = self.usable(epoch);
+                        self.solve_with(&usable, &offsets, absolute, epoch)
+                    }
+                    _ => result,
+                }
+            }
+            r => r,
+        };
+        let fix = result?;
+        self.reanchor(&Prior::from_fix(&fix), &offsets);
+        Ok(fix)
+    }
+
+    fn usable(&self, epoch: ClockTime) -> Vec<bool> {
         let newest_any = self.newest_any.unwrap_or(epoch);
         let stale =
             ClockDuration::from_seconds_f64(self.cfg.stale_after_s).unwrap_or(ClockDuration::ZERO);
-        let usable: Vec<bool> = (0..n)
+        (0..self.frame.len())
             .map(|i| {
                 self.trackers[i].is_anchored()
                     && self.stats[i]
                         .newest
                         .is_some_and(|t| newest_any - t <= stale)
             })
-            .collect();
+            .collect()
+    }
+
+    fn solve_with(
+        &self,
+        usable: &[bool],
+        offsets: &[(f64, f64)],
+        absolute: bool,
+        epoch: ClockTime,
+    ) -> Result<Fix, SolveError> {
         let hist: Vec<_> = self.trackers.iter().map(|t| t.history()).collect();
-        let fix = self.solver.solve(
+        self.solver.solve(
             &self.frame,
             &hist,
-            &usable,
-            &offsets,
+            usable,
+            offsets,
             absolute,
             epoch,
             self.prior.as_ref(),
             &self.cfg.combine,
-        )?;
-        self.reanchor(&fix, &offsets);
-        Ok(fix)
+        )
     }
 
     /// After a slip, a counted source's new segment gets its integer offset
-    /// from a fix of the other sources, when the prediction is sure to well
-    /// under a cycle; until then it stays out of the solution.
-    fn reanchor(&mut self, fix: &Fix, offsets: &[(f64, f64)]) {
+    /// from a fix (of the other sources, or the previous one carried
+    /// forward), when the prediction is sure to well under a cycle; until
+    /// then it stays out of the solution. Returns whether any source was
+    /// re-anchored.
+    fn reanchor(&mut self, prior: &Prior, offsets: &[(f64, f64)]) -> bool {
+        let mut any = false;
         for i in 0..self.frame.len() {
             if self.trackers[i].is_anchored() {
                 continue;
@@ -571,7 +609,6 @@ impl Navigator {
                 continue;
             };
             let id = crate::source::SourceId(i);
-            let prior = Prior::from_fix(fix);
             let ev = prior.propagate(p.clock);
             let h = self.frame.unit_row(id);
             let lam = self.frame.wavelength(id);
@@ -579,17 +616,19 @@ impl Navigator {
                 .ct_m
                 .add_f64(h[1] * ev.pos_m.x + h[2] * ev.pos_m.y + h[3] * ev.pos_m.z);
             let x_pred = (rho / lam).to_f64() + offsets[i].0;
-            let dt = (p.clock - fix.epoch).seconds_f64();
+            let dt = (p.clock - prior.epoch).seconds_f64();
             let hv = nalgebra::Vector4::new(h[0], h[1], h[2], h[3]);
-            let var_m = (hv.transpose() * fix.covariance * hv)[(0, 0)]
-                + (hv.transpose() * fix.velocity_covariance * hv)[(0, 0)] * dt * dt;
+            let var_m = (hv.transpose() * prior.covariance * hv)[(0, 0)]
+                + (hv.transpose() * prior.velocity_covariance * hv)[(0, 0)] * dt * dt;
             let sigma_cycles =
                 var_m.max(0.0).sqrt() / lam.to_f64() + p.sigma_s / self.frame.source(id).period_s();
             if sigma_cycles < 0.1 {
                 let shift = (x_pred - p.count as f64).round() as i64;
                 self.trackers[i].shift_counts(shift);
+                any = true;
             }
         }
+        any
     }
 
     fn attempt(&mut self, epoch: ClockTime) -> FixAttempt {

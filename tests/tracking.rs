@@ -159,3 +159,62 @@ fn a_gap_too_long_to_count_is_a_slip_and_the_source_is_reanchored() {
     );
     assert!(st.rms_3d_m < 4.0 * st.rms_sigma_3d_m, "{st:?}");
 }
+
+#[test]
+fn with_only_four_sources_a_slipped_source_is_reanchored_from_the_last_fix() {
+    // The paper's quartet: while one source is out there is no fix at all,
+    // so the new segment is anchored from the last fix carried forward.
+    let sim = Scenario::rest()
+        .duration_s(40.0)
+        .noise_s(1e-6)
+        .seed(23)
+        .build()
+        .unwrap();
+    let t0 = sim.arrivals[0].clock;
+    let gap_from = t0 + ClockDuration::from_nanos(14_000_000_000);
+    let gap_to = t0 + ClockDuration::from_nanos(26_000_000_000);
+    let arrivals: Vec<_> = sim
+        .arrivals
+        .iter()
+        .filter(|a| !(a.source == SourceId(3) && a.clock > gap_from && a.clock < gap_to))
+        .map(|a| {
+            let mut a = *a;
+            a.pulse = None;
+            a
+        })
+        .collect();
+    let cfg = NavConfig {
+        method: Method::Window {
+            width_s: 4.0,
+            degree: 1,
+            alignment: Alignment::Trailing,
+        },
+        fix_interval_s: 1.0,
+        origin: OriginMode::FirstReception,
+        stale_after_s: 5.0,
+        ..NavConfig::default()
+    };
+    let mut nav = Navigator::new(sim.frame.clone(), cfg).unwrap();
+    let (attempts, _) = run_all(&mut nav, &arrivals, |_| {});
+    assert_eq!(nav.stats()[3].slips, 1, "{:?}", nav.stats()[3]);
+    let after: Vec<Fix> = attempts
+        .into_iter()
+        .filter(|a| a.epoch > gap_to + ClockDuration::from_nanos(5_000_000_000))
+        .map(|a| a.result.expect("fixes resume after the gap"))
+        .collect();
+    assert!(after.len() >= 5);
+    let origin = sim.truth.arrival(0).unwrap().event;
+    let st = summarize(&compare(&after, |t| {
+        sim.truth.at_clock(t).ok().map(|s| {
+            let mut e = s.event;
+            e.ct_m -= origin.ct_m;
+            e.pos_m -= origin.pos_m;
+            (e, s.vel_m_s)
+        })
+    }));
+    println!(
+        "quartet after re-anchoring: RMS {:.3} m, own sigma {:.3} m",
+        st.rms_3d_m, st.rms_sigma_3d_m
+    );
+    assert!(st.rms_3d_m < 4.0 * st.rms_sigma_3d_m, "{st:?}");
+}

@@ -46,6 +46,10 @@ pub struct Prior {
     pub event: Event,
     /// Its 4-velocity, m/s of receiver clock.
     pub four_velocity: Vector4<f64>,
+    /// Covariance of its event, m^2.
+    pub covariance: Matrix4<f64>,
+    /// Covariance of its 4-velocity, (m/s)^2.
+    pub velocity_covariance: Matrix4<f64>,
 }
 
 impl Prior {
@@ -55,6 +59,8 @@ impl Prior {
             epoch: f.epoch,
             event: f.event,
             four_velocity: f.four_velocity,
+            covariance: f.covariance,
+            velocity_covariance: f.velocity_covariance,
         }
     }
 
