@@ -32,8 +32,8 @@ bash scripts/peers/bags.sh
 # ---- ROS 2 node peers (branch `node`; keep this block separate) ----
 # rclpy (Kilted wheels) and Cyclone DDS against the node, all inside a
 # private network namespace with only lo (needs root for `unshare -n`).
-# Cold: ~2 min of venvs; warm: ~2 min (the mid-stream parameter change
-# publishes 60 s of arrivals at 3x their pace, so the change lands mid-stream
-# even on a loaded machine).
+# Cold: ~2 min of venvs; warm: ~1 min. The mid-stream parameter change is
+# sent once the parameter peer has received 8 fixes, so it lands mid-stream
+# however loaded the machine is.
 echo "== ROS 2 peers (scripts/peers/ros.sh)"
 bash scripts/peers/ros.sh

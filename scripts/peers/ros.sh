@@ -83,7 +83,7 @@ echo "== 2. rclpy parameter client; a source dropped mid-stream"
 start_node "$WORK/node2.log"
 peer echo --fixture "$FX" --out "$WORK/echo2.json" --timeout 40 --expect 40 > "$WORK/echo2.log" 2>&1 &
 ECHO=$!
-peer params --fixture "$FX" --out "$WORK/params.json" --after 1 --drop J0437-4715 > "$WORK/params.log" 2>&1 &
+peer params --fixture "$FX" --out "$WORK/params.json" --after 8 --drop J0437-4715 > "$WORK/params.log" 2>&1 &
 PAR=$!
 peer publish --fixture "$FX" --rate 3 || RC=1
 wait "$PAR" || { RC=1; cat "$WORK/params.log"; }

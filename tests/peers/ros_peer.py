@@ -8,10 +8,11 @@ runs every DDS process inside a private network namespace with only lo).
   ros_peer.py publish --fixture DIR [--rate R]
       publishes the fixture's arrivals as pulsar_nav_msgs/PulseArrival
       (Reliable), as fast as possible or R times the recorded pace.
-  ros_peer.py params --fixture DIR --out OUT.json [--after S]
+  ros_peer.py params --fixture DIR --out OUT.json [--after N]
       a parameter client: list, get, describe, a good set, a bad set (which
-      must be rejected with its reason), then, after S seconds, drops a
-      source with `sources.exclude` (set_parameters_atomically).
+      must be rejected with its reason), then, once it has received N
+      fixes, drops a source with `sources.exclude`
+      (set_parameters_atomically).
   ros_peer.py check  --fixture DIR --echo ECHO.json [--params PARAMS.json]
                      [--dropped NAME]
       compares what echo received with the offline solve (offline.json).
@@ -233,7 +234,18 @@ def cmd_params(a):
     r = call(SetParametersAtomically, "set_parameters_atomically", SetParametersAtomically.Request(
         parameters=[Parameter(name="sources.exclude", value=pv("string[]", srcs[:3]))]))
     out["too_few"] = [r.result.successful, r.result.reason]
-    time.sleep(a.after)
+    # Drop the source mid-stream: only after the node has published
+    # `--after` fixes (counted here, so the change lands mid-stream however
+    # loaded the machine is), and well before the data end.
+    from pulsar_nav_msgs.msg import NavFix
+
+    seen = []
+    sub = node.create_subscription(NavFix, f"{tgt}/fix_detail", lambda m: seen.append(1), qos())
+    t_end = time.time() + 60
+    while len(seen) < a.after and time.time() < t_end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    node.destroy_subscription(sub)
+    out["fixes_before_drop"] = len(seen)
     r = call(SetParametersAtomically, "set_parameters_atomically", SetParametersAtomically.Request(
         parameters=[Parameter(name="sources.exclude", value=pv("string[]", [a.drop]))]))
     out["drop"] = [r.result.successful, r.result.reason, time.time()]
@@ -339,7 +351,7 @@ def main():
     ap.add_argument("--timeout", type=float, default=60.0)
     ap.add_argument("--settle", type=float, default=2.5)
     ap.add_argument("--rate", type=float, default=0.0)
-    ap.add_argument("--after", type=float, default=3.0)
+    ap.add_argument("--after", type=int, default=8, help="params: fixes to wait for before the drop")
     ap.add_argument("--drop", default="J0437-4715")
     ap.add_argument("--dropped")
     ap.add_argument("--bad", action="store_true")
