@@ -3,13 +3,63 @@
 //! A miscount would move the fix by ~c·T (hundreds of km), so every check
 //! below would fail by orders of magnitude.
 
+use pulsar_nav::arrival::Arrival;
 use pulsar_nav::engine::{run_all, Method, NavConfig, Navigator, OriginMode};
-use pulsar_nav::evaluate::{compare, summarize};
+use pulsar_nav::evaluate::{compare, summarize, ErrorStats};
 use pulsar_nav::sim::faults::FaultConfig;
-use pulsar_nav::sim::scenario::Scenario;
+use pulsar_nav::sim::scenario::{Scenario, Simulation};
 use pulsar_nav::solver::{Alignment, Fix};
 use pulsar_nav::source::{six_msp_set, SourceId};
-use pulsar_nav::time::ClockDuration;
+use pulsar_nav::time::{ClockDuration, ClockTime};
+
+/// The simulation's arrivals without pulse numbers, with source 3
+/// (B1937+21) silent from `from_s` to `to_s` after the first arrival: a gap
+/// of thousands of pulses. Returns the arrivals and the gap's bounds.
+fn counted_with_gap(
+    sim: &Simulation,
+    from_s: i64,
+    to_s: i64,
+) -> (Vec<Arrival>, ClockTime, ClockTime) {
+    let t0 = sim.arrivals[0].clock;
+    let gap_from = t0 + ClockDuration::from_nanos(from_s * 1_000_000_000);
+    let gap_to = t0 + ClockDuration::from_nanos(to_s * 1_000_000_000);
+    let arrivals = sim
+        .arrivals
+        .iter()
+        .filter(|a| !(a.source == SourceId(3) && a.clock > gap_from && a.clock < gap_to))
+        .map(|a| Arrival { pulse: None, ..*a })
+        .collect();
+    (arrivals, gap_from, gap_to)
+}
+
+/// A real-time (trailing, degree 1) window navigator for counted pulses.
+fn trailing_counted(width_s: f64) -> NavConfig {
+    NavConfig {
+        method: Method::Window {
+            width_s,
+            degree: 1,
+            alignment: Alignment::Trailing,
+        },
+        fix_interval_s: 1.0,
+        origin: OriginMode::FirstReception,
+        stale_after_s: 5.0,
+        ..NavConfig::default()
+    }
+}
+
+/// Errors of relative fixes against the truth relative to the first
+/// reception event (the origin of counted pulses).
+fn relative_stats(sim: &Simulation, fixes: &[Fix]) -> ErrorStats {
+    let origin = sim.truth.arrival(0).unwrap().event;
+    summarize(&compare(fixes, |t| {
+        sim.truth.at_clock(t).ok().map(|s| {
+            let mut e = s.event;
+            e.ct_m -= origin.ct_m;
+            e.pos_m -= origin.pos_m;
+            (e, s.vel_m_s)
+        })
+    }))
+}
 
 #[test]
 fn counted_pulses_survive_dropouts_and_spurious_pulses() {
@@ -62,19 +112,10 @@ fn counted_pulses_survive_dropouts_and_spurious_pulses() {
         (missing as f64 - d).abs() <= 0.1 * d,
         "missing {missing} vs dropped {d}"
     );
-    // Origin: the first reception event.
-    let origin = sim.truth.arrival(0).unwrap().event;
     let fixes: Vec<Fix> = attempts.into_iter().filter_map(|a| a.result.ok()).collect();
     assert!(fixes.len() > 20);
-    let errs = compare(&fixes, |t| {
-        sim.truth.at_clock(t).ok().map(|s| {
-            let mut e = s.event;
-            e.ct_m -= origin.ct_m;
-            e.pos_m -= origin.pos_m;
-            (e, s.vel_m_s)
-        })
-    });
-    let st = summarize(&errs);
+    // Origin of counted pulses: the first reception event.
+    let st = relative_stats(&sim, &fixes);
     println!(
         "relative fixes: RMS {:.3} m, own sigma {:.3} m",
         st.rms_3d_m, st.rms_sigma_3d_m
@@ -98,31 +139,8 @@ fn a_gap_too_long_to_count_is_a_slip_and_the_source_is_reanchored() {
         .unwrap();
     // Remove 12 s of B1937+21 (source 3): ~7700 pulses, far too many to
     // count across with 1 µs timing.
-    let t0 = sim.arrivals[0].clock;
-    let gap_from = t0 + ClockDuration::from_nanos(14_000_000_000);
-    let gap_to = t0 + ClockDuration::from_nanos(26_000_000_000);
-    let arrivals: Vec<_> = sim
-        .arrivals
-        .iter()
-        .filter(|a| !(a.source == SourceId(3) && a.clock > gap_from && a.clock < gap_to))
-        .map(|a| {
-            let mut a = *a;
-            a.pulse = None;
-            a
-        })
-        .collect();
-    let cfg = NavConfig {
-        method: Method::Window {
-            width_s: 2.0,
-            degree: 1,
-            alignment: Alignment::Trailing,
-        },
-        fix_interval_s: 1.0,
-        origin: OriginMode::FirstReception,
-        stale_after_s: 5.0,
-        ..NavConfig::default()
-    };
-    let mut nav = Navigator::new(sim.frame.clone(), cfg).unwrap();
+    let (arrivals, gap_from, gap_to) = counted_with_gap(&sim, 14, 26);
+    let mut nav = Navigator::new(sim.frame.clone(), trailing_counted(2.0)).unwrap();
     let (attempts, _) = run_all(&mut nav, &arrivals, |_| {});
     assert_eq!(nav.stats()[3].slips, 1, "{:?}", nav.stats()[3]);
     let fixes: Vec<Fix> = attempts.into_iter().filter_map(|a| a.result.ok()).collect();
@@ -143,16 +161,8 @@ fn a_gap_too_long_to_count_is_a_slip_and_the_source_is_reanchored() {
         after.iter().all(|f| f.sources[3].used),
         "source 3 not re-anchored"
     );
-    let origin = sim.truth.arrival(0).unwrap().event;
     let owned: Vec<Fix> = after.iter().map(|f| (*f).clone()).collect();
-    let st = summarize(&compare(&owned, |t| {
-        sim.truth.at_clock(t).ok().map(|s| {
-            let mut e = s.event;
-            e.ct_m -= origin.ct_m;
-            e.pos_m -= origin.pos_m;
-            (e, s.vel_m_s)
-        })
-    }));
+    let st = relative_stats(&sim, &owned);
     println!(
         "after re-anchoring: RMS {:.3} m, own sigma {:.3} m",
         st.rms_3d_m, st.rms_sigma_3d_m
@@ -170,31 +180,8 @@ fn with_only_four_sources_a_slipped_source_is_reanchored_from_the_last_fix() {
         .seed(23)
         .build()
         .unwrap();
-    let t0 = sim.arrivals[0].clock;
-    let gap_from = t0 + ClockDuration::from_nanos(14_000_000_000);
-    let gap_to = t0 + ClockDuration::from_nanos(26_000_000_000);
-    let arrivals: Vec<_> = sim
-        .arrivals
-        .iter()
-        .filter(|a| !(a.source == SourceId(3) && a.clock > gap_from && a.clock < gap_to))
-        .map(|a| {
-            let mut a = *a;
-            a.pulse = None;
-            a
-        })
-        .collect();
-    let cfg = NavConfig {
-        method: Method::Window {
-            width_s: 4.0,
-            degree: 1,
-            alignment: Alignment::Trailing,
-        },
-        fix_interval_s: 1.0,
-        origin: OriginMode::FirstReception,
-        stale_after_s: 5.0,
-        ..NavConfig::default()
-    };
-    let mut nav = Navigator::new(sim.frame.clone(), cfg).unwrap();
+    let (arrivals, _, gap_to) = counted_with_gap(&sim, 14, 26);
+    let mut nav = Navigator::new(sim.frame.clone(), trailing_counted(4.0)).unwrap();
     let (attempts, _) = run_all(&mut nav, &arrivals, |_| {});
     assert_eq!(nav.stats()[3].slips, 1, "{:?}", nav.stats()[3]);
     let after: Vec<Fix> = attempts
@@ -203,15 +190,7 @@ fn with_only_four_sources_a_slipped_source_is_reanchored_from_the_last_fix() {
         .map(|a| a.result.expect("fixes resume after the gap"))
         .collect();
     assert!(after.len() >= 5);
-    let origin = sim.truth.arrival(0).unwrap().event;
-    let st = summarize(&compare(&after, |t| {
-        sim.truth.at_clock(t).ok().map(|s| {
-            let mut e = s.event;
-            e.ct_m -= origin.ct_m;
-            e.pos_m -= origin.pos_m;
-            (e, s.vel_m_s)
-        })
-    }));
+    let st = relative_stats(&sim, &after);
     println!(
         "quartet after re-anchoring: RMS {:.3} m, own sigma {:.3} m",
         st.rms_3d_m, st.rms_sigma_3d_m
