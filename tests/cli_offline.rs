@@ -18,14 +18,7 @@ use pulsar_nav::source::paper_quartet;
 use pulsar_nav::time::{ClockTime, AS_PER_S};
 
 const BIN: &str = env!("CARGO_BIN_EXE_pulsar-nav");
-const SIX: [&str; 6] = [
-    "J1730-2304",
-    "J2322+2057",
-    "B0021-72N",
-    "B1937+21",
-    "J0437-4715",
-    "J1012+5307",
-];
+const SIX: [&str; 6] = common::pint::PULSARS;
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("pulsar-nav-cli-{}-{name}", std::process::id()));

@@ -11,14 +11,7 @@ use pulsar_nav::source::{Direction, Source};
 use pulsar_nav::time::ClockTime;
 
 /// README table order.
-const NAMES: [&str; 6] = [
-    "J1730-2304",
-    "J2322+2057",
-    "B0021-72N",
-    "B1937+21",
-    "J0437-4715",
-    "J1012+5307",
-];
+const NAMES: [&str; 6] = common::pint::PULSARS;
 
 /// Dense-set TOA counts, README table order.
 const DENSE_COUNTS: [usize; 6] = [7387, 12480, 19647, 38514, 10422, 11415];

@@ -31,6 +31,17 @@ use pulsar_nav::timing::{self, ParFile, ParOptions, TimFile, TimingSet};
 /// Environment variable that overrides the PINT data root.
 pub const ENV_DIR: &str = "PULSAR_NAV_PINT_DIR";
 
+/// The six pulsars of the data sets, in the README table's order (the
+/// first four are the paper's quartet).
+pub const PULSARS: [&str; 6] = [
+    "J1730-2304",
+    "J2322+2057",
+    "B0021-72N",
+    "B1937+21",
+    "J0437-4715",
+    "J1012+5307",
+];
+
 /// The 6-h set (one TOA per pulsar every 10 s).
 pub const SET_6H: &str = "gbt_6h_10s";
 /// The dense 60-s set (every pulse).
