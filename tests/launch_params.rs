@@ -135,7 +135,7 @@ fn simulate_and_solve_take_the_files() {
 fn par_files_are_read_relative_to_the_parameter_file() {
     let pint = std::env::var_os("PULSAR_NAV_PINT_DIR")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pint"));
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/pint"));
     let d = std::env::temp_dir().join(format!("pulsar-nav-lp-par-{}", std::process::id()));
     std::fs::create_dir_all(d.join("par")).unwrap();
     let names = [

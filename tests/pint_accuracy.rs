@@ -1,5 +1,5 @@
 //! The real-timing-package check: PINT-simulated TOAs (tempo2 .par/.tim,
-//! absolute pulse numbers) from ../shared/data/pint, flat-spacetime twin,
+//! absolute pulse numbers) from data/pint, flat-spacetime twin,
 //! solved by our engine and compared with truth.csv. The reference figures
 //! are those of an independent numpy implementation (reference.md); we must
 //! be within 1.25x of them.

@@ -1,5 +1,5 @@
-//! Test helper: the PINT-simulated data sets in `../shared/data/pint`
-//! (see its README.md).
+//! Test helper: the PINT-simulated data sets in `data/pint` of this
+//! repository (see its README.md for what they are and how they were made).
 //!
 //! * [`load`] reads a set (`gbt_6h_10s`, `gbt_dense_60s`), a variant
 //!   (`flat_noisefree`, `flat_1us`, `flat_1ns`, `pint_noisefree`, `pint_1us`,
@@ -16,7 +16,7 @@
 //! ~3.7 per node), far below a picosecond a few nodes in.
 //!
 //! The data directory is `$PULSAR_NAV_PINT_DIR` if set, else
-//! `$CARGO_MANIFEST_DIR/../shared/data/pint`.
+//! `$CARGO_MANIFEST_DIR/data/pint` (committed with the repository).
 
 use std::path::{Path, PathBuf};
 
@@ -51,7 +51,7 @@ pub const SET_DENSE: &str = "gbt_dense_60s";
 pub fn pint_root() -> PathBuf {
     match std::env::var_os(ENV_DIR) {
         Some(d) => PathBuf::from(d),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pint"),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("data/pint"),
     }
 }
 
