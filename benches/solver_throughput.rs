@@ -1,11 +1,12 @@
-//! Solver throughput in arrivals per second: the whole navigator (tracking,
-//! phase estimation, combination) on simulated every-pulse data, for the
+//! Solver throughput in arrivals per second: the whole pipeline (admission,
+//! tracking, phase estimation, combination, fix policy) on simulated every-pulse data, for the
 //! octet and the window solver with 4 and 6 sources.
 //!
 //! Run: `cargo bench --bench solver_throughput`
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use pulsar_nav::engine::{run_all, Method, NavConfig, Navigator, OriginMode};
+use pulsar_nav::engine::{Method, NavConfig, OriginMode};
+use pulsar_nav::pipeline::{Pipeline, PipelineConfig};
 use pulsar_nav::sim::scenario::Scenario;
 use pulsar_nav::solver::Alignment;
 use pulsar_nav::source::{paper_quartet, six_msp_set};
@@ -42,10 +43,14 @@ fn bench(c: &mut Criterion) {
             };
             g.bench_with_input(BenchmarkId::new(name, label), &sim.arrivals, |b, arr| {
                 b.iter(|| {
-                    let mut nav = Navigator::new(sim.frame.clone(), cfg.clone()).expect("cfg");
-                    let (fixes, _) = run_all(&mut nav, arr, |_| {});
-                    assert!(!fixes.is_empty());
-                    fixes.len()
+                    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
+                        cfg.clone(),
+                        sim.frame.sources().to_vec(),
+                    ))
+                    .expect("cfg");
+                    let outputs = pipe.run(arr, |_| {});
+                    assert!(!outputs.is_empty());
+                    outputs.len()
                 })
             });
         }

@@ -213,30 +213,6 @@ pub struct FixAttempt {
     pub result: Result<Fix, SolveError>,
 }
 
-/// Runs a whole arrival sequence through a navigator: every fix attempt in
-/// epoch order, plus the arrivals that could not be used (with why).
-/// `progress` is called with the number of arrivals consumed so far.
-pub fn run_all(
-    nav: &mut Navigator,
-    arrivals: &[Arrival],
-    mut progress: impl FnMut(usize),
-) -> (Vec<FixAttempt>, Vec<(usize, ArrivalError)>) {
-    let mut fixes = Vec::new();
-    let mut bad = Vec::new();
-    for (i, a) in arrivals.iter().enumerate() {
-        if let Err(e) = nav.push(*a) {
-            bad.push((i, e));
-        }
-        fixes.extend(nav.drain_ready());
-        if i % 4096 == 0 {
-            progress(i);
-        }
-    }
-    fixes.extend(nav.finish());
-    progress(arrivals.len());
-    (fixes, bad)
-}
-
 /// The navigator.
 pub struct Navigator {
     frame: NullFrame,
@@ -347,6 +323,11 @@ impl Navigator {
     /// The trackers (for inspection).
     pub fn trackers(&self) -> &[SourceTracker] {
         &self.trackers
+    }
+
+    /// The clock reading of the first arrival pushed.
+    pub fn first_reception(&self) -> Option<ClockTime> {
+        self.first_reception
     }
 
     /// Whether fixes are absolute (pulse numbers) or relative to the first

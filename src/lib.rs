@@ -4,7 +4,8 @@
 //!
 //! The pure core (no ROS, no I/O, no clock reads):
 //! [`dd`], [`dd_matrix`], [`time`], [`phase`], [`source`], [`frame`],
-//! [`tracker`], [`solver`], [`engine`], [`sim`], [`crb`], [`evaluate`].
+//! [`tracker`], [`solver`], [`engine`], [`pipeline`], [`sim`], [`crb`],
+//! [`evaluate`].
 //!
 //! Thin adapters around it: [`msg`] (ROS 2 wire types, and in
 //! [`msg::convert`] the conversions at the border), [`bag`] (rosbag2 MCAP),
@@ -25,6 +26,7 @@ pub mod msg;
 pub mod offline;
 pub mod params;
 pub mod phase;
+pub mod pipeline;
 pub mod plot;
 pub mod ros;
 pub mod sim;

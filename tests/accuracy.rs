@@ -3,8 +3,9 @@
 //! its own covariance and the Cramér–Rao bound. All seeds are fixed.
 
 use pulsar_nav::crb::{rms_position, window_crb};
-use pulsar_nav::engine::{run_all, Method, NavConfig, Navigator, OriginMode};
+use pulsar_nav::engine::{Method, NavConfig, OriginMode};
 use pulsar_nav::evaluate::{compare, summarize, ErrorStats};
+use pulsar_nav::pipeline::{self, Pipeline, PipelineConfig};
 use pulsar_nav::sim::scenario::{Scenario, Simulation};
 use pulsar_nav::solver::{Alignment, Fix};
 
@@ -15,14 +16,13 @@ fn solve(sim: &Simulation, method: Method, interval_s: f64) -> (Vec<Fix>, ErrorS
         origin: OriginMode::Absolute,
         ..NavConfig::default()
     };
-    let mut nav = Navigator::new(sim.frame.clone(), cfg).unwrap();
-    let (attempts, bad) = run_all(&mut nav, &sim.arrivals, |_| {});
-    assert!(
-        bad.is_empty(),
-        "refused arrivals: {:?}",
-        &bad[..bad.len().min(3)]
-    );
-    let fixes: Vec<Fix> = attempts.into_iter().filter_map(|a| a.result.ok()).collect();
+    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
+        cfg,
+        sim.frame.sources().to_vec(),
+    ))
+    .unwrap();
+    let fixes = pipeline::fixes(pipe.run(&sim.arrivals, |_| {}));
+    assert_eq!(pipe.counters().total(), 0, "refused: {:?}", pipe.counters());
     let errs = compare(&fixes, |t| {
         sim.truth.at_clock(t).ok().map(|s| (s.event, s.vel_m_s))
     });

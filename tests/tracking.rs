@@ -4,13 +4,24 @@
 //! below would fail by orders of magnitude.
 
 use pulsar_nav::arrival::Arrival;
-use pulsar_nav::engine::{run_all, Method, NavConfig, Navigator, OriginMode};
+use pulsar_nav::engine::{Method, NavConfig, OriginMode};
 use pulsar_nav::evaluate::{compare, summarize, ErrorStats};
+use pulsar_nav::pipeline::{self, Output, Pipeline, PipelineConfig};
 use pulsar_nav::sim::faults::FaultConfig;
 use pulsar_nav::sim::scenario::{Scenario, Simulation};
 use pulsar_nav::solver::{Alignment, Fix};
 use pulsar_nav::source::{six_msp_set, SourceId};
 use pulsar_nav::time::{ClockDuration, ClockTime};
+
+/// Runs `arrivals` through a pipeline with the simulation's sources.
+fn run(sim: &Simulation, cfg: NavConfig, arrivals: &[Arrival]) -> (Vec<Output>, Pipeline) {
+    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
+        cfg,
+        sim.frame.sources().to_vec(),
+    ))
+    .unwrap();
+    (pipe.run(arrivals, |_| {}), pipe)
+}
 
 /// The simulation's arrivals without pulse numbers, with source 3
 /// (B1937+21) silent from `from_s` to `to_s` after the first arrival: a gap
@@ -91,9 +102,15 @@ fn counted_pulses_survive_dropouts_and_spurious_pulses() {
         origin: OriginMode::FirstReception,
         ..NavConfig::default()
     };
-    let mut nav = Navigator::new(sim.frame.clone(), cfg).unwrap();
-    let (attempts, bad) = run_all(&mut nav, &arrivals, |_| {});
-    assert!(bad.is_empty());
+    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
+        cfg,
+        sim.frame.sources().to_vec(),
+    ))
+    .unwrap();
+    let outputs = pipe.run(&arrivals, |_| {});
+    let refused = pipe.counters();
+    assert_eq!((refused.unknown_source, refused.bad_value), (0, 0));
+    let nav = pipe.navigator().unwrap();
     let rejected: u64 = nav.stats().iter().map(|s| s.rejected).sum();
     let missing: u64 = nav.stats().iter().map(|s| s.missing).sum();
     let slips: u64 = nav.stats().iter().map(|s| s.slips).sum();
@@ -112,7 +129,7 @@ fn counted_pulses_survive_dropouts_and_spurious_pulses() {
         (missing as f64 - d).abs() <= 0.1 * d,
         "missing {missing} vs dropped {d}"
     );
-    let fixes: Vec<Fix> = attempts.into_iter().filter_map(|a| a.result.ok()).collect();
+    let fixes = pipeline::fixes(outputs);
     assert!(fixes.len() > 20);
     // Origin of counted pulses: the first reception event.
     let st = relative_stats(&sim, &fixes);
@@ -140,10 +157,10 @@ fn a_gap_too_long_to_count_is_a_slip_and_the_source_is_reanchored() {
     // Remove 12 s of B1937+21 (source 3): ~7700 pulses, far too many to
     // count across with 1 µs timing.
     let (arrivals, gap_from, gap_to) = counted_with_gap(&sim, 14, 26);
-    let mut nav = Navigator::new(sim.frame.clone(), trailing_counted(2.0)).unwrap();
-    let (attempts, _) = run_all(&mut nav, &arrivals, |_| {});
+    let (outputs, pipe) = run(&sim, trailing_counted(2.0), &arrivals);
+    let nav = pipe.navigator().unwrap();
     assert_eq!(nav.stats()[3].slips, 1, "{:?}", nav.stats()[3]);
-    let fixes: Vec<Fix> = attempts.into_iter().filter_map(|a| a.result.ok()).collect();
+    let fixes = pipeline::fixes(outputs);
     let during: Vec<&Fix> = fixes
         .iter()
         .filter(|f| {
@@ -181,13 +198,19 @@ fn with_only_four_sources_a_slipped_source_is_reanchored_from_the_last_fix() {
         .build()
         .unwrap();
     let (arrivals, _, gap_to) = counted_with_gap(&sim, 14, 26);
-    let mut nav = Navigator::new(sim.frame.clone(), trailing_counted(4.0)).unwrap();
-    let (attempts, _) = run_all(&mut nav, &arrivals, |_| {});
+    let (outputs, pipe) = run(&sim, trailing_counted(4.0), &arrivals);
+    let nav = pipe.navigator().unwrap();
     assert_eq!(nav.stats()[3].slips, 1, "{:?}", nav.stats()[3]);
-    let after: Vec<Fix> = attempts
+    let resume = gap_to + ClockDuration::from_nanos(5_000_000_000);
+    let after: Vec<Fix> = outputs
         .into_iter()
-        .filter(|a| a.epoch > gap_to + ClockDuration::from_nanos(5_000_000_000))
-        .map(|a| a.result.expect("fixes resume after the gap"))
+        .filter_map(|o| match o {
+            Output::Fix(f) => (f.epoch > resume).then_some(f),
+            Output::NoFix { epoch, reason } => {
+                assert!(epoch <= resume, "no fix at {epoch} after the gap: {reason}");
+                None
+            }
+        })
         .collect();
     assert!(after.len() >= 5);
     let st = relative_stats(&sim, &after);

@@ -6,8 +6,9 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::crb::{rms_position, window_crb};
-use crate::engine::{run_all, Method, NavConfig, Navigator, OriginMode};
+use crate::engine::{Method, NavConfig, OriginMode};
 use crate::evaluate::{compare, summarize, ErrorStats, FixError};
+use crate::pipeline::{fixes, Pipeline, PipelineConfig};
 use crate::plot::{xy_chart, Series};
 use crate::sim::scenario::{Scenario, Simulation};
 use crate::solver::{Alignment, Fix};
@@ -63,14 +64,18 @@ pub fn solve_case(
         origin: OriginMode::Absolute,
         ..NavConfig::default()
     };
-    let mut nav = Navigator::new(sim.frame.clone(), cfg)?;
+    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
+        cfg,
+        sim.frame.sources().to_vec(),
+    ))?;
     let pb = bar(sim.arrivals.len() as u64, label);
-    let (attempts, bad) = run_all(&mut nav, &sim.arrivals, |i| pb.set_position(i as u64));
+    let outputs = pipe.run(&sim.arrivals, |i| pb.set_position(i as u64));
     pb.finish_and_clear();
-    if let Some((i, e)) = bad.first() {
-        return Err(format!("{label}: arrival #{i} refused: {e}").into());
+    let refused = pipe.counters();
+    if refused.total() > 0 {
+        return Err(format!("{label}: arrivals refused: {refused:?}").into());
     }
-    let fixes: Vec<Fix> = attempts.into_iter().filter_map(|a| a.result.ok()).collect();
+    let fixes = fixes(outputs);
     let errs = compare(&fixes, |t| {
         sim.truth.at_clock(t).ok().map(|s| (s.event, s.vel_m_s))
     });
@@ -135,7 +140,7 @@ pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
         .build()?;
     pb.finish_and_clear();
     let gdop = rest.frame.dops(&[true; 4])?.gdop;
-    let (oct, oct_e) = solve_case(&rest, Method::Octet, 0.25, "rest: octet")?;
+    let (_, oct_e) = solve_case(&rest, Method::Octet, 0.25, "rest: octet")?;
     let win_m = Method::Window {
         width_s: 10.0,
         degree: 1,
@@ -170,7 +175,6 @@ pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
             sigma_series("window 1-sigma (own covariance)", &win_e, t0),
         ],
     )?;
-    let _ = oct;
 
     // 2. Parkes, paper quartet, 1 µs, continuous pulses.
     let pb = bar(1, "simulating Parkes (1 µs)");
@@ -181,14 +185,13 @@ pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
         .seed(args.seed)
         .build()?;
     pb.finish_and_clear();
-    let (poct, poct_e) = solve_case(&parkes, Method::Octet, 1.0, "Parkes: octet")?;
+    let (_, poct_e) = solve_case(&parkes, Method::Octet, 1.0, "Parkes: octet")?;
     let pwin_m = Method::Window {
         width_s: 60.0,
         degree: 2,
         alignment: Alignment::Centred,
     };
     let (pwin, pwin_e) = solve_case(&parkes, pwin_m, 5.0, "Parkes: window 60 s")?;
-    let _ = poct;
     rows.push(Row {
         scenario: "Parkes, 1 µs, every pulse",
         method: "octet".into(),

@@ -161,6 +161,33 @@ pub fn nav_fix_with_header(
     })
 }
 
+/// The messages of one fix, as every front end records or publishes them:
+/// the `NavFix` always; the pose and odometry unless the fix is invalid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FixMessages {
+    /// `~/fix_detail`.
+    pub detail: NavFix,
+    /// `~/fix` (`None` for an invalid fix).
+    pub pose: Option<PoseWithCovarianceStamped>,
+    /// `~/odom` (`None` for an invalid fix).
+    pub odom: Option<Odometry>,
+}
+
+/// [`FixMessages`] of a fix under `header`.
+pub fn fix_messages(
+    fix: &Fix,
+    frame: &NullFrame,
+    header: Header,
+    child_frame_id: &str,
+) -> Result<FixMessages, MsgError> {
+    let usable = !matches!(fix.status, FixStatus::Invalid(_));
+    Ok(FixMessages {
+        pose: usable.then(|| pose_with_covariance_with_header(fix, header.clone())),
+        odom: usable.then(|| odometry(fix, header.clone(), child_frame_id)),
+        detail: nav_fix_with_header(fix, frame, header)?,
+    })
+}
+
 /// The `PoseWithCovarianceStamped` of a fix (covariance convention in the
 /// module docs).
 pub fn pose_with_covariance(fix: &Fix, frame_id: &str) -> PoseWithCovarianceStamped {

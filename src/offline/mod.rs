@@ -71,6 +71,9 @@ pub enum OfflineError {
     /// The navigator refused its configuration.
     #[error("navigator configuration: {0}")]
     Config(#[from] ConfigError),
+    /// The pipeline could not be built (frame, exclusions, settings).
+    #[error(transparent)]
+    Pipeline(#[from] crate::pipeline::PipelineError),
     /// A plot could not be drawn.
     #[error(transparent)]
     Plot(#[from] PlotError),

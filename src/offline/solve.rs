@@ -1,6 +1,7 @@
 //! An arrivals bag → a fixes bag, streaming in constant memory: each
-//! message is read, pushed into the [`Navigator`] and every fix that is ready
-//! is written at once ([`Navigator::drain_ready`]); nothing is collected.
+//! message is read, pushed into the [`Pipeline`] (the same one the node
+//! drives) and every fix that is ready is written at once; nothing is
+//! collected.
 //!
 //! * Input: `PulseArrival` on any topic; the null frame from the first
 //!   `SourceSet` (unless the [`NavSetup`] has sources, which then win);
@@ -12,10 +13,14 @@
 //! * Log times: a fix is logged at the log time of the input message that
 //!   made it ready (as a recorder of the live node would see it); its
 //!   `header.stamp` is its epoch ([`crate::msg::convert`]).
-//! * Refused: an arrival before any source set, an unknown `source_id`, a
-//!   negative/NaN sigma (0 means "unknown" and takes
-//!   `solver.default_sigma_s`), unknown schemas (unless skipped), and a
-//!   truncated or damaged bag. The output then is not written at all.
+//! * Arrivals that come before the bag's first `SourceSet` are held back
+//!   (up to `input.queue_depth`) and solved once it comes, as the node does.
+//!   Arrivals of `sources.exclude` are left out.
+//! * Refused: an unknown `source_id`, a negative/NaN sigma (0 means
+//!   "unknown" and takes `solver.default_sigma_s`), unknown schemas (unless
+//!   skipped), and a truncated or damaged bag. The output then is not
+//!   written at all. Late, duplicate and off-grid arrivals are counted
+//!   ([`SolveSummary::refused`]).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -26,16 +31,16 @@ use super::{
     TOPIC_TRUTH,
 };
 use crate::bag::{
-    BagError, BagReader, BagSummary, BagWriter, KnownMessage, Qos, Topic, WriterOptions,
+    BagError, BagMessage, BagReader, BagSummary, BagWriter, KnownMessage, Qos, Topic, WriterOptions,
 };
-use crate::engine::{ArrivalError, FixAttempt, Method, Navigator};
-use crate::frame::NullFrame;
-use crate::msg::convert::{
-    frame_from_set, nav_fix, pose_with_covariance, source_set, SourceSetInfo,
-};
-use crate::msg::{NavFix, PoseWithCovarianceStamped, SourceSet, Truth};
+use crate::engine::Method;
+use crate::msg::convert::{fix_messages, header_at, source_set, sources_from_set, SourceSetInfo};
+use crate::msg::{NavFix, PoseWithCovarianceStamped, PulseArrival, SourceSet, Truth};
 use crate::params::NavSetup;
-use crate::solver::{Alignment, FixStatus};
+use crate::pipeline::{
+    Admitted, ArrivalIn, Counters, FrameOffer, Output, Pipeline, Refusal, Tally,
+};
+use crate::solver::Alignment;
 use crate::time::ClockTime;
 
 /// What `solve` should do besides the navigation settings.
@@ -54,6 +59,8 @@ pub struct SolveSummary {
     pub arrivals: u64,
     /// Arrivals the navigator dropped as late.
     pub late: u64,
+    /// Arrivals refused, by kind (late ones included).
+    pub refused: Counters,
     /// Fixes written (any status).
     pub fixes: u64,
     /// Of which invalid.
@@ -73,40 +80,43 @@ pub struct SolveSummary {
     pub bag: Option<BagSummary>,
 }
 
+/// The output side: the bag, its topics, and the tally.
 struct Sink<'a> {
     w: BagWriter,
+    set: Topic<SourceSet>,
     detail: Topic<NavFix>,
     pose: Topic<PoseWithCovarianceStamped>,
     setup: &'a NavSetup,
-    sum: SolveSummary,
+    tally: Tally,
+    /// The source set to write before the first output (the frame used).
+    pending_set: Option<SourceSet>,
 }
 
 impl Sink<'_> {
+    fn write_set(&mut self, log_ns: u64) -> Result<(), OfflineError> {
+        if let Some(s) = self.pending_set.take() {
+            self.w.write(&self.set, log_ns, log_ns, &s)?;
+        }
+        Ok(())
+    }
+
     fn emit(
         &mut self,
-        frame: &NullFrame,
-        attempts: Vec<FixAttempt>,
+        pipe: &Pipeline,
+        outputs: &mut Vec<Output>,
         log_ns: u64,
     ) -> Result<(), OfflineError> {
-        for a in attempts {
-            match a.result {
-                Ok(mut fix) => {
-                    self.setup.apply_min_sources(&mut fix);
-                    let m = nav_fix(&fix, frame, &self.setup.frame_id)?;
-                    self.w.write(&self.detail, log_ns, log_ns, &m)?;
-                    self.sum.fixes += 1;
-                    if matches!(fix.status, FixStatus::Invalid(_)) {
-                        self.sum.invalid += 1;
-                    } else {
-                        let p = pose_with_covariance(&fix, &self.setup.frame_id);
-                        self.w.write(&self.pose, log_ns, log_ns, &p)?;
-                    }
-                }
-                Err(e) => {
-                    self.sum.failed_epochs += 1;
-                    if self.sum.first_failure.is_none() {
-                        self.sum.first_failure = Some(format!("epoch {} s: {e}", a.epoch));
-                    }
+        let Some(frame) = pipe.frame() else {
+            return Ok(());
+        };
+        for o in outputs.drain(..) {
+            self.tally.note(&o);
+            if let Output::Fix(fix) = &o {
+                let header = header_at(fix.epoch, &self.setup.frame_id);
+                let m = fix_messages(fix, frame, header, &self.setup.child_frame_id)?;
+                self.w.write(&self.detail, log_ns, log_ns, &m.detail)?;
+                if let Some(p) = &m.pose {
+                    self.w.write(&self.pose, log_ns, log_ns, p)?;
                 }
             }
         }
@@ -129,34 +139,31 @@ pub fn solve_bag(
         ..WriterOptions::deterministic()
     };
     let mut w = BagWriter::create_with(part.path(), wopts)?;
-    let t_set = w.add_topic::<SourceSet>(TOPIC_SOURCE_SET, Qos::LATCHED)?;
+    let set = w.add_topic::<SourceSet>(TOPIC_SOURCE_SET, Qos::LATCHED)?;
     let t_truth = w.add_topic::<Truth>(TOPIC_TRUTH, Qos::DEFAULT)?;
     let detail = w.add_topic::<NavFix>(TOPIC_FIX_DETAIL, Qos::DEFAULT)?;
     let pose = w.add_topic::<PoseWithCovarianceStamped>(TOPIC_FIX, Qos::DEFAULT)?;
     let setup = &opts.setup;
+    let mut pipe = Pipeline::new(setup.pipeline_config())?;
+    let from_params = pipe.frame().is_some();
     let mut sink = Sink {
         w,
+        set,
         detail,
         pose,
         setup,
-        sum: SolveSummary::default(),
+        tally: Tally::default(),
+        pending_set: pipe.frame().map(|f| {
+            source_set(
+                f,
+                &SourceSetInfo::default(),
+                ClockTime::ZERO,
+                &setup.frame_id,
+            )
+        }),
     };
-
-    let from_params = !setup.sources.is_empty();
-    let mut nav: Option<Navigator> = None;
-    let mut pending_set: Option<SourceSet> = None;
-    if from_params {
-        let frame = NullFrame::new(setup.frame_sources(&[])?)
-            .map_err(|e| OfflineError::Input(format!("--params sources: {e}")))?;
-        pending_set = Some(source_set(
-            &frame,
-            &SourceSetInfo::default(),
-            ClockTime::ZERO,
-            &setup.frame_id,
-        ));
-        nav = Some(Navigator::new(frame, setup.cfg.clone())?);
-    }
-    let mut bag_set: Option<SourceSet> = None;
+    let mut sum = SolveSummary::default();
+    let mut outputs = Vec::new();
     let mut last_ns = 0u64;
     let mut read = 0u64;
     for m in reader.messages() {
@@ -169,8 +176,8 @@ pub fn solve_bag(
         let decoded = match m.decode_known() {
             Ok(d) => d,
             Err(BagError::UnknownSchema { topic, .. }) if opts.skip_unknown => {
-                if !sink.sum.skipped_topics.contains(&topic) {
-                    sink.sum.skipped_topics.push(topic);
+                if !sum.skipped_topics.contains(&topic) {
+                    sum.skipped_topics.push(topic);
                 }
                 continue;
             }
@@ -183,113 +190,139 @@ pub fn solve_bag(
         };
         match decoded {
             KnownMessage::SourceSet(s) => {
-                if let Some(prev) = &bag_set {
-                    if prev.sources != s.sources {
-                        return Err(OfflineError::Input(format!(
-                            "{}: the SourceSet on {} at log time {} ns differs from the first one; a bag must keep one null frame",
-                            input.display(), m.channel.topic, m.log_time_ns
-                        )));
-                    }
-                    continue;
-                }
-                if nav.is_none() {
-                    let bad = |e: String| {
-                        OfflineError::Input(format!(
-                            "{}: topic {}: {e}",
-                            input.display(),
-                            m.channel.topic
-                        ))
-                    };
-                    let all = frame_from_set(&s).map_err(|e| bad(e.to_string()))?;
-                    let kept = setup
-                        .frame_sources(all.sources())
-                        .map_err(|e| bad(e.to_string()))?;
-                    let frame = if kept.len() == all.len() {
-                        all
-                    } else {
-                        NullFrame::new(kept).map_err(|e| bad(e.to_string()))?
-                    };
-                    // The SourceSet written is the frame used (less sources.exclude).
-                    let mut used = s.clone();
-                    used.sources.retain(|d| !setup.exclude.contains(&d.name));
-                    nav = Some(Navigator::new(frame, setup.cfg.clone())?);
-                    pending_set = Some(used);
-                }
-                bag_set = Some(s);
+                on_source_set(input, &m, s, &mut pipe, &mut sink, &mut outputs)?;
             }
             KnownMessage::Truth(t) => {
                 sink.w
                     .write(&t_truth, m.log_time_ns, m.publish_time_ns, &t)?;
             }
             KnownMessage::PulseArrival(p) => {
-                let Some(nav) = nav.as_mut() else {
-                    return Err(OfflineError::Input(format!(
-                        "{}: a PulseArrival (topic {}, log time {} ns) comes before any SourceSet; record the source set first or give --params with sources",
-                        input.display(), m.channel.topic, m.log_time_ns
-                    )));
-                };
-                if let Some(s) = pending_set.take() {
-                    sink.w.write(&t_set, m.log_time_ns, m.log_time_ns, &s)?;
+                sum.arrivals += 1;
+                on_arrival(input, &m, &p, &mut pipe, &mut sum, &mut outputs)?;
+                if pipe.frame().is_some() {
+                    sink.write_set(m.log_time_ns)?;
                 }
-                let id = nav.frame().id_of(&p.source_id).ok_or_else(|| {
-                    OfflineError::Input(format!(
-                        "{}: PulseArrival at log time {} ns names source {:?}, which the source set does not have (it has: {})",
-                        input.display(),
-                        m.log_time_ns,
-                        p.source_id,
-                        nav.frame().sources().iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", ")
-                    ))
-                })?;
-                let sigma = setup.effective_sigma(p.sigma_s).ok_or_else(|| {
-                    OfflineError::Input(format!(
-                        "{}: PulseArrival at log time {} ns (source {}) has sigma_s = {}; a timing sigma must be positive and finite (0 means unknown: solver.default_sigma_s)",
-                        input.display(), m.log_time_ns, p.source_id, p.sigma_s
-                    ))
-                })?;
-                let mut a = p.to_arrival(id)?;
-                a.sigma_s = sigma;
-                sink.sum.arrivals += 1;
-                match nav.push(a) {
-                    Ok(_) => {
-                        sink.sum.first_reception.get_or_insert(a.clock);
-                    }
-                    Err(ArrivalError::Late(_)) => sink.sum.late += 1,
-                    Err(e) => {
-                        return Err(OfflineError::Input(format!(
-                            "{}: PulseArrival at log time {} ns: {e}",
-                            input.display(),
-                            m.log_time_ns
-                        )))
-                    }
-                }
-                let ready = nav.drain_ready();
-                sink.emit(nav.frame(), ready, m.log_time_ns)?;
             }
             _ => {}
         }
+        sink.emit(&pipe, &mut outputs, m.log_time_ns)?;
     }
     progress(read, total.max(read));
-    let Some(mut nav) = nav else {
+    if pipe.frame().is_none() {
         return Err(OfflineError::Input(format!(
             "{}: no SourceSet and no --params sources: the null frame is unknown",
             input.display()
         )));
-    };
-    if sink.sum.arrivals == 0 {
+    }
+    if sum.arrivals == 0 {
         return Err(OfflineError::Input(format!(
             "{}: no PulseArrival messages on any topic",
             input.display()
         )));
     }
-    let rest = nav.finish();
-    sink.emit(nav.frame(), rest, last_ns)?;
-    sink.sum.absolute = nav.is_absolute();
-    let mut sum = sink.sum;
+    pipe.finish(&mut outputs);
+    sink.emit(&pipe, &mut outputs, last_ns)?;
+    let nav = pipe.navigator();
+    sum.absolute = nav.and_then(|n| n.is_absolute());
+    sum.first_reception = nav.and_then(|n| n.first_reception());
+    sum.refused = *pipe.counters();
+    sum.fixes = sink.tally.fixes;
+    sum.invalid = sink.tally.invalid;
+    sum.failed_epochs = sink.tally.no_fix;
+    sum.first_failure = sink.tally.first_no_fix.clone();
     let meta = settings_metadata(setup, &sum, input, from_params);
     sink.w.write_metadata(SOLVE_METADATA, meta)?;
     sum.bag = Some(sink.w.finish()?);
     part.commit()?;
     Ok(sum)
+}
+
+/// A bag's `SourceSet`: the first one makes the frame (unless `--params`
+/// gives sources); a later different one is an error.
+fn on_source_set(
+    input: &Path,
+    m: &BagMessage,
+    s: SourceSet,
+    pipe: &mut Pipeline,
+    sink: &mut Sink,
+    outputs: &mut Vec<Output>,
+) -> Result<(), OfflineError> {
+    let bad = |e: String| {
+        OfflineError::Input(format!(
+            "{}: topic {}: {e}",
+            input.display(),
+            m.channel.topic
+        ))
+    };
+    let sources = sources_from_set(&s).map_err(|e| bad(e.to_string()))?;
+    let held = pipe.held() > 0;
+    match pipe
+        .offer_sources(sources, outputs)
+        .map_err(|e| bad(e.to_string()))?
+    {
+        FrameOffer::Adopted => {
+            // The SourceSet written is the frame used (less sources.exclude).
+            let mut used = s;
+            used.sources
+                .retain(|d| !sink.setup.exclude.contains(&d.name));
+            sink.pending_set = Some(used);
+            if held {
+                sink.write_set(m.log_time_ns)?;
+            }
+        }
+        FrameOffer::Differs => {
+            return Err(OfflineError::Input(format!(
+                "{}: the SourceSet on {} at log time {} ns differs from the first one; a bag must keep one null frame",
+                input.display(), m.channel.topic, m.log_time_ns
+            )))
+        }
+        FrameOffer::Same | FrameOffer::ConfiguredSourcesWin => {}
+    }
+    Ok(())
+}
+
+/// One `PulseArrival`: bad values and unknown sources are errors (a bag is
+/// data to be trusted or refused); late, duplicate and off-grid arrivals are
+/// counted, as the node counts them.
+fn on_arrival(
+    input: &Path,
+    m: &BagMessage,
+    p: &PulseArrival,
+    pipe: &mut Pipeline,
+    sum: &mut SolveSummary,
+    outputs: &mut Vec<Output>,
+) -> Result<(), OfflineError> {
+    let here = || {
+        format!(
+            "{}: PulseArrival at log time {} ns (topic {}, source {:?})",
+            input.display(),
+            m.log_time_ns,
+            m.channel.topic,
+            p.source_id
+        )
+    };
+    let clock = p.clock.to_clock_time()?;
+    let a = ArrivalIn {
+        source: &p.source_id,
+        clock,
+        pulse: p.pulse(),
+        sigma_s: p.sigma_s,
+    };
+    match pipe.push(a, outputs) {
+        Ok(Admitted::Tracked | Admitted::Slip(_) | Admitted::Held | Admitted::Excluded) => {
+            Ok(())
+        }
+        Err(Refusal::Late(_)) => {
+            sum.late += 1;
+            Ok(())
+        }
+        Err(Refusal::Tracker(_)) => Ok(()),
+        Err(Refusal::NoFrame(n)) => Err(OfflineError::Input(format!(
+            "{}: {n} PulseArrival messages came before any SourceSet; record the source set first or give --params with sources",
+            here()
+        ))),
+        Err(e) => Err(OfflineError::Input(format!("{}: {e}", here()))),
+    }
 }
 
 fn settings_metadata(

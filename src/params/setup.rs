@@ -6,7 +6,8 @@ use super::table::{check_known, describe, ParamRange, DIRECTION_FRAMES};
 use super::{ParamError, ParamMap, ParamValue};
 use crate::dd::Dd;
 use crate::engine::{Method, NavConfig, OriginMode};
-use crate::solver::{Alignment, Fix, FixStatus};
+use crate::pipeline::PipelineConfig;
+use crate::solver::Alignment;
 use crate::source::{Direction, Source, SpinModel};
 
 /// What a parameter set configures: the sources (may be empty: then the
@@ -49,69 +50,16 @@ pub struct NodeSettings {
 }
 
 impl NavSetup {
-    /// The sources of the null frame: the parameters' sources if any, else
-    /// `input` (a `SourceSet`'s), less [`NavSetup::exclude`]. Refused with a
-    /// reason: an excluded name that is not a source, or fewer than
-    /// `solver.min_sources` left.
-    pub fn frame_sources(&self, input: &[Source]) -> Result<Vec<Source>, ParamError> {
-        let all = if self.sources.is_empty() {
-            input
-        } else {
-            &self.sources[..]
-        };
-        for (k, x) in self.exclude.iter().enumerate() {
-            if !all.iter().any(|s| &s.name == x) {
-                return Err(invalid(
-                    &format!("sources.exclude[{k}]"),
-                    format!("{x:?}"),
-                    format!(
-                        "must name a source of the frame ({})",
-                        all.iter()
-                            .map(|s| s.name.as_str())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
-                ));
-            }
-        }
-        let kept: Vec<Source> = all
-            .iter()
-            .filter(|s| !self.exclude.contains(&s.name))
-            .cloned()
-            .collect();
-        let need = self.min_sources.max(crate::frame::MIN_SOURCES);
-        if kept.len() < need {
-            return Err(ParamError::Inconsistent(format!(
-                "excluding [{}] leaves {} of {} sources; the frame needs at least {need} (solver.min_sources)",
-                self.exclude.join(", "),
-                kept.len(),
-                all.len()
-            )));
-        }
-        Ok(kept)
-    }
-
-    /// The sigma to use for an arrival that says `sigma_s`: itself when
-    /// positive and finite, `default_sigma_s` when exactly 0, else `None`
-    /// (negative, NaN or infinite: refuse the arrival).
-    pub fn effective_sigma(&self, sigma_s: f64) -> Option<f64> {
-        if sigma_s == 0.0 {
-            Some(self.default_sigma_s)
-        } else if sigma_s.is_finite() && sigma_s > 0.0 {
-            Some(sigma_s)
-        } else {
-            None
-        }
-    }
-
-    /// Marks a fix that used fewer than `min_sources` sources invalid.
-    pub fn apply_min_sources(&self, fix: &mut Fix) {
-        let n = fix.n_used();
-        if n < self.min_sources && !matches!(fix.status, FixStatus::Invalid(_)) {
-            fix.status = FixStatus::Invalid(format!(
-                "only {n} sources used; solver.min_sources = {}",
-                self.min_sources
-            ));
+    /// The pipeline configuration these parameters describe (hold-back
+    /// limit: `input.queue_depth`).
+    pub fn pipeline_config(&self) -> PipelineConfig {
+        PipelineConfig {
+            nav: self.cfg.clone(),
+            sources: self.sources.clone(),
+            exclude: self.exclude.clone(),
+            default_sigma_s: self.default_sigma_s,
+            min_sources: self.min_sources,
+            hold_limit: self.node.queue_depth.max(1),
         }
     }
 }
@@ -517,10 +465,11 @@ mod tests {
         assert_eq!(s.child_frame_id, "receiver");
         assert_eq!(s.default_sigma_s, 1e-6);
         assert_eq!(s.min_sources, 4);
-        assert_eq!(s.effective_sigma(0.0), Some(1e-6));
-        assert_eq!(s.effective_sigma(2e-9), Some(2e-9));
-        assert_eq!(s.effective_sigma(-1.0), None);
-        assert_eq!(s.effective_sigma(f64::NAN), None);
+        let p = s.pipeline_config();
+        assert_eq!(p.effective_sigma(0.0), Some(1e-6));
+        assert_eq!(p.effective_sigma(2e-9), Some(2e-9));
+        assert_eq!(p.effective_sigma(-1.0), None);
+        assert_eq!(p.effective_sigma(f64::NAN), None);
     }
 
     #[test]

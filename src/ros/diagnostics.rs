@@ -42,64 +42,8 @@ const WARN: u8 = DiagnosticStatus::LEVEL_WARN;
 const ERROR: u8 = DiagnosticStatus::LEVEL_ERROR;
 const STALE: u8 = DiagnosticStatus::LEVEL_STALE;
 
-/// Bad-message counters.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct InputCounters {
-    /// `source_id` not in the frame (nor excluded).
-    pub unknown_source: u64,
-    /// NaN, infinite or negative sigma; clock reading out of range.
-    pub bad_value: u64,
-    /// Older than data already solved, or out of order for its source.
-    pub time_backwards: u64,
-    /// The same pulse twice.
-    pub duplicates: u64,
-    /// Between pulses of the predicted grid.
-    pub off_grid: u64,
-    /// Messages that did not decode.
-    pub decode_errors: u64,
-    /// Arrivals dropped while no null frame was known (no `sources.*`
-    /// parameters and no SourceSet yet) because the hold-back buffer
-    /// (`input.queue_depth`) was full.
-    pub no_frame: u64,
-}
-
-impl InputCounters {
-    /// Sum of all counters.
-    pub fn total(&self) -> u64 {
-        self.unknown_source
-            + self.bad_value
-            + self.time_backwards
-            + self.duplicates
-            + self.off_grid
-            + self.decode_errors
-            + self.no_frame
-    }
-
-    /// Field-wise `self - earlier`.
-    pub fn since(&self, earlier: &InputCounters) -> InputCounters {
-        InputCounters {
-            unknown_source: self.unknown_source - earlier.unknown_source,
-            bad_value: self.bad_value - earlier.bad_value,
-            time_backwards: self.time_backwards - earlier.time_backwards,
-            duplicates: self.duplicates - earlier.duplicates,
-            off_grid: self.off_grid - earlier.off_grid,
-            decode_errors: self.decode_errors - earlier.decode_errors,
-            no_frame: self.no_frame - earlier.no_frame,
-        }
-    }
-
-    fn pairs(&self) -> [(&'static str, u64); 7] {
-        [
-            ("unknown_source", self.unknown_source),
-            ("bad_value", self.bad_value),
-            ("time_backwards", self.time_backwards),
-            ("duplicates", self.duplicates),
-            ("off_grid", self.off_grid),
-            ("decode_errors", self.decode_errors),
-            ("no_frame", self.no_frame),
-        ]
-    }
-}
+/// The bad-message counters are the pipeline's admission counters.
+pub use crate::pipeline::Counters as InputCounters;
 
 /// Everything a diagnostics publication reports.
 pub struct DiagInput<'a> {
