@@ -36,7 +36,9 @@ pub struct ArrivalIn<'a> {
     pub sigma_s: f64,
 }
 
-/// What the pipeline yields.
+/// What the pipeline yields. Almost every output is a fix, so the fix is
+/// held inline rather than boxed.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, PartialEq)]
 pub enum Output {
     /// A fix (any status).
