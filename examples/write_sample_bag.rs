@@ -107,6 +107,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             sec: 2_592_010,
             attos: 5,
         },
+        origin: NavFix::ORIGIN_ABSOLUTE,
+        origin_clock: ClockReading::default(),
         t: CoordinateTime {
             sec: 2_592_009,
             frac: 0.999_999_999_876_543_2,

@@ -11,7 +11,7 @@ use crate::arrival::Arrival;
 use crate::frame::{NullFrame, MIN_SOURCES};
 use crate::solver::octet::OctetSolver;
 use crate::solver::window::WindowSolver;
-use crate::solver::{Alignment, CombineConfig, Fix, Prior, SolveError, Solver};
+use crate::solver::{Alignment, CombineConfig, Fix, Origin, Prior, SolveError, Solver};
 use crate::time::{ClockDuration, ClockTime};
 use crate::tracker::{SourceTracker, TrackOutcome, TrackerConfig};
 
@@ -536,7 +536,11 @@ impl Navigator {
             }
             r => r,
         };
-        let fix = result?;
+        let mut fix = result?;
+        fix.origin = match (absolute, self.first_reception) {
+            (false, Some(clock)) => Origin::FirstReception { clock },
+            _ => Origin::Absolute,
+        };
         self.reanchor(&Prior::from_fix(&fix), &offsets);
         Ok(fix)
     }

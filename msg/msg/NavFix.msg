@@ -5,10 +5,25 @@ uint8 OK = 0
 uint8 DEGRADED = 1
 uint8 INVALID = 2
 
+# Where (t, x, y, z) have their origin.
+# ORIGIN_ABSOLUTE: the timing model's (absolute pulse numbers): the solar-system
+#   barycentre, t counted from the SourceSet's time origin; header.frame_id is
+#   the frame_id parameter (default "icrs").
+# ORIGIN_FIRST_RECEPTION: the receiver's own first reception event, at receiver
+#   clock reading origin_clock (counted pulses: the paper's self-positioning);
+#   header.frame_id is the relative_frame_id parameter, never "icrs".
+uint8 ORIGIN_ABSOLUTE = 0
+uint8 ORIGIN_FIRST_RECEPTION = 1
+
 std_msgs/Header header
 
 # The receiver clock reading at which the fix holds (exact to 1 as).
 ClockReading epoch
+
+# ORIGIN_ABSOLUTE or ORIGIN_FIRST_RECEPTION, and for the latter the clock
+# reading of the first reception (zero for absolute fixes).
+uint8 origin
+ClockReading origin_clock
 
 # Coordinate time t of the event, seconds (sub-ns survives).
 CoordinateTime t

@@ -53,7 +53,7 @@ use super::{
 };
 use crate::dd::Dd;
 use crate::frame::{Event, NullFrame};
-use crate::solver::{Fix, FixStatus};
+use crate::solver::{Fix, FixStatus, Origin};
 use crate::source::{Direction, Source, SpinModel, C_M_PER_S};
 use crate::time::ClockTime;
 
@@ -141,6 +141,14 @@ pub fn nav_fix_with_header(
     Ok(NavFix {
         header,
         epoch: ClockReading::from_clock_time(fix.epoch)?,
+        origin: match fix.origin {
+            Origin::Absolute => NavFix::ORIGIN_ABSOLUTE,
+            Origin::FirstReception { .. } => NavFix::ORIGIN_FIRST_RECEPTION,
+        },
+        origin_clock: match fix.origin {
+            Origin::Absolute => ClockReading::default(),
+            Origin::FirstReception { clock } => ClockReading::from_clock_time(clock)?,
+        },
         t: CoordinateTime::from_seconds_dd(fix.event.t_s())?,
         x: fix.event.pos_m.x,
         y: fix.event.pos_m.y,
@@ -457,6 +465,9 @@ mod tests {
             dof: 2,
             status: FixStatus::Degraded("source excluded".into()),
             method: "window",
+            origin: Origin::FirstReception {
+                clock: ClockTime::from_attos(2 * AS_PER_S + 9),
+            },
         }
     }
 
@@ -466,6 +477,11 @@ mod tests {
         let f = sample_fix();
         let m = nav_fix(&f, &frame, "icrs").unwrap();
         assert_eq!(m.epoch.to_clock_time().unwrap(), f.epoch);
+        assert_eq!(m.origin, NavFix::ORIGIN_FIRST_RECEPTION);
+        assert_eq!(
+            m.origin_clock.to_clock_time().unwrap(),
+            ClockTime::from_attos(2 * AS_PER_S + 9)
+        );
         assert_eq!((m.header.stamp.sec, m.header.stamp.nanosec), (7, 0));
         assert_eq!(m.header.frame_id, "icrs");
         assert!((m.t.seconds_dd().to_f64() - 7.5).abs() < 1e-15);

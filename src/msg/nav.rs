@@ -159,6 +159,10 @@ pub struct NavFix {
     pub header: Header,
     /// Receiver clock reading of the fix.
     pub epoch: ClockReading,
+    /// [`NavFix::ORIGIN_ABSOLUTE`] or [`NavFix::ORIGIN_FIRST_RECEPTION`].
+    pub origin: u8,
+    /// The first reception's clock reading (relative fixes; zero otherwise).
+    pub origin_clock: ClockReading,
     /// Coordinate time of the event.
     pub t: CoordinateTime,
     /// Position x, m (ICRS).
@@ -206,6 +210,10 @@ impl NavFix {
     pub const DEGRADED: u8 = 1;
     /// Status: not usable.
     pub const INVALID: u8 = 2;
+    /// Origin: the timing model's (absolute pulse numbers).
+    pub const ORIGIN_ABSOLUTE: u8 = 0;
+    /// Origin: the receiver's first reception event.
+    pub const ORIGIN_FIRST_RECEPTION: u8 = 1;
 }
 
 impl Default for NavFix {
@@ -213,6 +221,8 @@ impl Default for NavFix {
         NavFix {
             header: Header::default(),
             epoch: ClockReading::default(),
+            origin: NavFix::ORIGIN_ABSOLUTE,
+            origin_clock: ClockReading::default(),
             t: CoordinateTime::default(),
             x: 0.0,
             y: 0.0,

@@ -112,7 +112,7 @@ impl Sink<'_> {
         for o in outputs.drain(..) {
             self.tally.note(&o);
             if let Output::Fix(fix) = &o {
-                let header = header_at(fix.epoch, &self.setup.frame_id);
+                let header = header_at(fix.epoch, self.setup.frame_id_of(fix.origin));
                 let m = fix_messages(fix, frame, header, &self.setup.child_frame_id)?;
                 self.w.write(&self.detail, log_ns, log_ns, &m.detail)?;
                 if let Some(p) = &m.pose {

@@ -7,7 +7,7 @@ use super::{ParamError, ParamMap, ParamValue};
 use crate::dd::Dd;
 use crate::engine::{Method, NavConfig, OriginMode};
 use crate::pipeline::PipelineConfig;
-use crate::solver::Alignment;
+use crate::solver::{Alignment, Origin};
 use crate::source::{Direction, Source, SpinModel};
 
 /// What a parameter set configures: the sources (may be empty: then the
@@ -25,6 +25,9 @@ pub struct NavSetup {
     pub min_sources: usize,
     /// `frame_id`.
     pub frame_id: String,
+    /// `relative_frame_id`: the frame of fixes relative to the first
+    /// reception.
+    pub relative_frame_id: String,
     /// `child_frame_id`.
     pub child_frame_id: String,
     /// `sources.exclude`: names left out of the frame ([`NavSetup::frame_sources`]).
@@ -50,6 +53,15 @@ pub struct NodeSettings {
 }
 
 impl NavSetup {
+    /// The `header.frame_id` of a fix with this origin: `frame_id` for
+    /// absolute fixes, `relative_frame_id` for relative ones.
+    pub fn frame_id_of(&self, origin: Origin) -> &str {
+        match origin {
+            Origin::Absolute => &self.frame_id,
+            Origin::FirstReception { .. } => &self.relative_frame_id,
+        }
+    }
+
     /// The pipeline configuration these parameters describe (hold-back
     /// limit: `input.queue_depth`).
     pub fn pipeline_config(&self) -> PipelineConfig {
@@ -234,12 +246,18 @@ pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
     cfg.combine.fault_exclusion = g.boolean("solver.fault_exclusion");
     cfg.validate()
         .map_err(|e| ParamError::Inconsistent(format!("solver settings: {e}")))?;
+    if g.text("relative_frame_id")? == g.text("frame_id")? {
+        return Err(ParamError::Inconsistent(
+            "relative_frame_id equals frame_id: relative fixes (origin at the first reception) must not be published in the absolute frame; give them different names".into(),
+        ));
+    }
     Ok(NavSetup {
         sources: sources(&g)?,
         cfg,
         default_sigma_s: g.double("solver.default_sigma_s")?,
         min_sources: g.integer("solver.min_sources")? as usize,
         frame_id: g.text("frame_id")?,
+        relative_frame_id: g.text("relative_frame_id")?,
         child_frame_id: g.text("child_frame_id")?,
         exclude: g.strings("sources.exclude").unwrap_or_default(),
         node: NodeSettings {

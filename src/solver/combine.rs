@@ -307,5 +307,6 @@ pub fn combine(
         dof,
         status,
         method,
+        origin: crate::solver::fix::Origin::Absolute,
     })
 }

@@ -38,6 +38,20 @@ impl FixStatus {
     }
 }
 
+/// Where a fix's coordinates have their origin.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Origin {
+    /// The timing model's: absolute pulse numbers give the event in the
+    /// frame where the sources are at rest (the barycentre, for pulsars).
+    Absolute,
+    /// The receiver's own first reception event (counted pulses: the
+    /// paper's self-positioning), at this clock reading.
+    FirstReception {
+        /// Receiver clock reading of the first reception.
+        clock: ClockTime,
+    },
+}
+
 /// One source's part in a fix (residuals in metres of range, c·T·cycles).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SourceResidual {
@@ -96,6 +110,9 @@ pub struct Fix {
     pub status: FixStatus,
     /// Solver that made it (`octet` or `window`).
     pub method: &'static str,
+    /// Where the coordinates have their origin (stamped by the navigator,
+    /// which decides it; solvers leave [`Origin::Absolute`]).
+    pub origin: Origin,
 }
 
 impl Fix {

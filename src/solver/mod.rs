@@ -23,7 +23,7 @@ use std::collections::VecDeque;
 use thiserror::Error;
 
 pub use combine::{combine, CombineConfig, Prior};
-pub use fix::{Fix, FixStatus, SourceResidual};
+pub use fix::{Fix, FixStatus, Origin, SourceResidual};
 
 use crate::dd::Dd;
 use crate::frame::{FrameError, NullFrame};

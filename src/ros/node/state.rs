@@ -285,12 +285,12 @@ impl NodeState {
         }
     }
 
-    /// The header of a fix: its epoch as ROS time with the clock zero
+    /// The header of a fix: its origin's frame, its epoch as ROS time with the clock zero
     /// ([`ros_stamp_at`], the same mapping as `solve` with zero 0).
-    fn header(&self, epoch: crate::time::ClockTime) -> Header {
+    fn header(&self, fix: &Fix) -> Header {
         Header {
-            stamp: ros_stamp_at(epoch, self.clock_zero_ns.unwrap_or(0)),
-            frame_id: self.setup.frame_id.clone(),
+            stamp: ros_stamp_at(fix.epoch, self.clock_zero_ns.unwrap_or(0)),
+            frame_id: self.setup.frame_id_of(fix.origin).to_string(),
         }
     }
 
@@ -306,7 +306,7 @@ impl NodeState {
                     let Some(frame) = self.pipe.frame() else {
                         continue;
                     };
-                    let header = self.header(fix.epoch);
+                    let header = self.header(&fix);
                     match fix_messages(&fix, frame, header, &self.setup.child_frame_id) {
                         Ok(m) => self.effects.push(Effect::Fix(Box::new(m))),
                         Err(e) => self
