@@ -27,7 +27,9 @@ echo "== the example launch file compiles (ros2 launch itself is not on PyPI)"
 python3 -m py_compile launch_params/pulsar_nav.launch.py
 
 echo "== peer checks (rosbags, mcap-ros2-support, colcon-built type hashes)"
-bash scripts/peers/bags.sh
+# tests/peers_bags.rs runs scripts/peers/bags.sh; it is #[ignore]d in the
+# plain `cargo test` above (it needs PyPI), so run it here explicitly.
+cargo test --release --test peers_bags -- --ignored --nocapture
 
 # ---- ROS 2 node peers (branch `node`; keep this block separate) ----
 # rclpy (Kilted wheels) and Cyclone DDS against the node, all inside a
