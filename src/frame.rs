@@ -14,7 +14,7 @@
 //! H^-1 rho, and for N > 4 the weighted least-squares r = (H'WH)^-1 H'W rho.
 //! All of that is done in double-double because rho reaches 1e15 m.
 
-use nalgebra::{DMatrix, Matrix4, Vector3, Vector4};
+use nalgebra::{Matrix4, Vector3, Vector4};
 use thiserror::Error;
 
 use crate::dd::Dd;
@@ -86,16 +86,6 @@ pub struct Dops {
     pub tdop: f64,
     /// The unit covariance Q = (H'H)^-1 in (ct, x, y, z).
     pub q: Matrix4<f64>,
-}
-
-impl Dops {
-    /// Standard deviations of (t in s, x, y, z in m) for independent timing
-    /// errors of `sigma_t_s` seconds on every source.
-    pub fn axis_sigmas(&self, sigma_t_s: f64) -> (f64, Vector3<f64>) {
-        let c = crate::source::C_M_PER_S;
-        let s = |i: usize| self.q[(i, i)].max(0.0).sqrt() * c * sigma_t_s;
-        (s(0) / c, Vector3::new(s(1), s(2), s(3)))
-    }
 }
 
 /// The null frame built from a set of sources.
@@ -185,14 +175,6 @@ impl NullFrame {
     /// Minkowski product with signature (+,-,-,-).
     pub fn minkowski(a: &Vector4<f64>, b: &Vector4<f64>) -> f64 {
         a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3]
-    }
-
-    /// The Gram matrix eta_MN = f_M · f_N (N×N, 1/m^2).
-    pub fn gram(&self) -> DMatrix<f64> {
-        let f: Vec<_> = (0..self.len())
-            .map(|i| self.null_vector(SourceId(i)))
-            .collect();
-        DMatrix::from_fn(self.len(), self.len(), |i, j| Self::minkowski(&f[i], &f[j]))
     }
 
     /// The paper's dual basis f^N = eta^{NM} f_M, defined for exactly four
@@ -391,9 +373,6 @@ mod tests {
         assert!((d.gdop - 189.2).abs() < 0.1, "GDOP {}", d.gdop);
         assert!((d.pdop - 162.5).abs() < 0.1, "PDOP {}", d.pdop);
         assert!((d.tdop - 96.88).abs() < 0.05, "TDOP {}", d.tdop);
-        // 1 ns per source: ~49 m of 3-D position sigma.
-        let (_, s) = d.axis_sigmas(1e-9);
-        assert!((s.norm() - 48.7).abs() < 0.3, "{}", s.norm());
     }
 
     #[test]
@@ -417,8 +396,8 @@ mod tests {
         }
         // Null vectors are null.
         for m in 0..4 {
-            let g = f.gram();
-            assert!(g[(m, m)].abs() < 1e-24);
+            let fm = f.null_vector(SourceId(m));
+            assert!(NullFrame::minkowski(&fm, &fm).abs() < 1e-24);
         }
     }
 

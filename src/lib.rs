@@ -24,7 +24,6 @@ pub mod frame;
 pub mod msg;
 pub mod offline;
 pub mod params;
-pub mod phase;
 pub mod plot;
 pub mod ros;
 pub mod sim;

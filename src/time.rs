@@ -86,14 +86,6 @@ impl ClockTime {
         }
     }
 
-    /// From whole seconds plus a fraction of a second (any sign or size).
-    pub fn from_secs_frac(secs: i64, frac: f64) -> Result<ClockTime, TimeError> {
-        let d = seconds_dd_to_attos(Dd::from_f64(frac))?;
-        Ok(ClockTime {
-            attos: secs as i128 * AS_PER_S + d,
-        })
-    }
-
     /// From seconds held as double-double (exact to well below 1 as for
     /// values of a few years).
     pub fn from_seconds_dd(s: Dd) -> Result<ClockTime, TimeError> {

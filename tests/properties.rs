@@ -1,8 +1,6 @@
 //! Property tests of the invariants the engine relies on.
 
 use proptest::prelude::*;
-use pulsar_nav::dd::Dd;
-use pulsar_nav::phase::Phase;
 use pulsar_nav::time::{ClockTime, AS_PER_DAY};
 use pulsar_nav::tracker::{SourceTracker, TrackOutcome, TrackerConfig};
 
@@ -16,15 +14,6 @@ proptest! {
         let t = ClockTime::from_mjd_text(&text, 60000).unwrap();
         let attos = t.attos() + 60000 * AS_PER_DAY;
         prop_assert_eq!(attos, day as i128 * AS_PER_DAY + frac as i128 * 864);
-    }
-
-    /// Phases keep their fraction in [0, 1) and their value.
-    #[test]
-    fn phase_normalises(c in -1_000_000_000i64..1_000_000_000, off in -1e6f64..1e6) {
-        let p = Phase::new(c, off);
-        prop_assert!((0.0..1.0).contains(&p.frac));
-        let back = p.to_dd() - Dd::from_i64(c);
-        prop_assert!((back.to_f64() - off).abs() <= 1e-9 * off.abs().max(1.0));
     }
 
     /// With gaps the Doppler prediction can bridge, counted pulses equal the
