@@ -3,7 +3,7 @@
 //! pulsar-nav: relativistic positioning from the arrival times of pulses.
 //!
 //! The pure core (no ROS, no I/O, no clock reads):
-//! [`dd`], [`dd_matrix`], [`time`], [`phase`], [`source`], [`frame`],
+//! [`dd`], [`dd_matrix`], [`time`], [`source`], [`frame`],
 //! [`tracker`], [`solver`], [`engine`], [`sim`], [`crb`], [`evaluate`].
 //!
 //! Thin adapters around it: [`msg`] (ROS 2 wire types, and in
