@@ -179,6 +179,33 @@ pub enum ParError {
         /// Every such component, in file order.
         items: Vec<Unmodelled>,
     },
+    /// The phase reference (TZRMJD at TZRSITE, frequency TZRFRQ) is not
+    /// PEPOCH at the solar-system barycentre, where the engine counts pulse
+    /// numbers from.
+    #[error("{origin}: line {line}: {key} {value} {why}: pulse numbers would not be counted from PEPOCH at the SSB; re-reference the timing model (tempo2/PINT) so that TZRMJD = PEPOCH, TZRSITE = @ and TZRFRQ = inf")]
+    PhaseReference {
+        /// Where the text came from.
+        origin: String,
+        /// 1-based line number.
+        line: usize,
+        /// TZRMJD, TZRSITE or TZRFRQ.
+        key: &'static str,
+        /// The value as written.
+        value: String,
+        /// What is wrong with it.
+        why: String,
+    },
+    /// F1 != 0, but the file does not say that pulse numbers count from
+    /// PEPOCH at the SSB, the only reference for which F1 is modelled.
+    #[error("{origin}: F1 {f1} is not zero but there is no {missing} line; F1 is modelled only for pulse numbers counted from PEPOCH at the SSB: add `TZRMJD <PEPOCH>` and `TZRSITE @` if that is where they count from, else re-reference the timing model (tempo2/PINT) so that TZRMJD = PEPOCH and TZRSITE = @")]
+    SpinDownUnreferenced {
+        /// Where the text came from.
+        origin: String,
+        /// F1 as written.
+        f1: String,
+        /// TZRMJD or TZRSITE.
+        missing: &'static str,
+    },
     /// The parsed values do not make a valid source.
     #[error("{origin}: {source}")]
     BadSource {

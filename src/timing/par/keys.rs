@@ -6,7 +6,7 @@ use super::error::UnmodelledKind;
 /// Keys whose value the parser reads (each may appear once).
 pub(super) const INTERPRETED: &[&str] = &[
     "PSR", "PSRJ", "PSRB", "F0", "F1", "PEPOCH", "RAJ", "DECJ", "ELONG", "ELAT", "LAMBDA", "BETA",
-    "ECL", "UNITS",
+    "ECL", "UNITS", "TZRMJD", "TZRSITE", "TZRFRQ",
 ];
 
 /// The interpreted name of a key: LAMBDA/BETA are PINT's aliases of
@@ -29,9 +29,6 @@ const HARMLESS: &[&str] = &[
     "CLOCK",
     "CLK",
     "PLANET_SHAPIRO",
-    "TZRMJD",
-    "TZRSITE",
-    "TZRFRQ",
     "FORMAT",
     "START",
     "FINISH",

@@ -2,13 +2,15 @@
 //!
 //! Only what a positioning engine can use is interpreted: the name, the spin
 //! frequency F0 (kept to ~32 digits, parsed straight from the text), F1, the
-//! spin epoch, and the sky position (RAJ/DECJ or ELONG/ELAT with
-//! `ECL IERS2010`). Every line is `KEY VALUE [FIT_FLAG] [UNCERTAINTY]`; the
+//! spin epoch, the phase reference (TZRMJD/TZRSITE/TZRFRQ, which must put
+//! pulse 0 at PEPOCH at the barycentre, where the engine counts pulse
+//! numbers from: [`ParError::PhaseReference`]) and the sky position
+//! (RAJ/DECJ or ELONG/ELAT with `ECL IERS2010`). Every line is `KEY VALUE [FIT_FLAG] [UNCERTAINTY]`; the
 //! trailing columns are tolerated and ignored.
 //!
 //! Keys fall into four groups:
 //! * interpreted (above);
-//! * known and harmless for this engine (POSEPOCH, EPHEM, CLOCK, TZR*, ...,
+//! * known and harmless for this engine (POSEPOCH, EPHEM, CLOCK, ...,
 //!   and DM, F2+, PM*, PX when they are zero);
 //! * **unmodelled**: keys that change the arrival times in ways the engine
 //!   does not model (binary orbits, dispersion, proper motion, parallax,
@@ -24,6 +26,7 @@ mod astrometry;
 mod error;
 mod keys;
 mod lex;
+mod reference;
 mod spin;
 mod validate;
 
@@ -65,7 +68,11 @@ pub struct ParFile {
     pub f0: Dd,
     /// F0 exactly as written.
     pub f0_text: String,
-    /// Spin-down F1, Hz/s (0 when absent).
+    /// Spin-down F1, Hz/s (0 when absent). Non-zero only in a file whose
+    /// TZRMJD = PEPOCH at TZRSITE `@`: the engine models F1
+    /// ([`Source::linear_phase_correction`] inverts `f0 s + f1 s^2 / 2`, `s`
+    /// the emission time since PEPOCH) only for pulse numbers counted from
+    /// PEPOCH at the SSB ([`ParError::SpinDownUnreferenced`]).
     pub f1: f64,
     /// Spin epoch PEPOCH (MJD, TDB), if given.
     pub pepoch_mjd: Option<Dd>,
@@ -119,6 +126,7 @@ pub fn parse_par_with(text: &str, origin: &str, opts: ParOptions) -> Result<ParF
     } = lex::lex(text, origin)?;
     let name = pulsar_name(&keys, origin)?;
     let spin = spin::spin(&keys, origin)?;
+    reference::check(&keys, origin, &spin)?;
     validate::units(&keys, &mut unmodelled);
     let direction = astrometry::direction(&keys, origin, &mut unmodelled)?;
     validate::unmodelled_allowed(origin, &mut unmodelled, opts)?;

@@ -75,7 +75,7 @@ fn f0_keeps_digits_beyond_f64() {
 
 #[test]
 fn fit_flags_uncertainties_and_comments_are_tolerated() {
-    let text = "# a comment\nC another\nPSRJ   J0437-4715\nRAJ 04:37:15.9 1 0.00001\nDECJ -47:15:09 1 1e-4\n\nF0 173.7015806843842278964739 1 1.0D-12\nF1 -1.7D-15 1 2e-18\nPEPOCH 60795.5\nUNITS TDB\nEFAC 1.1\nDM 0 0\nPMRA 0\nPX 0.0\nF2 0\nDMX 14.0\nDMX_0001 0\nSWM 1\nNE_SW 0.0\n";
+    let text = "# a comment\nC another\nPSRJ   J0437-4715\nRAJ 04:37:15.9 1 0.00001\nDECJ -47:15:09 1 1e-4\n\nF0 173.7015806843842278964739 1 1.0D-12\nF1 -1.7D-15 1 2e-18\nPEPOCH 60795.5\nUNITS TDB\nEFAC 1.1\nDM 0 0\nPMRA 0\nPX 0.0\nF2 0\nDMX 14.0\nDMX_0001 0\nSWM 1\nNE_SW 0.0\nTZRMJD 60795.5\nTZRSITE @\n";
     let p = parse_par(text, "t.par").unwrap();
     assert_eq!(p.name, "J0437-4715");
     assert!((p.f1 + 1.7e-15).abs() < 1e-30);
@@ -228,4 +228,128 @@ fn garbage_never_panics() {
     ] {
         assert!(parse_par(text, "g").is_err(), "{text:?}");
     }
+}
+
+/// J0437 with `from` replaced by `to`.
+fn j0437_with(from: &str, to: &str) -> String {
+    assert!(J0437.contains(from), "{from}");
+    J0437.replacen(from, to, 1)
+}
+
+#[test]
+fn tzrmjd_other_than_pepoch_is_refused() {
+    let e = parse_par(&j0437_with("TZRMJD 60795", "TZRMJD 60796"), "p.par").unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            ParError::PhaseReference {
+                line: 13,
+                key: "TZRMJD",
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    let msg = e.to_string();
+    assert!(
+        msg.contains("p.par: line 13: TZRMJD 60796 differs from PEPOCH 60795")
+            && msg.contains("not be counted from PEPOCH at the SSB")
+            && msg.contains("TZRMJD = PEPOCH"),
+        "{msg}"
+    );
+    // Equal as numbers is equal, however written.
+    let p = parse_par(&j0437_with("TZRMJD 60795", "TZRMJD 60795.000"), "p").unwrap();
+    assert_eq!(p.pepoch_text.as_deref(), Some("60795"));
+    // A reference epoch without a spin epoch says nothing about PEPOCH.
+    let e = parse_par(&j0437_with("PEPOCH 60795\n", ""), "p").unwrap_err();
+    assert!(
+        matches!(&e, ParError::PhaseReference { key: "TZRMJD", .. })
+            && e.to_string().contains("no PEPOCH"),
+        "{e:?}"
+    );
+    let e = parse_par(&j0437_with("TZRMJD 60795", "TZRMJD soon"), "p").unwrap_err();
+    assert!(matches!(e, ParError::BadValue { line: 13, .. }), "{e:?}");
+}
+
+#[test]
+fn tzrsite_off_the_barycentre_is_refused() {
+    let e = parse_par(&j0437_with("TZRSITE @", "TZRSITE gbt"), "p.par").unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            ParError::PhaseReference {
+                line: 14,
+                key: "TZRSITE",
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("TZRSITE gbt"), "{e}");
+    for site in ["ssb", "SSB", "bat", "BAT", "@"] {
+        let text = j0437_with("TZRSITE @", &format!("TZRSITE {site}"));
+        assert!(parse_par(&text, "p").is_ok(), "{site}");
+    }
+}
+
+#[test]
+fn finite_tzrfrq_is_refused() {
+    let e = parse_par(&j0437_with("TZRFRQ 0", "TZRFRQ 1400"), "p.par").unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            ParError::PhaseReference {
+                line: 15,
+                key: "TZRFRQ",
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("TZRFRQ 1400"), "{e}");
+    for f in ["inf", "INF", "0.0", "0"] {
+        let text = j0437_with("TZRFRQ 0", &format!("TZRFRQ {f}"));
+        assert!(parse_par(&text, "p").is_ok(), "{f}");
+    }
+}
+
+#[test]
+fn spin_down_needs_pulse_numbers_from_pepoch_at_the_ssb() {
+    let with_f1 = j0437_with("F1 0", "F1 -1.7D-15");
+    // TZRMJD = PEPOCH at the SSB: accepted, F1 kept.
+    let p = parse_par(&with_f1, "p").unwrap();
+    assert!((p.f1 + 1.7e-15).abs() < 1e-30, "{}", p.f1);
+    assert_eq!(p.to_source().unwrap().spin.f1_hz_per_s, p.f1);
+    // Without the reference lines the file does not say where pulse 0 is.
+    for (line, key) in [("TZRMJD 60795\n", "TZRMJD"), ("TZRSITE @\n", "TZRSITE")] {
+        let e = parse_par(&with_f1.replace(line, ""), "p.par").unwrap_err();
+        assert!(
+            matches!(&e, ParError::SpinDownUnreferenced { missing, .. } if *missing == key),
+            "{e:?}"
+        );
+        let msg = e.to_string();
+        assert!(
+            msg.contains(&format!("no {key} line")) && msg.contains("TZRSITE = @"),
+            "{msg}"
+        );
+    }
+    // With F1 = 0 the phase model is linear and no reference lines are needed.
+    let plain = J0437.replace("TZRMJD 60795\nTZRSITE @\nTZRFRQ 0\n", "");
+    assert!(parse_par(&plain, "p").is_ok());
+}
+
+#[test]
+fn phase_reference_lines_are_given_once() {
+    let e = parse_par(&format!("{J0437}TZRSITE @\n"), "p").unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ParError::Duplicate {
+                first_line: 14,
+                line: 16,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
 }
