@@ -16,6 +16,7 @@ use pulsar_nav::msg::*;
 use pulsar_nav::offline::fixes::{fix_event, read_fixes_bag};
 use pulsar_nav::source::paper_quartet;
 use pulsar_nav::time::{ClockTime, AS_PER_S};
+use pulsar_nav::timing::load::read_text;
 
 const BIN: &str = env!("CARGO_BIN_EXE_pulsar-nav");
 const SIX: [&str; 6] = common::pint::PULSARS;
@@ -79,7 +80,7 @@ fn pint_pairs(variant: &str) -> Vec<String> {
         args.push("--tim".to_string());
         args.push(
             dir.join(variant)
-                .join(format!("{p}.tim"))
+                .join(format!("{p}.tim.gz"))
                 .display()
                 .to_string(),
         );
@@ -348,7 +349,9 @@ fn bad_tempo2_files_are_clear_errors_without_output() {
         let par = d.join(format!("{p}.par"));
         let tim = d.join(format!("{p}.tim"));
         std::fs::copy(src.join("par").join(format!("{p}.par")), &par).unwrap();
-        std::fs::copy(src.join("flat_1us").join(format!("{p}.tim")), &tim).unwrap();
+        // Plain text, so that lines can be damaged below.
+        let text = read_text(&src.join("flat_1us").join(format!("{p}.tim.gz"))).unwrap();
+        std::fs::write(&tim, text).unwrap();
         (par, tim)
     };
     let files: Vec<(PathBuf, PathBuf)> = four.iter().map(|p| copy(p)).collect();
