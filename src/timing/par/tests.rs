@@ -3,7 +3,7 @@
 use super::*;
 use nalgebra::Vector3;
 
-/// The shared PINT set's `.par` files (verbatim) and the unit vectors PINT
+/// The PINT set's `.par` files (data/pint/*/par, verbatim) and the unit vectors PINT
 /// used for them (`dataset.json`, `nhat_icrs`).
 const PARS: &[(&str, &str, [f64; 3])] = &[
     (
@@ -41,7 +41,7 @@ const PARS: &[(&str, &str, [f64; 3])] = &[
 const J0437: &str = PARS[4].1;
 
 #[test]
-fn shared_pars_give_pint_unit_vectors() {
+fn pint_set_pars_give_pint_unit_vectors() {
     for (name, text, want) in PARS {
         let p = parse_par(text, name).unwrap();
         assert_eq!(p.name, *name);
