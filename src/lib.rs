@@ -3,7 +3,7 @@
 //! pulsar-nav: relativistic positioning from the arrival times of pulses.
 //!
 //! The pure core (no ROS, no I/O, no clock reads):
-//! [`dd`], [`dd_matrix`], [`time`], [`phase`], [`source`], [`frame`],
+//! [`dd`], [`dd_matrix`], [`time`], [`source`], [`frame`],
 //! [`tracker`], [`solver`], [`engine`], [`pipeline`], [`sim`], [`crb`],
 //! [`evaluate`].
 //!
@@ -25,7 +25,6 @@ pub mod frame;
 pub mod msg;
 pub mod offline;
 pub mod params;
-pub mod phase;
 pub mod pipeline;
 pub mod plot;
 pub mod ros;
