@@ -10,7 +10,10 @@
 //!   SourceSet (F0 as its decimal text, ICRS directions), trailing window;
 //! * `offline.json`: the NavFix messages of the offline `solve`
 //!   ([`pulsar_nav::offline::solve::solve_bag`]) of `arrivals.mcap` with
-//!   `params.yaml` — what the node must reproduce.
+//!   `params.yaml` — what the node must reproduce;
+//! * `params_relative.yaml`, `offline_relative.json`: the same with
+//!   `solver.origin: first_reception` (fixes relative to the first
+//!   reception, published under `relative_frame_id`).
 //!
 //! Usage: cargo run --release --example ros_fixture -- DIR [DURATION_S] [BAG]
 
@@ -22,6 +25,43 @@ use pulsar_nav::msg::{NavFix, PulseArrival, RosMessage, SourceSet};
 use pulsar_nav::offline::solve::{solve_bag, SolveOptions};
 use pulsar_nav::params::{load_params_file, nav_setup, NODE_NAME};
 use serde_json::json;
+
+/// The offline `solve` of `cut` with the parameter file `params` (in
+/// `dir`): its valid NavFix messages as JSON rows.
+fn offline(
+    dir: &Path,
+    cut: &Path,
+    params: &str,
+    out: &str,
+) -> Result<Vec<serde_json::Value>, Box<dyn std::error::Error>> {
+    let setup = nav_setup(&load_params_file(dir.join(params), NODE_NAME)?)?;
+    let out = dir.join(out);
+    let opts = SolveOptions {
+        setup,
+        skip_unknown: false,
+    };
+    solve_bag(cut, &out, &opts, &mut |_, _| {})?;
+    let mut rows = Vec::new();
+    for m in BagReader::open(&out)?.messages() {
+        let m = m?;
+        if m.channel.schema_name != NavFix::TYPE_NAME {
+            continue;
+        }
+        let f: NavFix = m.decode()?;
+        if f.status == NavFix::INVALID {
+            continue;
+        }
+        rows.push(json!({
+            "epoch_sec": f.epoch.sec, "epoch_attos": f.epoch.attos,
+            "t": f.t.seconds_dd().to_f64(),
+            "x": f.x, "y": f.y, "z": f.z, "vx": f.vx, "vy": f.vy, "vz": f.vz,
+            "gdop": f.gdop, "pdop": f.pdop, "status": f.status,
+            "n_used": f.sources.iter().filter(|s| s.used).count(),
+            "origin": f.origin, "frame_id": f.header.frame_id,
+        }));
+    }
+    Ok(rows)
+}
 
 fn list<T>(v: &[T], f: impl Fn(&T) -> String) -> String {
     v.iter().map(f).collect::<Vec<_>>().join(", ")
@@ -101,39 +141,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     yaml.push_str("    solver:\n      method: window\n      window_s: 10.0\n      degree: 2\n      alignment: trailing\n      fix_interval_s: 1.0\n");
     std::fs::write(dir.join("params.yaml"), &yaml)?;
 
-    let setup = nav_setup(&load_params_file(dir.join("params.yaml"), NODE_NAME)?)?;
-    let out = dir.join("offline.mcap");
-    let opts = SolveOptions {
-        setup,
-        skip_unknown: false,
-    };
-    solve_bag(&cut, &out, &opts, &mut |_, _| {})?;
-    let mut rows = Vec::new();
-    for m in BagReader::open(&out)?.messages() {
-        let m = m?;
-        if m.channel.schema_name != NavFix::TYPE_NAME {
-            continue;
-        }
-        let f: NavFix = m.decode()?;
-        if f.status == NavFix::INVALID {
-            continue;
-        }
-        rows.push(json!({
-            "epoch_sec": f.epoch.sec, "epoch_attos": f.epoch.attos,
-            "t": f.t.seconds_dd().to_f64(),
-            "x": f.x, "y": f.y, "z": f.z, "vx": f.vx, "vy": f.vy, "vz": f.vz,
-            "gdop": f.gdop, "pdop": f.pdop, "status": f.status,
-            "n_used": f.sources.iter().filter(|s| s.used).count(),
-        }));
-    }
     std::fs::write(
-        dir.join("offline.json"),
-        serde_json::to_string_pretty(&json!({
-            "bag": bag.display().to_string(), "duration_s": duration,
-            "arrivals": arrivals.len(), "fixes": rows,
-            "sources": s.iter().map(|d| d.name.clone()).collect::<Vec<_>>(),
-        }))?,
+        dir.join("params_relative.yaml"),
+        format!("{yaml}      origin: first_reception\n"),
     )?;
+    let rows = offline(&dir, &cut, "params.yaml", "offline.mcap")?;
+    let relative = offline(&dir, &cut, "params_relative.yaml", "offline_relative.mcap")?;
+    for (rows, name) in [
+        (&rows, "offline.json"),
+        (&relative, "offline_relative.json"),
+    ] {
+        std::fs::write(
+            dir.join(name),
+            serde_json::to_string_pretty(&json!({
+                "bag": bag.display().to_string(), "duration_s": duration,
+                "arrivals": arrivals.len(), "fixes": rows,
+                "sources": s.iter().map(|d| d.name.clone()).collect::<Vec<_>>(),
+            }))?,
+        )?;
+    }
     let mut jl = String::new();
     for (_, p) in &arrivals {
         writeln!(

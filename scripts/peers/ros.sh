@@ -58,8 +58,8 @@ PIDS=()
 cleanup() { for p in "${PIDS[@]}"; do kill -TERM "$p" 2>/dev/null || true; done; }
 trap cleanup EXIT
 
-start_node() { # LOG
-  "$BIN" node --ros-args --params-file "$FX/params.yaml" >"$1" 2>&1 &
+start_node() { # LOG [PARAMS]
+  "$BIN" node --ros-args --params-file "$FX/${2:-params.yaml}" >"$1" 2>&1 &
   NODE=$!; PIDS+=("$NODE")
 }
 stop_node() { # LOG
@@ -91,8 +91,18 @@ wait "$ECHO" || RC=1
 stop_node "$WORK/node2.log"
 peer check --fixture "$FX" --echo "$WORK/echo2.json" --params "$WORK/params.json" --dropped J0437-4715 || RC=1
 
+echo "== 3. relative origin (solver.origin: first_reception): fixes under relative_frame_id"
+start_node "$WORK/node4.log" params_relative.yaml
+NR=$(python3 -c "import json;print(len(json.load(open('$FX/offline_relative.json'))['fixes'])-2)")
+peer echo --fixture "$FX" --out "$WORK/echo4.json" --expect "$NR" --timeout 60 > "$WORK/echo4.log" 2>&1 &
+ECHO=$!
+peer publish --fixture "$FX" || RC=1
+wait "$ECHO" || RC=1
+stop_node "$WORK/node4.log"
+peer check --fixture "$FX" --echo "$WORK/echo4.json" --relative || RC=1
+
 if [ "${SKIP_CYCLONE:-0}" != 1 ]; then
-  echo "== 3. Cyclone DDS publisher -> node -> rclpy echo"
+  echo "== 4. Cyclone DDS publisher -> node -> rclpy echo"
   export CYCLONEDDS_URI="<CycloneDDS><Domain><General><Interfaces><NetworkInterface address=\"127.0.0.1\"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>"
   start_node "$WORK/node3.log"
   peer echo --fixture "$FX" --out "$WORK/echo3.json" --expect "$N" --timeout 60 > "$WORK/echo3.log" 2>&1 &

@@ -293,7 +293,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(t.len(), 27);
+        assert_eq!(t.len(), 28);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(m.constraints(), "one of: octet, window");
     }

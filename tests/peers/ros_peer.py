@@ -99,6 +99,8 @@ def cmd_echo(a):
                                  "t": m.t.sec + m.t.frac, "gdop": m.gdop, "pdop": m.pdop,
                                  "status": m.status, "status_reason": m.status_reason,
                                  "sources": [[s.source_id, s.used] for s in m.sources],
+                                 "frame_id": m.header.frame_id, "origin": int(m.origin),
+                                 "origin_clock": [m.origin_clock.sec, m.origin_clock.attos],
                                  "cov": list(m.covariance)})
             else:
                 got[key].append([{"name": s.name, "level": int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level),
@@ -257,7 +259,7 @@ def cmd_params(a):
 
 
 def cmd_check(a):
-    off = json.load(open(f"{a.fixture}/offline.json"))
+    off = json.load(open(f"{a.fixture}/{'offline_relative' if a.relative else 'offline'}.json"))
     echo = json.load(open(a.echo))
     fails = []
 
@@ -289,9 +291,15 @@ def cmd_check(a):
     ok(worst <= 1e-9, f"fix_detail equals the offline solve (worst relative difference {worst:.3g})")
     fix = echo["fix"]
     ok(len(fix) == len(det), f"~/fix count {len(fix)} equals ~/fix_detail count {len(det)}")
+    want = ("icrs_first_reception", 1) if a.relative else ("icrs", 0)
+    frames = {(d["frame_id"], d["origin"]) for d in det} | {(f["frame_id"], want[1]) for f in fix}
+    ok(frames == {want}, f"fix_detail and fix frame ids and origin {sorted(frames)} are {want}")
+    if a.relative:
+        clocks = {tuple(d["origin_clock"]) for d in det}
+        ok(len(clocks) == 1 and clocks != {(0, 0)}, f"one first-reception clock in every relative fix: {sorted(clocks)}")
     if fix and det:
         ok(fix[0]["x"] == det[0]["x"] and fix[0]["cov"][0] == det[0]["cov"][5]
-           and fix[0]["cov"][21] == -1.0 and fix[0]["qw"] == 1.0 and fix[0]["frame_id"] == "icrs",
+           and fix[0]["cov"][21] == -1.0 and fix[0]["qw"] == 1.0,
            "~/fix: position, covariance block and the orientation-unknown convention")
         sx = math.sqrt(fix[0]["cov"][0])
         ok(0 < sx < 1e4, f"~/fix sigma_x = {sx:.3g} m is finite and positive")
@@ -355,6 +363,7 @@ def main():
     ap.add_argument("--drop", default="J0437-4715")
     ap.add_argument("--dropped")
     ap.add_argument("--bad", action="store_true")
+    ap.add_argument("--relative", action="store_true", help="check: the fixture's relative-origin solve")
     a = ap.parse_args()
     {"echo": cmd_echo, "publish": cmd_publish, "params": cmd_params, "check": cmd_check}[a.cmd](a)
 
