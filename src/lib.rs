@@ -4,7 +4,8 @@
 //!
 //! The pure core (no ROS, no I/O, no clock reads):
 //! [`dd`], [`dd_matrix`], [`time`], [`phase`], [`source`], [`frame`],
-//! [`tracker`], [`solver`], [`engine`], [`sim`], [`crb`], [`evaluate`].
+//! [`tracker`], [`solver`], [`engine`], [`sim`], [`crb`], [`evaluate`],
+//! [`ephemeris`] (SPK kernels as bytes), [`timescale`], [`gravity`].
 //!
 //! Thin adapters around it: [`msg`] (ROS 2 wire types, and in
 //! [`msg::convert`] the conversions at the border), [`bag`] (rosbag2 MCAP),
@@ -19,8 +20,10 @@ pub mod crb;
 pub mod dd;
 pub mod dd_matrix;
 pub mod engine;
+pub mod ephemeris;
 pub mod evaluate;
 pub mod frame;
+pub mod gravity;
 pub mod msg;
 pub mod offline;
 pub mod params;
@@ -31,5 +34,6 @@ pub mod sim;
 pub mod solver;
 pub mod source;
 pub mod time;
+pub mod timescale;
 pub mod timing;
 pub mod tracker;
