@@ -9,6 +9,7 @@ use thiserror::Error;
 
 use crate::arrival::Arrival;
 use crate::frame::{NullFrame, MIN_SOURCES};
+use crate::gravity::Propagation;
 use crate::solver::octet::OctetSolver;
 use crate::solver::window::WindowSolver;
 use crate::solver::{Alignment, CombineConfig, Fix, Prior, SolveError, Solver};
@@ -60,6 +61,8 @@ pub struct NavConfig {
     /// A source silent this long (relative to the newest arrival of any
     /// source) no longer holds fixes back.
     pub stale_after_s: f64,
+    /// Gravitational delay model and ephemeris (flat by default).
+    pub propagation: Propagation,
 }
 
 impl Default for NavConfig {
@@ -75,6 +78,7 @@ impl Default for NavConfig {
             tracker: TrackerConfig::default(),
             combine: CombineConfig::default(),
             stale_after_s: 30.0,
+            propagation: Propagation::flat(),
         }
     }
 }
@@ -137,6 +141,13 @@ impl NavConfig {
         }
         if !(c.chi2_alpha > 0.0 && c.chi2_alpha < 1.0) {
             return Err(invalid("chi2_alpha", c.chi2_alpha, "must lie in (0, 1)"));
+        }
+        if self.origin == OriginMode::FirstReception && !self.propagation.is_flat() {
+            return Err(invalid(
+                "propagation.model",
+                self.propagation.model(),
+                "the gravitational delay needs absolute coordinates: give pulse numbers (origin: absolute)",
+            ));
         }
         let t = &self.tracker;
         if !(t.max_doppler > 0.0 && t.max_doppler < 0.1) {
@@ -591,6 +602,7 @@ impl Navigator {
             epoch,
             self.prior.as_ref(),
             &self.cfg.combine,
+            &self.cfg.propagation,
         )
     }
 

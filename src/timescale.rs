@@ -17,8 +17,10 @@
 //!   (the largest: 22 µs from Jupiter, 14 µs at twice the Earth's anomaly,
 //!   4.8 µs from the Moon) and the topocentric term v_E·x_obs/c² (≤ 2.1 µs
 //!   for a ground site, daily). Against PINT's TDB of the GBT data (which has
-//!   both), it is off by [`TDB_SERIES_BOUND_S`] at most; hifitime rounds to
-//!   1 ns on top.
+//!   both, via ERFA `dtdb`) it is off by 20.5 µs on 2025-05-19, varying by
+//!   1.8 µs over 6 h (the topocentric term); the omitted terms add up to
+//!   less than [`TDB_SERIES_BOUND_S`] (50 µs) at any date. hifitime rounds
+//!   to 1 ns on top.
 //!
 //! That is plenty for ephemeris look-ups: the Earth moves ~30 km/s, so
 //! a 1 µs time error moves the Sun–Earth vector by ~3 cm, and 50 µs by 1.5 m,
@@ -42,8 +44,9 @@ pub const MJD_J2000: f64 = 51544.5;
 /// its UTC, TAI and TT durations.
 const MJD_J1900: i64 = 15020;
 
-/// Bound on |hifitime's TDB − the full TDB| (the truncated geocentric series
-/// plus the topocentric term), s; measured against PINT's TDB in the tests.
+/// Bound on |hifitime's TDB − the full TDB| (the omitted periodic terms of
+/// the geocentric series, ≲ 45 µs together, plus the topocentric term,
+/// ≤ 2.1 µs), s; 20.5 µs measured against PINT's TDB in tests/pint_gravity.rs.
 pub const TDB_SERIES_BOUND_S: f64 = 50e-6;
 
 /// A receiver clock's time scale.

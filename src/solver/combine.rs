@@ -9,6 +9,7 @@ use super::fix::{Fix, FixStatus, SourceResidual};
 use super::{PhaseEstimate, SolveError};
 use crate::dd::Dd;
 use crate::frame::{Event, NullFrame, WeightedDual, MIN_SOURCES};
+use crate::gravity::{Propagation, PropagationError};
 use crate::source::{SourceId, C_M_PER_S};
 use crate::time::ClockTime;
 
@@ -308,4 +309,77 @@ pub fn combine(
         status,
         method,
     })
+}
+
+/// The delay iteration stops when no source's correction changes by more
+/// than this, s.
+pub const DELAY_TOLERANCE_S: f64 = 1e-12;
+
+/// Passes of the delay iteration before it is declared unsettled. Each pass
+/// shrinks the error by ~c |dΔ/dx| PDOP (~1e-5 for the Sun at 1 AU), so two
+/// passes after the flat start are normal.
+const MAX_DELAY_PASSES: usize = 6;
+
+/// [`combine`] with the gravitational delay in the measurement model. With
+/// absolute pulse numbers a pulse of source N leaves the condition
+/// `t − t0 + n̂·x/c − Δ_N = k T_N`, so the flat phase f_N·r is the observed
+/// phase plus Δ_N/T_N: each phase (and its rate, by dΔ_N/dτ) is corrected
+/// by the delay at the current estimate of the event, and the phases are
+/// re-combined until the correction changes by less than
+/// [`DELAY_TOLERANCE_S`]. The first estimate is the flat solution. Residuals
+/// and chi-square are those of the corrected model. Flat: exactly
+/// [`combine`].
+#[allow(clippy::too_many_arguments)]
+pub fn combine_propagated(
+    frame: &NullFrame,
+    ests: &[Option<PhaseEstimate>],
+    notes: &[String],
+    epoch: ClockTime,
+    prior: Option<&Prior>,
+    cfg: &CombineConfig,
+    method: &'static str,
+    propagation: &Propagation,
+) -> Result<Fix, SolveError> {
+    let mut fix = combine(frame, ests, notes, epoch, prior, cfg, method)?;
+    if propagation.is_flat() {
+        return Ok(fix);
+    }
+    let nhats: Vec<Vector3<f64>> = frame.sources().iter().map(|s| s.nhat()).collect();
+    let f0: Vec<f64> = frame
+        .sources()
+        .iter()
+        .map(|s| s.spin.f0_hz.to_f64())
+        .collect();
+    let mut applied = vec![0.0; frame.len()];
+    let mut change = f64::INFINITY;
+    for _ in 0..MAX_DELAY_PASSES {
+        let delays = propagation
+            .delays(&nhats, &fix.event, &fix.four_velocity)
+            .map_err(PropagationError::from)?;
+        change = (0..frame.len())
+            .filter(|&i| ests[i].is_some())
+            .map(|i| (delays[i].0 - applied[i]).abs())
+            .fold(0.0, f64::max);
+        if change < DELAY_TOLERANCE_S {
+            return Ok(fix);
+        }
+        let corrected: Vec<Option<PhaseEstimate>> = ests
+            .iter()
+            .enumerate()
+            .map(|(i, e)| {
+                e.map(|mut e| {
+                    e.phase = e.phase.add_f64(delays[i].0 * f0[i]);
+                    e.rate += delays[i].1 * f0[i];
+                    e
+                })
+            })
+            .collect();
+        applied = delays.iter().map(|d| d.0).collect();
+        fix = combine(frame, &corrected, notes, epoch, prior, cfg, method)?;
+    }
+    Err(PropagationError::NotConverged {
+        passes: MAX_DELAY_PASSES,
+        change_s: change,
+    }
+    .into())
 }

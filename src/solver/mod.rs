@@ -5,7 +5,10 @@
 //!    (with its variance and rate) from that source's pulses alone;
 //! 2. the shared [`combine()`] step turns the N phases into the event
 //!    r = X_N f^N (or its weighted least-squares form for N > 4), the
-//!    4-velocity, the covariance, the residuals and the status.
+//!    4-velocity, the covariance, the residuals and the status. With a
+//!    gravitational delay model ([`Propagation`]), [`combine_propagated`]
+//!    corrects each phase by the delay at the current estimate of the event
+//!    and re-combines until the correction settles.
 //!
 //! [`octet::OctetSolver`] is the paper's recipe (linear interpolation between
 //! the two receptions that bracket the epoch); [`window::WindowSolver`] fits a
@@ -22,11 +25,12 @@ use std::collections::VecDeque;
 
 use thiserror::Error;
 
-pub use combine::{combine, CombineConfig, Prior};
+pub use combine::{combine, combine_propagated, CombineConfig, Prior};
 pub use fix::{Fix, FixStatus, SourceResidual};
 
 use crate::dd::Dd;
 use crate::frame::{FrameError, NullFrame};
+use crate::gravity::{Propagation, PropagationError};
 use crate::time::{ClockDuration, ClockTime};
 use crate::tracker::TrackedPulse;
 
@@ -78,6 +82,10 @@ pub enum SolveError {
     /// The frame could not be inverted with these sources.
     #[error(transparent)]
     Frame(#[from] FrameError),
+    /// The gravitational delay could not be applied (ephemeris span,
+    /// relative coordinates): no fix rather than a wrong one.
+    #[error(transparent)]
+    Propagation(#[from] PropagationError),
 }
 
 /// Which part of the data a window uses relative to the fix epoch.
@@ -112,6 +120,7 @@ pub trait Solver: Send + Sync {
     /// (phase, variance) pairs subtracted from the tracked counts (the
     /// relative-origin phases and their uncertainty, which the fix inherits),
     /// `usable[N]` = false leaves a source out (stale, unanchored, excluded).
+    /// `propagation` is the delay model; a non-flat one needs `absolute`.
     #[allow(clippy::too_many_arguments)]
     fn solve(
         &self,
@@ -123,7 +132,14 @@ pub trait Solver: Send + Sync {
         epoch: ClockTime,
         prior: Option<&Prior>,
         cfg: &CombineConfig,
+        propagation: &Propagation,
     ) -> Result<Fix, SolveError> {
+        if !absolute && !propagation.is_flat() {
+            return Err(PropagationError::NeedsAbsolute {
+                model: propagation.model(),
+            }
+            .into());
+        }
         let mut ests = Vec::with_capacity(frame.len());
         let mut notes = Vec::with_capacity(frame.len());
         for (i, h) in histories.iter().enumerate() {
@@ -151,6 +167,15 @@ pub trait Solver: Send + Sync {
                 }
             }
         }
-        combine(frame, &ests, &notes, epoch, prior, cfg, self.name())
+        combine_propagated(
+            frame,
+            &ests,
+            &notes,
+            epoch,
+            prior,
+            cfg,
+            self.name(),
+            propagation,
+        )
     }
 }
