@@ -450,4 +450,45 @@ mod tests {
         assert_eq!(d1, d2);
         assert!(d1 > 0.0);
     }
+
+    #[test]
+    fn planets_add_nanoseconds_and_the_earth_only_off_the_earth() {
+        let eph = Ephemeris::embedded();
+        let tdb = Tdb::from_mjd(60800, crate::dd::Dd::ZERO);
+        let earth = eph.position_m(Body::Earth, tdb).unwrap();
+        let jup = eph.position_m(Body::Jupiter, tdb).unwrap();
+        // A source 1 degree from Jupiter as seen from the Earth.
+        let to_j = (jup - earth).normalize();
+        let perp = to_j.cross(&Vector3::z()).normalize();
+        let n = (to_j + perp * 1f64.to_radians().tan()).normalize();
+        let d = |m, site, x: &Vector3<f64>| {
+            SolarSystemDelay::delay_s(&eph, m, site, &n, x, tdb).unwrap()
+        };
+        let sun = d(PropagationModel::Sun, ReceiverSite::OnEarth, &earth);
+        let all = d(PropagationModel::SunPlanets, ReceiverSite::OnEarth, &earth);
+        let jupiter_alone = plane_wave_delay_s(&earth, &jup, PLANETS[0].1, &n);
+        // Jupiter at 1 deg, 4.4 AU: -2 T_J ln(4.4 (1 - cos 1deg)) ~ 69 ns. The
+        // others are 9..30 AU away, where the 1-AU normalisation makes their
+        // terms negative, -2 T ln(r (1 - cos)) >= -15 ns together (Saturn's
+        // -2 T_S ln 20 = -8.4 ns at most).
+        assert!((60e-9..75e-9).contains(&jupiter_alone), "{jupiter_alone}");
+        let others = all - sun - jupiter_alone;
+        assert!((-15e-9..0.0).contains(&others), "{others}");
+        assert_eq!(
+            d(PropagationModel::Flat, ReceiverSite::OnEarth, &earth),
+            0.0
+        );
+        // Off the Earth (7000 km from its centre) the Earth's own term is added.
+        let sc = earth + Vector3::new(7.0e6, 0.0, 0.0);
+        let on = d(PropagationModel::SunPlanets, ReceiverSite::OnEarth, &sc);
+        let off = d(PropagationModel::SunPlanets, ReceiverSite::OffEarth, &sc);
+        let want = plane_wave_delay_s(&sc, &earth, GM_EARTH, &n);
+        assert!(((off - on) - want).abs() < 1e-20, "{} vs {want}", off - on);
+        assert!(want.abs() > 1e-14, "{want}");
+        // The Sun-only model ignores the site.
+        assert_eq!(
+            d(PropagationModel::Sun, ReceiverSite::OffEarth, &sc),
+            d(PropagationModel::Sun, ReceiverSite::OnEarth, &sc)
+        );
+    }
 }

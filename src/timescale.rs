@@ -98,6 +98,9 @@ pub enum TimeScaleError {
     /// Not one of the names.
     #[error("unknown time scale {0:?}; give one of UTC, TAI, TT, GPS, TDB")]
     Unknown(String),
+    /// Not an MJD in decimal text.
+    #[error("TDB MJD {0:?} is not a decimal number like 60795 or 60795.5; give the time origin as an MJD")]
+    BadMjd(String),
     /// The reading is not a finite time hifitime can hold.
     #[error("clock reading {seconds} s after MJD {epoch_mjd} cannot be converted to TDB: {why}")]
     OutOfRange {
@@ -139,6 +142,20 @@ impl Tdb {
     pub fn from_mjd(day: i64, seconds: Dd) -> Tdb {
         // (day - 51544.5) * 86400 = (day - 51544) * 86400 - 43200, exact.
         Tdb(Dd::from_i64((day - 51544) * 86_400 - 43_200) + seconds)
+    }
+
+    /// From a TDB MJD as decimal text (e.g. `SourceSet.time_origin_mjd`,
+    /// a `.par` PEPOCH), exactly.
+    pub fn from_mjd_text(text: &str) -> Result<Tdb, TimeScaleError> {
+        let day = text
+            .trim()
+            .split('.')
+            .next()
+            .and_then(|d| d.parse::<i64>().ok())
+            .ok_or_else(|| TimeScaleError::BadMjd(text.to_string()))?;
+        let secs = ClockTime::from_mjd_text(text, day)
+            .map_err(|_| TimeScaleError::BadMjd(text.to_string()))?;
+        Ok(Tdb::from_mjd(day, secs.seconds_dd()))
     }
 
     /// Seconds since J2000.0 TDB.
@@ -280,6 +297,20 @@ mod tests {
         let tb = clock_to_tdb(TimeScale::Utc, 60800, b).unwrap();
         let step = (tb.seconds_since_j2000() - ta.seconds_since_j2000()).to_f64();
         assert!((step - 1e-12).abs() < 1e-18, "{step}");
+    }
+
+    #[test]
+    fn tdb_from_mjd_text_is_exact() {
+        let t = Tdb::from_mjd_text("60795.25").unwrap();
+        assert_eq!(t, Tdb::from_mjd(60795, Dd::from_f64(21_600.0)));
+        assert_eq!(
+            Tdb::from_mjd_text("60795").unwrap(),
+            Tdb::from_mjd(60795, Dd::ZERO)
+        );
+        for bad in ["", "MJD60795", "60795.x", "1e5"] {
+            let e = Tdb::from_mjd_text(bad).unwrap_err();
+            assert!(matches!(e, TimeScaleError::BadMjd(_)), "{bad}: {e}");
+        }
     }
 
     #[test]
