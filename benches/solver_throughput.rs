@@ -1,6 +1,7 @@
 //! Solver throughput in arrivals per second: the whole navigator (tracking,
 //! phase estimation, combination) on simulated every-pulse data, for the
-//! octet and the window solver with 4 and 6 sources.
+//! paper's octet, the grid-interpolating octet and the window solver with 4
+//! and 6 sources.
 //!
 //! Run: `cargo bench --bench solver_throughput`
 
@@ -24,6 +25,7 @@ fn bench(c: &mut Criterion) {
         g.throughput(Throughput::Elements(sim.arrivals.len() as u64));
         for (name, method, interval) in [
             ("octet, fix every 10 ms", Method::Octet, 0.01),
+            ("octet-grid, fix every 10 ms", Method::OctetGrid, 0.01),
             (
                 "window 1 s deg 2, fix every 100 ms",
                 Method::Window {

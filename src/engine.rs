@@ -10,16 +10,21 @@ use thiserror::Error;
 use crate::arrival::Arrival;
 use crate::frame::{NullFrame, MIN_SOURCES};
 use crate::solver::octet::OctetSolver;
+use crate::solver::octet_grid::GridOctetSolver;
 use crate::solver::window::WindowSolver;
-use crate::solver::{Alignment, CombineConfig, Fix, Prior, SolveError, Solver};
+use crate::solver::{Alignment, CombineConfig, EventEpoch, Fix, Prior, SolveError, Solver};
 use crate::time::{ClockDuration, ClockTime};
 use crate::tracker::{SourceTracker, TrackOutcome, TrackerConfig};
 
 /// Which solver, with its settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Method {
-    /// The paper's octet: linear interpolation between bracketing receptions.
+    /// The paper's octet: fixes at reception events of the largest-period
+    /// source, every other source linear through its pair of receptions.
     Octet,
+    /// Linear interpolation of every source between its bracketing
+    /// receptions at grid epochs (not the paper's recipe).
+    OctetGrid,
     /// Sliding-window polynomial least squares.
     Window {
         /// Full window width, s.
@@ -159,7 +164,8 @@ impl NavConfig {
     /// The solver this configuration asks for.
     pub fn solver(&self) -> Box<dyn Solver> {
         match self.method {
-            Method::Octet => Box::new(OctetSolver { extrapolate: false }),
+            Method::Octet => Box::new(OctetSolver),
+            Method::OctetGrid => Box::new(GridOctetSolver { extrapolate: false }),
             Method::Window {
                 width_s,
                 degree,
@@ -207,7 +213,8 @@ pub struct SourceStats {
 /// One scheduled fix: its epoch and what came of it.
 #[derive(Debug)]
 pub struct FixAttempt {
-    /// The grid epoch.
+    /// The grid epoch (the fix itself may be at a later event: the paper's
+    /// octet solves at a reception of its reference source).
     pub epoch: ClockTime,
     /// The fix, or why there is none.
     pub result: Result<Fix, SolveError>,
@@ -252,6 +259,10 @@ pub struct Navigator {
     origin: Option<Vec<(f64, f64)>>,
     prior: Option<Prior>,
     solved_until: Option<ClockTime>,
+    /// Event epoch of the last attempted fix: a grid epoch whose event is
+    /// the same (the octet's reference reception, with a grid finer than
+    /// its period) is skipped, so fix epochs strictly increase.
+    last_event: Option<ClockTime>,
 }
 
 impl Navigator {
@@ -279,6 +290,7 @@ impl Navigator {
             origin: None,
             prior: None,
             solved_until: None,
+            last_event: None,
         })
     }
 
@@ -323,6 +335,7 @@ impl Navigator {
             .map(|o| map.iter().map(|m| m.map_or((0.0, 0.0), |j| o[j])).collect());
         next.prior = self.prior;
         next.solved_until = self.solved_until;
+        next.last_event = self.last_event;
         // Keep the grid: the next epoch is the old next epoch, on the new
         // interval's grid from there.
         next.next_epoch = self.next_epoch;
@@ -407,13 +420,26 @@ impl Navigator {
         Some(e)
     }
 
-    fn is_ready(&self, epoch: ClockTime) -> bool {
+    /// The solver's event for grid epoch `grid` (itself, or the octet's
+    /// reference reception) and the data it waits for.
+    fn event_of(&self, grid: ClockTime) -> Option<EventEpoch> {
+        let hist: Vec<_> = self.trackers.iter().map(|t| t.history()).collect();
+        let usable = self.usable(grid);
+        self.solver.event_epoch(&self.frame, &hist, &usable, grid)
+    }
+
+    fn is_ready(&self, grid: ClockTime, event: Option<EventEpoch>) -> bool {
         let Some(newest_any) = self.newest_any else {
             return false;
         };
-        let need = epoch + self.solver.lookahead();
         let stale =
             ClockDuration::from_seconds_f64(self.cfg.stale_after_s).unwrap_or(ClockDuration::ZERO);
+        // No event in the data yet: wait, unless the data have moved on by
+        // more than the staleness limit (then the attempt says why).
+        let Some(event) = event else {
+            return newest_any > grid + self.solver.lookahead() + stale;
+        };
+        let need = event.data_until;
         let mut live = 0;
         for st in &self.stats {
             match st.newest {
@@ -436,13 +462,26 @@ impl Navigator {
             self.next_epoch = self.first_epoch();
         }
         while let Some(e) = self.next_epoch {
-            if !self.is_ready(e) {
+            let event = self.event_of(e);
+            if !self.is_ready(e, event) {
                 break;
             }
-            out.push(self.attempt(e));
             self.next_epoch = Some(e + self.interval);
+            out.extend(self.attempt_new(e, event));
         }
         out
+    }
+
+    /// The attempt for grid epoch `grid`, unless its event is the one of the
+    /// previous attempt.
+    fn attempt_new(&mut self, grid: ClockTime, event: Option<EventEpoch>) -> Option<FixAttempt> {
+        if let Some(ev) = event {
+            if self.last_event.is_some_and(|last| ev.epoch <= last) {
+                return None;
+            }
+            self.last_event = Some(ev.epoch);
+        }
+        Some(self.attempt(grid))
     }
 
     /// At the end of the data: the remaining grid epochs up to the newest
@@ -457,8 +496,9 @@ impl Navigator {
             if e > end {
                 break;
             }
-            out.push(self.attempt(e));
+            let event = self.event_of(e);
             self.next_epoch = Some(e + self.interval);
+            out.extend(self.attempt_new(e, event));
         }
         out
     }
@@ -485,12 +525,13 @@ impl Navigator {
                 why: "no arrivals yet".into(),
             });
         };
-        // The origin estimate looks forward from the first reception: the
-        // octet extrapolates from the first two receptions (the paper's
-        // formula for event 1); the window fits [t0, t0 + W] (a centred
-        // window of twice the width, whose first half is empty).
+        // The origin estimate looks forward from the first reception: both
+        // octets extrapolate each source linearly from its first two
+        // receptions (as the paper's ext11 does for event 1); the window fits
+        // [t0, t0 + W] (a centred window of twice the width, whose first half
+        // is empty).
         let est: Box<dyn Solver> = match self.cfg.method {
-            Method::Octet => Box::new(OctetSolver { extrapolate: true }),
+            Method::Octet | Method::OctetGrid => Box::new(GridOctetSolver { extrapolate: true }),
             Method::Window {
                 width_s, degree, ..
             } => Box::new(WindowSolver {
@@ -525,7 +566,9 @@ impl Navigator {
         Ok(())
     }
 
-    /// Solves at one epoch now, with the data at hand.
+    /// Solves at one epoch now, with the data at hand (the paper's octet
+    /// solves at the reference's first reception at or after `epoch`, which
+    /// is then the fix's epoch).
     pub fn solve_at(&mut self, epoch: ClockTime) -> Result<Fix, SolveError> {
         let absolute = self.decide_mode();
         if !absolute && self.origin.is_none() {

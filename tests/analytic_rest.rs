@@ -51,7 +51,7 @@ fn run(cfg: NavConfig, arr: &[Arrival], frame: NullFrame) -> Vec<pulsar_nav::sol
 }
 
 #[test]
-fn absolute_octet_and_window_reproduce_rest_to_a_millimetre() {
+fn absolute_octets_and_window_reproduce_rest_to_a_millimetre() {
     let frame = NullFrame::new(paper_quartet()).unwrap();
     let x0 = Vector3::new(1.2e11, -7.0e10, 3.0e10);
     // Start at day 30 (pulse numbers ~3e8..1.7e9) so that the phases are
@@ -59,6 +59,7 @@ fn absolute_octet_and_window_reproduce_rest_to_a_millimetre() {
     let arr = arrivals(&frame, x0, 30.0 * 86400.0, 3.0, true);
     for method in [
         Method::Octet,
+        Method::OctetGrid,
         Method::Window {
             width_s: 1.0,
             degree: 1,
@@ -99,17 +100,19 @@ fn counted_pulses_give_positions_relative_to_first_reception() {
     let x0 = Vector3::new(5.0e6, 1.0e6, -2.0e6);
     let arr = arrivals(&frame, x0, 10.0, 2.0, false);
     let t0 = arr[0].clock;
-    let cfg = NavConfig {
-        method: Method::Octet,
-        fix_interval_s: 0.1,
-        ..NavConfig::default()
-    };
-    let fixes = run(cfg, &arr, frame);
-    assert!(fixes.len() > 10);
-    for f in &fixes {
-        // At rest: relative position zero, relative time = epoch - t0.
-        let ct_rel = (f.epoch - t0).seconds_f64() * C_M_PER_S;
-        assert!(f.event.pos_m.norm() < 1e-3, "{}", f.event.pos_m);
-        assert!((f.event.ct_m.to_f64() - ct_rel).abs() < 1e-3);
+    for method in [Method::Octet, Method::OctetGrid] {
+        let cfg = NavConfig {
+            method,
+            fix_interval_s: 0.1,
+            ..NavConfig::default()
+        };
+        let fixes = run(cfg, &arr, frame.clone());
+        assert!(fixes.len() > 10, "{method:?}: {} fixes", fixes.len());
+        for f in &fixes {
+            // At rest: relative position zero, relative time = epoch - t0.
+            let ct_rel = (f.epoch - t0).seconds_f64() * C_M_PER_S;
+            assert!(f.event.pos_m.norm() < 1e-3, "{method:?}: {}", f.event.pos_m);
+            assert!((f.event.ct_m.to_f64() - ct_rel).abs() < 1e-3, "{method:?}");
+        }
     }
 }

@@ -136,6 +136,7 @@ pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
     pb.finish_and_clear();
     let gdop = rest.frame.dops(&[true; 4])?.gdop;
     let (oct, oct_e) = solve_case(&rest, Method::Octet, 0.25, "rest: octet")?;
+    let (_, grid_e) = solve_case(&rest, Method::OctetGrid, 0.25, "rest: octet-grid")?;
     let win_m = Method::Window {
         width_s: 10.0,
         degree: 1,
@@ -144,8 +145,16 @@ pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
     let (win, win_e) = solve_case(&rest, win_m, 1.0, "rest: window 10 s")?;
     rows.push(Row {
         scenario: "rest, 1 ns",
-        method: "octet".into(),
+        method: "octet (paper)".into(),
         stats: summarize(&oct_e),
+        crb_m: None,
+        gdop,
+        paper: "< 0.40 m",
+    });
+    rows.push(Row {
+        scenario: "rest, 1 ns",
+        method: "octet-grid".into(),
+        stats: summarize(&grid_e),
         crb_m: None,
         gdop,
         paper: "< 0.40 m",
@@ -182,6 +191,7 @@ pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
         .build()?;
     pb.finish_and_clear();
     let (poct, poct_e) = solve_case(&parkes, Method::Octet, 1.0, "Parkes: octet")?;
+    let (_, pgrid_e) = solve_case(&parkes, Method::OctetGrid, 1.0, "Parkes: octet-grid")?;
     let pwin_m = Method::Window {
         width_s: 60.0,
         degree: 2,
@@ -191,8 +201,16 @@ pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
     let _ = poct;
     rows.push(Row {
         scenario: "Parkes, 1 µs, every pulse",
-        method: "octet".into(),
+        method: "octet (paper)".into(),
         stats: summarize(&poct_e),
+        crb_m: None,
+        gdop,
+        paper: "a few hundred m",
+    });
+    rows.push(Row {
+        scenario: "Parkes, 1 µs, every pulse",
+        method: "octet-grid".into(),
+        stats: summarize(&pgrid_e),
         crb_m: None,
         gdop,
         paper: "a few hundred m",
@@ -216,7 +234,7 @@ pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
     );
     println!(
         "note: the paper's quartet has GDOP {gdop:.0}: its four directions lie near one great \
-         circle, so a single octet fix with 1 ns timing is off by ~40 m, not < 0.40 m. Only fits \
+         circle, so a single octet fix with 1 ns timing is off by ~40-60 m, not < 0.40 m. Only fits \
          over many pulses (the window solver) get lower, down to the Cramér–Rao bound."
     );
     Ok(())

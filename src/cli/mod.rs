@@ -27,8 +27,8 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run the paper's two scenarios in memory (rest with 1 ns noise, Parkes
-    /// with 1 µs noise), with the octet and the window solver; print a table
-    /// and write plots to ./out/.
+    /// with 1 µs noise), with the paper's octet, the grid octet and the
+    /// window solver; print a table and write plots to ./out/.
     Demo(demo::DemoArgs),
     /// Run the ROS 2 navigator node (pulse_arrivals in; ~/fix, ~/odom,
     /// ~/fix_detail, /diagnostics out); see docs/ros2.md.

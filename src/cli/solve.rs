@@ -11,10 +11,24 @@ use crate::params::{load_params_file, nav_setup, ParamMap, ParamValue, NODE_NAME
 /// `--method`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MethodArg {
-    /// The paper's octet.
+    /// The paper's octet at reception events of the largest-period source.
     Octet,
+    /// Linear interpolation of every source between its bracketing
+    /// receptions at grid epochs (not the paper's recipe).
+    OctetGrid,
     /// Sliding-window least squares.
     Window,
+}
+
+impl MethodArg {
+    /// The value of the parameter solver.method.
+    pub fn param_value(self) -> &'static str {
+        match self {
+            MethodArg::Octet => "octet",
+            MethodArg::OctetGrid => "octet-grid",
+            MethodArg::Window => "window",
+        }
+    }
 }
 
 /// `--alignment`.
@@ -71,14 +85,7 @@ pub fn param_map(a: &SolveArgs) -> Result<ParamMap, Box<dyn std::error::Error>> 
     }
     let s = |v: &str| ParamValue::String(v.into());
     if let Some(x) = a.method {
-        m.insert(
-            "solver.method".into(),
-            s(if x == MethodArg::Octet {
-                "octet"
-            } else {
-                "window"
-            }),
-        );
+        m.insert("solver.method".into(), s(x.param_value()));
     }
     if let Some(x) = a.alignment {
         m.insert(

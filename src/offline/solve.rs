@@ -304,6 +304,9 @@ fn settings_metadata(
         Method::Octet => {
             m.insert("method".into(), "octet".into());
         }
+        Method::OctetGrid => {
+            m.insert("method".into(), "octet-grid".into());
+        }
         Method::Window {
             width_s,
             degree,

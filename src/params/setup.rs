@@ -261,7 +261,8 @@ pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
     let g = Get { map };
     let method = match g.choice("solver.method")?.as_str() {
         "octet" => Method::Octet,
-        _ => Method::Window {
+        "octet-grid" => Method::OctetGrid,
+        "window" => Method::Window {
             width_s: g.double("solver.window_s")?,
             degree: g.integer("solver.degree")? as usize,
             alignment: match g.choice("solver.alignment")?.as_str() {
@@ -269,6 +270,12 @@ pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
                 _ => Alignment::Trailing,
             },
         },
+        other => {
+            return Err(ParamError::Inconsistent(format!(
+                "solver.method = {other:?} is in the parameter table's choices but not handled \
+                 here (an inconsistency in the parameter table)"
+            )))
+        }
     };
     let origin = match g.choice("solver.origin")?.as_str() {
         "absolute" => OriginMode::Absolute,
@@ -547,7 +554,7 @@ mod tests {
     #[test]
     fn bad_values_name_parameter_value_and_what_is_allowed() {
         for (body, want) in [
-            ("    solver.method: simplex\n", "solver.method = \"simplex\" is invalid: must be one of: octet, window"),
+            ("    solver.method: simplex\n", "solver.method = \"simplex\" is invalid: must be one of: octet, octet-grid, window"),
             ("    solver.window_s: -1.0\n", "solver.window_s = -1.0 is invalid: must be a finite number in [1e-3, 1e7]"),
             ("    solver.degree: 9\n", "solver.degree = 9 is invalid: must be an integer in 0 ..= 8"),
             ("    solver.alignment: middle\n", "must be one of: trailing, centred"),

@@ -156,8 +156,8 @@ pub fn describe() -> Vec<ParamDescriptor> {
             "Unit vectors towards the sources, ICRS axes, flattened: x0 y0 z0 x1 y1 z1 ... (3 per source; entries of non-icrs sources are ignored; normalised on use).",
             d(-1.5, 1.5), &[]),
         solver("solver.method", V::String("window".into()),
-            "octet: the paper's recipe (interpolation between bracketing receptions); window: sliding-window polynomial least squares (reaches the Cramér-Rao bound).",
-            None, &["octet", "window"]),
+            "octet: the paper's recipe (fixes at reception events of the largest-period source, every other source linear through its two receptions after those of the reference); octet-grid: linear interpolation of every source between its bracketing receptions at grid epochs (not the paper's recipe); window: sliding-window polynomial least squares (reaches the Cramér-Rao bound).",
+            None, &["octet", "octet-grid", "window"]),
         solver("solver.window_s", V::Double(10.0),
             "Full width of the window solver's window, s of receiver clock.",
             d(1e-3, 1e7), &[]),
@@ -292,7 +292,7 @@ mod tests {
         }
         assert_eq!(t.len(), 27);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
-        assert_eq!(m.constraints(), "one of: octet, window");
+        assert_eq!(m.constraints(), "one of: octet, octet-grid, window");
     }
 
     #[test]

@@ -797,6 +797,7 @@ impl State {
         };
         let method = match nav.config().method {
             Method::Octet => "octet".to_string(),
+            Method::OctetGrid => "octet-grid".to_string(),
             Method::Window {
                 width_s,
                 degree,

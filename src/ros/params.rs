@@ -332,7 +332,10 @@ mod tests {
         let d = s.describe(&["solver.degree".into(), "solver.method".into()]);
         assert_eq!(d[0].integer_range[0].to_value, 8);
         assert_eq!(d[0].r#type, 2);
-        assert_eq!(d[1].additional_constraints, "one of: octet, window");
+        assert_eq!(
+            d[1].additional_constraints,
+            "one of: octet, octet-grid, window"
+        );
         // Unset optional arrays: declared, typed, NOT_SET.
         assert_eq!(s.get_types(&["sources.names".into()]), vec![9]);
         assert_eq!(s.get_many(&["sources.names".into()])[0].ptype, 0);

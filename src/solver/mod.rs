@@ -7,14 +7,18 @@
 //!    r = X_N f^N (or its weighted least-squares form for N > 4), the
 //!    4-velocity, the covariance, the residuals and the status.
 //!
-//! [`octet::OctetSolver`] is the paper's recipe (linear interpolation between
-//! the two receptions that bracket the epoch); [`window::WindowSolver`] fits a
-//! polynomial over a sliding window and reaches the Cramér–Rao bound.
+//! [`octet::OctetSolver`] is the paper's recipe (phases at reception events
+//! of the reference source, each other source linear through its pair of
+//! receptions one reference period apart); [`octet_grid::GridOctetSolver`]
+//! interpolates every source between its bracketing receptions at grid
+//! epochs; [`window::WindowSolver`] fits a polynomial over a sliding window
+//! and reaches the Cramér–Rao bound.
 
 pub mod chi2;
 pub mod combine;
 pub mod fix;
 pub mod octet;
+pub mod octet_grid;
 pub mod polyfit;
 pub mod window;
 
@@ -58,6 +62,9 @@ pub enum EstimateError {
     /// Not enough pulses in the window.
     #[error("{0}")]
     Fit(String),
+    /// A reception the paper's octet needs is not in the history.
+    #[error("{0}")]
+    Missing(String),
 }
 
 /// Why no fix could be made.
@@ -89,9 +96,22 @@ pub enum Alignment {
     Trailing,
 }
 
+/// Why a source left out of a fix is not used.
+pub const NOT_USABLE: &str = "not usable (stale, reset or excluded)";
+
+/// The epoch a scheduled fix is made at and the data it waits for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EventEpoch {
+    /// The event's clock reading (the `Fix::epoch`).
+    pub epoch: ClockTime,
+    /// Every live source's data must reach past this clock reading before
+    /// the fix can be made.
+    pub data_until: ClockTime,
+}
+
 /// A navigation solver.
 pub trait Solver: Send + Sync {
-    /// `octet` or `window`.
+    /// `octet`, `octet-grid` or `window`.
     fn name(&self) -> &'static str;
 
     /// How far past the epoch the solver needs data.
@@ -99,6 +119,25 @@ pub trait Solver: Send + Sync {
 
     /// How far before the epoch the solver reads data.
     fn lookback(&self) -> ClockDuration;
+
+    /// The event at which the fix scheduled for grid epoch `grid` is made.
+    /// Solvers that estimate phases at any epoch make it at the grid epoch
+    /// itself (the default); the paper's octet makes it at a reception of
+    /// its reference source. `None` while the histories do not yet hold the
+    /// event (more data needed).
+    fn event_epoch(
+        &self,
+        frame: &NullFrame,
+        histories: &[&VecDeque<TrackedPulse>],
+        usable: &[bool],
+        grid: ClockTime,
+    ) -> Option<EventEpoch> {
+        let _ = (frame, histories, usable);
+        Some(EventEpoch {
+            epoch: grid,
+            data_until: grid + self.lookahead(),
+        })
+    }
 
     /// The phase of one source at `epoch` from its pulse history (counts as
     /// tracked; the caller applies origin and spin-down corrections).
@@ -124,33 +163,66 @@ pub trait Solver: Send + Sync {
         prior: Option<&Prior>,
         cfg: &CombineConfig,
     ) -> Result<Fix, SolveError> {
-        let mut ests = Vec::with_capacity(frame.len());
-        let mut notes = Vec::with_capacity(frame.len());
-        for (i, h) in histories.iter().enumerate() {
-            if !usable[i] {
-                ests.push(None);
-                notes.push("not usable (stale, reset or excluded)".to_string());
-                continue;
+        let ests = histories
+            .iter()
+            .enumerate()
+            .map(|(i, h)| {
+                if usable[i] {
+                    self.estimate(h, epoch).map_err(|e| e.to_string())
+                } else {
+                    Err(NOT_USABLE.to_string())
+                }
+            })
+            .collect();
+        combine_phases(
+            frame,
+            ests,
+            offsets,
+            absolute,
+            epoch,
+            prior,
+            cfg,
+            self.name(),
+        )
+    }
+}
+
+/// The step after per-source estimation, shared by every solver: subtracts
+/// the origin offsets (adding their variance), applies the spin-down
+/// correction for absolute pulse numbers, and combines the phases at
+/// `epoch` into a fix. `ests[N]` is the estimate or why there is none.
+#[allow(clippy::too_many_arguments)]
+pub fn combine_phases(
+    frame: &NullFrame,
+    ests: Vec<Result<PhaseEstimate, String>>,
+    offsets: &[(f64, f64)],
+    absolute: bool,
+    epoch: ClockTime,
+    prior: Option<&Prior>,
+    cfg: &CombineConfig,
+    method: &'static str,
+) -> Result<Fix, SolveError> {
+    let mut phases = Vec::with_capacity(ests.len());
+    let mut notes = Vec::with_capacity(ests.len());
+    for (i, est) in ests.into_iter().enumerate() {
+        match est {
+            Ok(mut e) => {
+                e.phase = e.phase.add_f64(-offsets[i].0);
+                e.var += offsets[i].1;
+                if absolute {
+                    let src = &frame.sources()[i];
+                    e.phase = e
+                        .phase
+                        .add_f64(src.linear_phase_correction(e.phase.to_f64()));
+                }
+                phases.push(Some(e));
+                notes.push(String::new());
             }
-            match self.estimate(h, epoch) {
-                Ok(mut e) => {
-                    e.phase = e.phase.add_f64(-offsets[i].0);
-                    e.var += offsets[i].1;
-                    if absolute {
-                        let src = &frame.sources()[i];
-                        e.phase = e
-                            .phase
-                            .add_f64(src.linear_phase_correction(e.phase.to_f64()));
-                    }
-                    ests.push(Some(e));
-                    notes.push(String::new());
-                }
-                Err(err) => {
-                    ests.push(None);
-                    notes.push(err.to_string());
-                }
+            Err(why) => {
+                phases.push(None);
+                notes.push(why);
             }
         }
-        combine(frame, &ests, &notes, epoch, prior, cfg, self.name())
     }
+    combine(frame, &phases, &notes, epoch, prior, cfg, method)
 }
