@@ -128,8 +128,8 @@ fn replaying_each_bag_reproduces_the_recorded_accuracy() {
     let rows = accuracy_rows();
     assert_eq!(
         rows.len(),
-        6,
-        "six rows in the accuracy table of bags/README.md"
+        9,
+        "nine rows in the accuracy table of bags/README.md"
     );
     let dir = tmp("replay");
     for (k, r) in rows.iter().enumerate() {

@@ -199,3 +199,48 @@ fn solver_method_names_both_octets() {
         "octet-grid"
     );
 }
+
+/// The grid variant's behaviour, as it was for `Method::Octet` before the
+/// paper's recipe took that name.
+#[test]
+fn octet_grid_noise_free_reproduces_rest_and_parkes_to_1_cm() {
+    for sc in [
+        Scenario::rest().duration_s(20.0),
+        Scenario::parkes().duration_s(20.0).every_pulse(),
+    ] {
+        let sim = sc.noise_s(0.0).seed(1).build().unwrap();
+        let (_, st) = solve(&sim, Method::OctetGrid, 0.1);
+        println!(
+            "{}: octet-grid noise-free max 3-D error {:.3e} m over {} fixes",
+            sim.name, st.max_3d_m, st.n
+        );
+        assert!(st.n > 150, "{} fixes", st.n);
+        assert!(
+            st.max_3d_m <= 0.01,
+            "{}: max error {} m",
+            sim.name,
+            st.max_3d_m
+        );
+    }
+}
+
+#[test]
+fn octet_grid_rest_1ns_is_tens_of_metres_and_matches_its_covariance() {
+    // Interpolation between bracketing receptions: range error about
+    // sqrt(2/3) c 1 ns per source, times PDOP 162.5.
+    let sim = Scenario::rest()
+        .duration_s(60.0)
+        .noise_s(1e-9)
+        .seed(5)
+        .build()
+        .unwrap();
+    let (_, st) = solve(&sim, Method::OctetGrid, 0.05);
+    let ratio = st.rms_3d_m / st.rms_sigma_3d_m;
+    println!(
+        "octet-grid rest 1 ns: {} fixes, RMS {:.2} m, own sigma {:.2} m, ratio {ratio:.3}",
+        st.n, st.rms_3d_m, st.rms_sigma_3d_m
+    );
+    assert!(st.n >= 1150, "{} fixes", st.n);
+    assert!((25.0..60.0).contains(&st.rms_3d_m), "RMS {}", st.rms_3d_m);
+    assert!((0.8..=1.25).contains(&ratio), "RMS/sigma = {ratio}");
+}

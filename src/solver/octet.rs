@@ -86,17 +86,21 @@ pub fn at_reception(r1: &TrackedPulse, r5: &TrackedPulse) -> Result<PhaseEstimat
 }
 
 /// Another source's phase at τ_1: linear through its first reception after
-/// τ_1 and its first after τ_5 (or the one after that, when the source has
-/// no reception between τ_1 and τ_5 and the two coincide), extrapolated
-/// back to τ_1; its variance comes from those two receptions' sigmas.
+/// τ_1 and its first after τ_5, extrapolated back to τ_1; its variance comes
+/// from those two receptions' sigmas. A source with no reception between
+/// τ_1 and τ_5 (sparse or dropped pulses) has one reception for both, and
+/// the recipe gives it no phase in this octet.
 pub fn through_pair(
     h: &VecDeque<TrackedPulse>,
     t1: ClockTime,
     t5: ClockTime,
 ) -> Result<PhaseEstimate, EstimateError> {
     let k = h.partition_point(|p| p.clock <= t1);
-    let k4 = h.partition_point(|p| p.clock <= t5).max(k + 1);
+    let k4 = h.partition_point(|p| p.clock <= t5);
     match (h.get(k), h.get(k4)) {
+        (Some(_), Some(_)) if k4 == k => Err(EstimateError::Missing(
+            "no reception between r_1 and r_5 of the reference: its pair is one reception".into(),
+        )),
         (Some(a), Some(b)) => through(a, b, t1),
         (None, _) => Err(EstimateError::Missing(
             "no reception after r_1 of the reference yet".into(),
@@ -279,30 +283,29 @@ mod tests {
     }
 
     #[test]
-    fn a_source_with_no_reception_between_r1_and_r5_takes_the_next_pair() {
-        let h = hist(&[
+    fn a_source_with_no_reception_between_r1_and_r5_has_no_phase() {
+        let (t1, t5) = (
+            ClockTime::from_nanos(1_000_000_000),
+            ClockTime::from_nanos(1_008_000_000),
+        );
+        let gap = hist(&[
             rx(999_000, 10, 1e-9),
             rx(1_009_000, 11, 1e-9),
             rx(1_019_000, 12, 1e-9),
         ]);
-        let e = through_pair(
-            &h,
-            ClockTime::from_nanos(1_000_000_000),
-            ClockTime::from_nanos(1_008_000_000),
-        )
-        .unwrap();
-        // Through (1.009, 11) and (1.019, 12), back to 1.000: 11 - 0.9.
+        assert!(matches!(
+            through_pair(&gap, t1, t5),
+            Err(EstimateError::Missing(_))
+        ));
+        // Not yet received after r_5: no phase either.
+        let short = hist(&[rx(999_000, 10, 1e-9), rx(1_004_000, 11, 1e-9)]);
+        assert!(through_pair(&short, t1, t5).is_err());
+        let both = hist(&[rx(1_004_000, 11, 1e-9), rx(1_009_000, 12, 1e-9)]);
+        let e = through_pair(&both, t1, t5).unwrap();
         assert!(
-            (e.phase.to_f64() - 10.1).abs() < 1e-9,
+            (e.phase.to_f64() - 10.2).abs() < 1e-9,
             "{}",
             e.phase.to_f64()
         );
-        let short = hist(&[rx(999_000, 10, 1e-9), rx(1_009_000, 11, 1e-9)]);
-        assert!(through_pair(
-            &short,
-            ClockTime::from_nanos(1_000_000_000),
-            ClockTime::from_nanos(1_008_000_000)
-        )
-        .is_err());
     }
 }
