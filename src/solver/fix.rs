@@ -58,7 +58,7 @@ pub struct SourceResidual {
     pub sigma_m: f64,
     /// Pulses that entered its phase estimate.
     pub pulses_in_window: usize,
-    /// Chi-square of its per-source phase fit (0 for the octet).
+    /// Chi-square of its per-source phase fit (0 for the octets).
     pub fit_chi2: f64,
     /// Degrees of freedom of that fit.
     pub fit_dof: usize,
@@ -94,7 +94,7 @@ pub struct Fix {
     pub dof: usize,
     /// Status with reason.
     pub status: FixStatus,
-    /// Solver that made it (`octet` or `window`).
+    /// Solver that made it (`octet`, `octet-grid` or `window`).
     pub method: &'static str,
 }
 
