@@ -244,3 +244,31 @@ fn octet_grid_rest_1ns_is_tens_of_metres_and_matches_its_covariance() {
     assert!((25.0..60.0).contains(&st.rms_3d_m), "RMS {}", st.rms_3d_m);
     assert!((0.8..=1.25).contains(&ratio), "RMS/sigma = {ratio}");
 }
+
+#[test]
+fn a_grid_finer_than_the_reference_period_gives_one_fix_per_reference_reception() {
+    // Grid 2 ms, reference period 8.123 ms: several grid epochs map to the
+    // same reception; it is solved once.
+    let sim = Scenario::rest()
+        .duration_s(1.0)
+        .noise_s(0.0)
+        .seed(4)
+        .build()
+        .unwrap();
+    let (fixes, st) = solve(&sim, Method::Octet, 0.002);
+    let r = reference(&sim);
+    let receptions = sim.arrivals.iter().filter(|a| a.source.0 == r).count();
+    println!(
+        "{} fixes from {receptions} reference receptions",
+        fixes.len()
+    );
+    // Every reception but one before the first grid epoch and the last
+    // (no r_5 after it), give or take one.
+    assert!(
+        fixes.len() + 3 >= receptions && fixes.len() < receptions,
+        "{} fixes, {receptions} receptions",
+        fixes.len()
+    );
+    assert!(st.max_3d_m <= 1e-3, "max error {} m", st.max_3d_m);
+    assert_at_reference_receptions(&sim, &fixes, 0.002);
+}
