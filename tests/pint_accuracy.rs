@@ -138,11 +138,11 @@ fn six_hour_flat_1us_window_matches_reference() {
 
 #[test]
 fn six_hour_flat_noise_free_octet_and_window_match_reference() {
-    // reference.md: flat_noisefree, 4 pulsars: octet 0.284 m (10-s sampling
+    // reference.md: flat_noisefree, 4 pulsars: octet (bracketing interpolation: our octet-grid) 0.284 m (10-s sampling
     // makes the straight-line interpolation the error), LS deg 2 +-300 s 3.92 mm.
     let four = load("gbt_6h_10s", "flat_noisefree", &PAPER_FOUR);
     let epochs: Vec<f64> = (0..1990).map(|i| 7.0 + 10.7993 * i as f64).collect();
-    let st = solve_at(&four, Method::Octet, &epochs);
+    let st = solve_at(&four, Method::OctetGrid, &epochs);
     within(st.rms_3d_m, 0.284);
     let pint_dirs = with_pint_directions(&four);
     let (st, _) = solve_frame(&four, pint_dirs, ls(600.0), &six_hour_centres(300.0), true);

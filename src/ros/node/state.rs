@@ -363,6 +363,7 @@ impl NodeState {
             .collect();
         let method = match nav.config().method {
             Method::Octet => "octet".to_string(),
+            Method::OctetGrid => "octet-grid".to_string(),
             Method::Window {
                 width_s,
                 degree,

@@ -1,0 +1,31 @@
+//! Solving a simulation through the pipeline, as every front end does, and
+//! comparing with its truth.
+
+use pulsar_nav::engine::{Method, NavConfig, OriginMode};
+use pulsar_nav::evaluate::{compare, summarize, ErrorStats};
+use pulsar_nav::pipeline::{fixes, Pipeline, PipelineConfig};
+use pulsar_nav::sim::scenario::Simulation;
+use pulsar_nav::solver::Fix;
+
+/// The fixes of `sim` with absolute pulse numbers, `method` and a fix every
+/// `interval_s`, and their error statistics against the truth. No arrival
+/// may be refused.
+pub fn solve(sim: &Simulation, method: Method, interval_s: f64) -> (Vec<Fix>, ErrorStats) {
+    let cfg = NavConfig {
+        method,
+        fix_interval_s: interval_s,
+        origin: OriginMode::Absolute,
+        ..NavConfig::default()
+    };
+    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
+        cfg,
+        sim.frame.sources().to_vec(),
+    ))
+    .unwrap();
+    let fixes = fixes(pipe.run(&sim.arrivals, |_| {}));
+    assert_eq!(pipe.counters().total(), 0, "refused: {:?}", pipe.counters());
+    let st = summarize(&compare(&fixes, |t| {
+        sim.truth.at_clock(t).ok().map(|s| (s.event, s.vel_m_s))
+    }));
+    (fixes, st)
+}
