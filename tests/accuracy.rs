@@ -1,12 +1,16 @@
 //! Accuracy against the simulator's truth: noise-free reproduction of the
 //! world-line, and Monte Carlo checks that the window solver's errors match
-//! its own covariance and the Cramér–Rao bound. All seeds are fixed.
+//! its own covariance and the independent Cramér–Rao bound of `crb` (built
+//! from each fix's own pulses, sharing no code with the solver). All seeds
+//! are fixed.
 
-use pulsar_nav::crb::{rms_position, window_crb};
+use pulsar_nav::arrival::Arrival;
+use pulsar_nav::crb::{rms_position, CrbSpec, MotionModel, Origin, WindowPulses};
 use pulsar_nav::engine::{run_all, Method, NavConfig, Navigator, OriginMode};
 use pulsar_nav::evaluate::{compare, summarize, ErrorStats};
 use pulsar_nav::sim::scenario::{Scenario, Simulation};
 use pulsar_nav::solver::{Alignment, Fix};
+use pulsar_nav::time::{ClockDuration, ClockTime};
 
 fn solve(sim: &Simulation, method: Method, interval_s: f64) -> (Vec<Fix>, ErrorStats) {
     let cfg = NavConfig {
@@ -46,19 +50,78 @@ fn stats_of(sim: &Simulation, fixes: &[Fix]) -> ErrorStats {
     }))
 }
 
-fn crb_rms(sim: &Simulation, fixes: &[Fix], sigma: f64, degree: usize) -> f64 {
-    let n = sim.frame.len();
+/// The window `[from, to]` the window solver uses around `epoch`.
+fn solver_window(epoch: ClockTime, width_s: f64, alignment: Alignment) -> (ClockTime, ClockTime) {
+    let width = ClockDuration::from_seconds_f64(width_s).unwrap();
+    match alignment {
+        Alignment::Centred => {
+            let half = ClockDuration::from_attos(width.attos() / 2);
+            (epoch - half, epoch + half)
+        }
+        Alignment::Trailing => (epoch - width, epoch),
+    }
+}
+
+/// The pulses of one fix's window, from the simulated arrivals (sorted by
+/// clock), checked against the counts the fix reports.
+fn window_pulses(sim: &Simulation, fix: &Fix, width_s: f64, alignment: Alignment) -> WindowPulses {
+    let (from, to) = solver_window(fix.epoch, width_s, alignment);
+    let arr: &[Arrival] = &sim.arrivals;
+    let a = arr.partition_point(|p| p.clock < from);
+    let b = arr.partition_point(|p| p.clock <= to);
+    let w = WindowPulses::from_arrivals(sim.frame.len(), &arr[a..b], fix.epoch, from, to).unwrap();
+    let reported: Vec<usize> = fix.sources.iter().map(|s| s.pulses_in_window).collect();
+    assert_eq!(
+        w.counts(),
+        reported,
+        "pulses in the window at {}",
+        fix.epoch
+    );
+    w
+}
+
+/// RMS over fixes of the independent Cramér–Rao bound (per-source phase
+/// model, the solver's, for the pulses each fix used). With the paper's
+/// four pulsars the joint world-line model is the same model; checked.
+fn crb_rms(sim: &Simulation, fixes: &[Fix], width_s: f64, degree: usize, al: Alignment) -> f64 {
+    let per_source = CrbSpec::new(degree, MotionModel::PerSourcePhase);
+    let joint = CrbSpec::new(degree, MotionModel::JointWorldLine);
     let s: f64 = fixes
         .iter()
         .map(|f| {
-            let p: Vec<usize> = f.sources.iter().map(|s| s.pulses_in_window).collect();
-            rms_position(
-                &window_crb(&sim.frame, &vec![sigma; n], &p, degree, Alignment::Centred).unwrap(),
-            )
-            .powi(2)
+            let w = window_pulses(sim, f, width_s, al);
+            let p = per_source
+                .event_covariance(sim.frame.sources(), &w, Origin::Absolute)
+                .unwrap();
+            let j = joint
+                .event_covariance(sim.frame.sources(), &w, Origin::Absolute)
+                .unwrap();
+            let (rp, rj) = (rms_position(&p), rms_position(&j));
+            assert!(
+                (rj / rp - 1.0).abs() < 1e-6,
+                "joint {rj} vs per-source {rp}"
+            );
+            rp * rp
         })
         .sum();
     (s / fixes.len() as f64).sqrt()
+}
+
+/// The two-sided checks of one Monte Carlo run: errors against the fixes'
+/// own sigma and against the bound, and the sigma against the bound.
+fn assert_consistent(label: &str, st: &ErrorStats, crb: f64) {
+    let ratio = st.rms_3d_m / st.rms_sigma_3d_m;
+    assert!(
+        (0.8..=1.25).contains(&ratio),
+        "{label}: RMS/sigma = {ratio}"
+    );
+    let ratio = st.rms_3d_m / crb;
+    assert!((0.8..=1.25).contains(&ratio), "{label}: RMS/CRB = {ratio}");
+    let ratio = st.rms_sigma_3d_m / crb;
+    assert!(
+        (0.98..=1.02).contains(&ratio),
+        "{label}: own sigma / CRB = {ratio}"
+    );
 }
 
 #[test]
@@ -120,9 +183,10 @@ fn noise_free_window_reproduces_rest_and_parkes_to_1_cm() {
 }
 
 /// Monte Carlo over independent (non-overlapping) windows: the errors must
-/// match the fixes' own covariance (RMS/sigma in [0.8, 1.25]) and lie within
-/// 1.25x the Cramér–Rao bound.
-fn monte_carlo(sim: &Simulation, width: f64, degree: usize, sigma: f64) {
+/// match the fixes' own covariance and the independent Cramér–Rao bound
+/// (RMS/sigma and RMS/CRB in [0.8, 1.25]), and the own sigma the bound
+/// (within 2 %).
+fn monte_carlo(sim: &Simulation, width: f64, degree: usize) {
     let m = Method::Window {
         width_s: width,
         degree,
@@ -131,24 +195,20 @@ fn monte_carlo(sim: &Simulation, width: f64, degree: usize, sigma: f64) {
     let (fixes, _) = solve(sim, m, width);
     let fixes = interior(sim, fixes, width / 2.0);
     let st = stats_of(sim, &fixes);
-    let crb = crb_rms(sim, &fixes, sigma, degree);
+    let crb = crb_rms(sim, &fixes, width, degree, Alignment::Centred);
     println!(
-        "{}: {} fixes, RMS 3-D error {:.4} m, RMS own sigma {:.4} m, CRB {:.4} m, ratio {:.3}",
+        "{}: {} fixes, RMS 3-D error {:.4} m, RMS own sigma {:.4} m, CRB {:.4} m, RMS/sigma {:.3}, RMS/CRB {:.3}, sigma/CRB {:.4}",
         sim.name,
         st.n,
         st.rms_3d_m,
         st.rms_sigma_3d_m,
         crb,
-        st.rms_3d_m / st.rms_sigma_3d_m
+        st.rms_3d_m / st.rms_sigma_3d_m,
+        st.rms_3d_m / crb,
+        st.rms_sigma_3d_m / crb
     );
-    assert!(st.n >= 140, "only {} fixes", st.n);
-    let ratio = st.rms_3d_m / st.rms_sigma_3d_m;
-    assert!((0.8..=1.25).contains(&ratio), "RMS/sigma = {ratio}");
-    assert!(
-        st.rms_3d_m <= 1.25 * crb,
-        "RMS {} vs CRB {crb}",
-        st.rms_3d_m
-    );
+    assert!((140..=160).contains(&st.n), "{} fixes", st.n);
+    assert_consistent(&sim.name, &st, crb);
 }
 
 #[test]
@@ -159,7 +219,7 @@ fn window_rest_1ns_errors_match_covariance_and_crb() {
         .seed(11)
         .build()
         .unwrap();
-    monte_carlo(&sim, 2.0, 1, 1e-9);
+    monte_carlo(&sim, 2.0, 1);
 }
 
 #[test]
@@ -171,7 +231,7 @@ fn window_parkes_continuous_1us_errors_match_covariance_and_crb() {
         .seed(12)
         .build()
         .unwrap();
-    monte_carlo(&sim, 20.0, 2, 1e-6);
+    monte_carlo(&sim, 20.0, 2);
 }
 
 #[test]
@@ -214,15 +274,13 @@ fn trailing_window_covariance_is_honest_and_larger_than_centred() {
         let (fixes, _) = solve(&sim, m, 2.0);
         let fixes = interior(&sim, fixes, 2.0);
         let st = stats_of(&sim, &fixes);
+        let crb = crb_rms(&sim, &fixes, 2.0, 1, alignment);
         println!(
-            "{alignment:?}: RMS {:.3} m, own sigma {:.3} m, {} fixes",
-            st.rms_3d_m, st.rms_sigma_3d_m, st.n
+            "{alignment:?}: RMS {:.3} m, own sigma {:.3} m, CRB {:.3} m, {} fixes",
+            st.rms_3d_m, st.rms_sigma_3d_m, crb, st.n
         );
-        let ratio = st.rms_3d_m / st.rms_sigma_3d_m;
-        assert!(
-            (0.8..=1.25).contains(&ratio),
-            "{alignment:?}: RMS/sigma = {ratio}"
-        );
+        assert!((140..=160).contains(&st.n), "{} fixes", st.n);
+        assert_consistent(&format!("{alignment:?}"), &st, crb);
         res.push(st.rms_sigma_3d_m);
     }
     // Degree 1 at the end of the window: variance 4/n against 1/n.
