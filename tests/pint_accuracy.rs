@@ -1,18 +1,21 @@
 //! The real-timing-package check: PINT-simulated TOAs (tempo2 .par/.tim,
 //! absolute pulse numbers) from data/pint, flat-spacetime twin,
 //! solved by our engine and compared with truth.csv. The reference figures
-//! are those of an independent numpy implementation (reference.md); we must
-//! be within 1.25x of them.
+//! are those of an independent numpy implementation (reference.md); ours
+//! must be within [0.8, 1.25] of them. The independent Cramér–Rao bound of
+//! `crb`, from the data's own pulses, must be within 10 % of the
+//! reference's "formal" column, and our fixes' own sigma within 2 % of it.
 
 mod common;
 
 use common::pint::{load, PintSet};
+use pulsar_nav::crb::{rms_position, CrbSpec, MotionModel, Origin, WindowPulses};
 use pulsar_nav::engine::{Method, NavConfig, Navigator, OriginMode};
 use pulsar_nav::evaluate::{compare, summarize, ErrorStats};
 use pulsar_nav::frame::NullFrame;
 use pulsar_nav::solver::{Alignment, Fix};
 use pulsar_nav::source::{Direction, Source};
-use pulsar_nav::time::ClockTime;
+use pulsar_nav::time::{ClockDuration, ClockTime};
 
 const PAPER_FOUR: [&str; 4] = ["J1730-2304", "J2322+2057", "B0021-72N", "B1937+21"];
 
@@ -117,23 +120,88 @@ fn dense_centres() -> Vec<f64> {
 }
 
 fn within(got: f64, reference: f64) {
+    let ratio = got / reference;
     assert!(
-        got <= 1.25 * reference,
-        "RMS {got:.4e} m is more than 1.25x the reference {reference:.4e} m"
+        (0.8..=1.25).contains(&ratio),
+        "RMS {got:.4e} m is {ratio:.3}x the reference {reference:.4e} m (want 0.8 to 1.25)"
+    );
+}
+
+/// RMS over the windows `centre +- half_s` of the independent Cramér–Rao
+/// bound for the data's own pulses (clock readings, with the .tim sigma,
+/// which must be `sigma_s`), degree 2, absolute pulse numbers.
+fn crb_rms(set: &PintSet, model: MotionModel, centres: &[f64], half_s: f64, sigma_s: f64) -> f64 {
+    let spec = CrbSpec::new(2, model);
+    let arr = set.arrivals();
+    assert!(arr.iter().all(|a| (a.sigma_s / sigma_s - 1.0).abs() < 1e-9));
+    let half = ClockDuration::from_seconds_f64(half_s).unwrap();
+    let sum: f64 = centres
+        .iter()
+        .map(|&c| {
+            let epoch = ClockTime::from_seconds_f64(c).unwrap();
+            let (from, to) = (epoch - half, epoch + half);
+            let a = arr.partition_point(|p| p.clock < from);
+            let b = arr.partition_point(|p| p.clock <= to);
+            let w = WindowPulses::from_arrivals(set.sources().len(), &arr[a..b], epoch, from, to)
+                .unwrap();
+            let cov = spec
+                .event_covariance(set.sources(), &w, Origin::Absolute)
+                .unwrap();
+            rms_position(&cov).powi(2)
+        })
+        .sum();
+    (sum / centres.len() as f64).sqrt()
+}
+
+/// The bound against the reference's formal figure (within 10 %) and our
+/// fixes' own sigma against the bound (within 2 %).
+fn bound_matches(
+    set: &PintSet,
+    st: &ErrorStats,
+    centres: &[f64],
+    half_s: f64,
+    sigma_s: f64,
+    formal: f64,
+) {
+    let crb = crb_rms(set, MotionModel::PerSourcePhase, centres, half_s, sigma_s);
+    let joint = crb_rms(set, MotionModel::JointWorldLine, centres, half_s, sigma_s);
+    println!(
+        "{} {} pulsars: CRB per-source {crb:.4e} m, joint world line {joint:.4e} m (joint / per-source {:.6}), reference formal {formal:.4e} m, own sigma {:.4e} m",
+        set.variant,
+        set.sources().len(),
+        joint / crb,
+        st.rms_sigma_3d_m
+    );
+    let ratio = crb / formal;
+    assert!((0.9..=1.1).contains(&ratio), "CRB / formal = {ratio}");
+    let ratio = st.rms_sigma_3d_m / crb;
+    assert!((0.98..=1.02).contains(&ratio), "own sigma / CRB = {ratio}");
+    // The joint model can only be lower (equal for four sources).
+    assert!(
+        joint <= crb * (1.0 + 1e-6),
+        "joint {joint} vs per-source {crb}"
     );
 }
 
 #[test]
 fn six_hour_flat_1us_window_matches_reference() {
-    // reference.md: flat_1us, LS deg 2 +-300 s: 6 pulsars 80.1 m, 4 pulsars 9.6e3 m.
+    // reference.md, gbt_6h_10s, flat_1us, LS deg 2, +-300 s (70): RMS 3-D
+    // 80.1 m, formal 79 m (6 pulsars); RMS 9.6e+03 m, formal 9.44e+03 m (4).
+    const SIX_RMS: f64 = 80.1;
+    const SIX_FORMAL: f64 = 79.0;
+    const FOUR_RMS: f64 = 9.6e3;
+    const FOUR_FORMAL: f64 = 9.44e3;
+    let centres = six_hour_centres(300.0);
     let six = load("gbt_6h_10s", "flat_1us", &[]);
-    let st = solve_at(&six, ls(600.0), &six_hour_centres(300.0));
-    within(st.rms_3d_m, 80.1);
+    let st = solve_at(&six, ls(600.0), &centres);
+    within(st.rms_3d_m, SIX_RMS);
     let ratio = st.rms_3d_m / st.rms_sigma_3d_m;
     assert!((0.75..1.33).contains(&ratio), "RMS/sigma {ratio}");
+    bound_matches(&six, &st, &centres, 300.0, 1e-6, SIX_FORMAL);
     let four = load("gbt_6h_10s", "flat_1us", &PAPER_FOUR);
-    let st = solve_at(&four, ls(600.0), &six_hour_centres(300.0));
-    within(st.rms_3d_m, 9.6e3);
+    let st = solve_at(&four, ls(600.0), &centres);
+    within(st.rms_3d_m, FOUR_RMS);
+    bound_matches(&four, &st, &centres, 300.0, 1e-6, FOUR_FORMAL);
 }
 
 #[test]
@@ -151,13 +219,22 @@ fn six_hour_flat_noise_free_octet_and_window_match_reference() {
 
 #[test]
 fn dense_flat_1ns_window_matches_reference() {
-    // reference.md: flat_1ns, LS deg 2 +-5 s: 6 pulsars 0.0136 m, 4 pulsars 1.05 m.
+    // reference.md, gbt_dense_60s, flat_1ns, LS deg 2, +-5 s (40): RMS 3-D
+    // 0.0136 m, formal 0.0136 m (6 pulsars); RMS 1.05 m, formal 1.49 m (4).
+    // The 40 windows overlap, so the RMS is only a few independent draws.
+    const SIX_RMS: f64 = 0.0136;
+    const SIX_FORMAL: f64 = 0.0136;
+    const FOUR_RMS: f64 = 1.05;
+    const FOUR_FORMAL: f64 = 1.49;
+    let centres = dense_centres();
     let six = load("gbt_dense_60s", "flat_1ns", &[]);
-    let st = solve_at(&six, ls(10.0), &dense_centres());
-    within(st.rms_3d_m, 0.0136);
+    let st = solve_at(&six, ls(10.0), &centres);
+    within(st.rms_3d_m, SIX_RMS);
+    bound_matches(&six, &st, &centres, 5.0, 1e-9, SIX_FORMAL);
     let four = load("gbt_dense_60s", "flat_1ns", &PAPER_FOUR);
-    let st = solve_at(&four, ls(10.0), &dense_centres());
-    within(st.rms_3d_m, 1.05);
+    let st = solve_at(&four, ls(10.0), &centres);
+    within(st.rms_3d_m, FOUR_RMS);
+    bound_matches(&four, &st, &centres, 5.0, 1e-9, FOUR_FORMAL);
 }
 
 #[test]
