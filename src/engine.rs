@@ -13,7 +13,9 @@ use crate::gravity::Propagation;
 use crate::solver::octet::OctetSolver;
 use crate::solver::octet_grid::GridOctetSolver;
 use crate::solver::window::WindowSolver;
-use crate::solver::{Alignment, CombineConfig, EventEpoch, Fix, Origin, Prior, SolveError, Solver};
+use crate::solver::{
+    Alignment, CombineConfig, EventEpoch, Fix, Origin, Prior, SolveError, Solver, SolverKind,
+};
 use crate::time::{ClockDuration, ClockTime};
 use crate::tracker::{SourceTracker, TrackOutcome, TrackerConfig};
 
@@ -37,6 +39,31 @@ pub enum Method {
     },
 }
 
+impl Method {
+    /// Which solver, without its settings.
+    pub fn kind(&self) -> SolverKind {
+        match self {
+            Method::Octet => SolverKind::Octet,
+            Method::OctetGrid => SolverKind::OctetGrid,
+            Method::Window { .. } => SolverKind::Window,
+        }
+    }
+}
+
+/// `octet`, `octet-grid` or `window 10 s, degree 2, trailing`.
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Method::Window {
+                width_s,
+                degree,
+                alignment,
+            } => write!(f, "window {width_s} s, degree {degree}, {alignment}"),
+            other => write!(f, "{}", other.kind()),
+        }
+    }
+}
+
 /// Where the event coordinates have their origin.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum OriginMode {
@@ -48,6 +75,11 @@ pub enum OriginMode {
     /// Self-positioning: the origin is the first reception event (the paper).
     FirstReception,
 }
+crate::named_enum!(OriginMode, "origin mode", [
+    OriginMode::Auto => "auto",
+    OriginMode::Absolute => "absolute",
+    OriginMode::FirstReception => "first_reception",
+]);
 
 /// Everything the navigator needs to know, validated in one place.
 #[derive(Clone, Debug, PartialEq)]

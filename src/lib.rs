@@ -26,6 +26,7 @@ pub mod evaluate;
 pub mod frame;
 pub mod gravity;
 pub mod msg;
+pub mod names;
 pub mod offline;
 pub mod params;
 pub mod pipeline;

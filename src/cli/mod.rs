@@ -11,6 +11,7 @@ pub mod replay;
 pub mod report;
 pub mod simulate;
 pub mod solve;
+pub mod values;
 
 use clap::{Parser, Subcommand};
 

@@ -2,43 +2,12 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, ValueEnum};
+use clap::Args;
 
 use super::progress::{bar, updater};
 use crate::offline::solve::{solve_bag, SolveOptions};
 use crate::params::{load_params_file, nav_setup, ParamMap, ParamValue, NODE_NAME};
-
-/// `--method`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum MethodArg {
-    /// The paper's octet at reception events of the largest-period source.
-    Octet,
-    /// Linear interpolation of every source between its bracketing
-    /// receptions at grid epochs (not the paper's recipe).
-    OctetGrid,
-    /// Sliding-window least squares.
-    Window,
-}
-
-impl MethodArg {
-    /// The value of the parameter solver.method.
-    pub fn param_value(self) -> &'static str {
-        match self {
-            MethodArg::Octet => "octet",
-            MethodArg::OctetGrid => "octet-grid",
-            MethodArg::Window => "window",
-        }
-    }
-}
-
-/// `--alignment`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum AlignmentArg {
-    /// Epoch at the window's centre where the data allow (offline default).
-    Centred,
-    /// Window ends at the epoch (real time).
-    Trailing,
-}
+use crate::solver::{Alignment, SolverKind};
 
 /// Options of `solve`. Precedence: these flags, then `--params`, then the
 /// parameter defaults (except the alignment, `centred` offline).
@@ -51,7 +20,7 @@ pub struct SolveArgs {
     pub output: PathBuf,
     /// Solver (parameter solver.method).
     #[arg(long, value_enum)]
-    pub method: Option<MethodArg>,
+    pub method: Option<SolverKind>,
     /// Full window width, s (solver.window_s).
     #[arg(long, value_name = "W")]
     pub window_s: Option<f64>,
@@ -63,7 +32,7 @@ pub struct SolveArgs {
     pub fix_interval_s: Option<f64>,
     /// Window alignment (solver.alignment; offline default centred).
     #[arg(long, value_enum)]
-    pub alignment: Option<AlignmentArg>,
+    pub alignment: Option<Alignment>,
     /// ROS 2 parameter file (node pulsar_nav); its sources, if any,
     /// replace the bag's SourceSet.
     #[arg(long, value_name = "FILE.yaml")]
@@ -78,24 +47,17 @@ pub fn param_map(a: &SolveArgs) -> Result<ParamMap, Box<dyn std::error::Error>> 
     let mut m = ParamMap::new();
     m.insert(
         "solver.alignment".into(),
-        ParamValue::String("centred".into()),
+        ParamValue::String(Alignment::Centred.name().into()),
     );
     if let Some(p) = &a.params {
         m.extend(load_params_file(p, NODE_NAME)?);
     }
     let s = |v: &str| ParamValue::String(v.into());
     if let Some(x) = a.method {
-        m.insert("solver.method".into(), s(x.param_value()));
+        m.insert("solver.method".into(), s(x.name()));
     }
     if let Some(x) = a.alignment {
-        m.insert(
-            "solver.alignment".into(),
-            s(if x == AlignmentArg::Centred {
-                "centred"
-            } else {
-                "trailing"
-            }),
-        );
+        m.insert("solver.alignment".into(), s(x.name()));
     }
     if let Some(x) = a.window_s {
         m.insert("solver.window_s".into(), ParamValue::Double(x));

@@ -464,7 +464,7 @@ mod tests {
             chi2: 3.5,
             dof: 2,
             status: FixStatus::Degraded("source excluded".into()),
-            method: "window",
+            method: crate::solver::SolverKind::Window,
             origin: Origin::FirstReception {
                 clock: ClockTime::from_attos(2 * AS_PER_S + 9),
             },

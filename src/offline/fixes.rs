@@ -99,7 +99,9 @@ impl FixesBag {
     /// Whether the fixes are relative to the first reception, and its clock
     /// reading (from the settings `solve` noted).
     pub fn relative_origin(&self) -> Option<ClockTime> {
-        if self.settings.get("origin").map(String::as_str) != Some("first_reception") {
+        if self.settings.get("origin").map(String::as_str)
+            != Some(crate::engine::OriginMode::FirstReception.name())
+        {
             return None;
         }
         let text = self.settings.get("first_reception_clock_s")?;

@@ -33,14 +33,13 @@ use super::{
 use crate::bag::{
     BagError, BagMessage, BagReader, BagSummary, BagWriter, KnownMessage, Qos, Topic, WriterOptions,
 };
-use crate::engine::Method;
+use crate::engine::{Method, OriginMode};
 use crate::msg::convert::{fix_messages, header_at, source_set, sources_from_set, SourceSetInfo};
 use crate::msg::{NavFix, PoseWithCovarianceStamped, PulseArrival, SourceSet, Truth};
 use crate::params::NavSetup;
 use crate::pipeline::{
     Admitted, ArrivalIn, Counters, FrameOffer, Output, Pipeline, Refusal, Tally,
 };
-use crate::solver::Alignment;
 use crate::time::ClockTime;
 
 /// What `solve` should do besides the navigation settings.
@@ -333,32 +332,21 @@ fn settings_metadata(
 ) -> BTreeMap<String, String> {
     let mut m = BTreeMap::new();
     let cfg = &setup.cfg;
-    match cfg.method {
-        Method::Octet => {
-            m.insert("method".into(), "octet".into());
-        }
-        Method::OctetGrid => {
-            m.insert("method".into(), "octet-grid".into());
-        }
-        Method::Window {
-            width_s,
-            degree,
-            alignment,
-        } => {
-            m.insert("method".into(), "window".into());
-            m.insert("window_s".into(), format!("{width_s}"));
-            m.insert("degree".into(), format!("{degree}"));
-            let al = match alignment {
-                Alignment::Centred => "centred",
-                Alignment::Trailing => "trailing",
-            };
-            m.insert("alignment".into(), al.into());
-        }
+    m.insert("method".into(), cfg.method.kind().to_string());
+    if let Method::Window {
+        width_s,
+        degree,
+        alignment,
+    } = cfg.method
+    {
+        m.insert("window_s".into(), format!("{width_s}"));
+        m.insert("degree".into(), format!("{degree}"));
+        m.insert("alignment".into(), alignment.to_string());
     }
     m.insert("fix_interval_s".into(), format!("{}", cfg.fix_interval_s));
     let origin = match sum.absolute {
-        Some(true) => "absolute",
-        Some(false) => "first_reception",
+        Some(true) => OriginMode::Absolute.name(),
+        Some(false) => OriginMode::FirstReception.name(),
         None => "undecided",
     };
     m.insert("origin".into(), origin.into());

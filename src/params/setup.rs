@@ -7,7 +7,7 @@ use super::{ParamError, ParamMap, ParamValue};
 use crate::dd::Dd;
 use crate::engine::{Method, NavConfig, OriginMode};
 use crate::pipeline::PipelineConfig;
-use crate::solver::{Alignment, Origin};
+use crate::solver::{Alignment, Origin, SolverKind};
 use crate::source::{Direction, Source, SpinModel};
 
 /// What a parameter set configures: the sources (may be empty: then the
@@ -143,6 +143,23 @@ impl Get<'_> {
         matches!(self.value(name), Some(ParamValue::Bool(true)))
     }
 
+    /// A choice parameter as its settings enum ([`crate::names`]); the
+    /// table's choices are the enum's names, so an unknown one is refused
+    /// with the list.
+    fn named<T: std::str::FromStr<Err = crate::names::UnknownName>>(
+        &self,
+        name: &str,
+    ) -> Result<T, ParamError> {
+        let s = self.choice(name)?;
+        s.parse::<T>().map_err(|e| {
+            invalid(
+                name,
+                format!("{s:?}"),
+                format!("must be one of: {}", e.valid.join(", ")),
+            )
+        })
+    }
+
     fn choice(&self, name: &str) -> Result<String, ParamError> {
         let Some(ParamValue::String(s)) = self.value(name) else {
             return Err(untyped(name));
@@ -219,29 +236,16 @@ fn untyped(name: &str) -> ParamError {
 pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
     check_known(map)?;
     let g = Get { map };
-    let method = match g.choice("solver.method")?.as_str() {
-        "octet" => Method::Octet,
-        "octet-grid" => Method::OctetGrid,
-        "window" => Method::Window {
+    let method = match g.named::<SolverKind>("solver.method")? {
+        SolverKind::Octet => Method::Octet,
+        SolverKind::OctetGrid => Method::OctetGrid,
+        SolverKind::Window => Method::Window {
             width_s: g.double("solver.window_s")?,
             degree: g.integer("solver.degree")? as usize,
-            alignment: match g.choice("solver.alignment")?.as_str() {
-                "centred" => Alignment::Centred,
-                _ => Alignment::Trailing,
-            },
+            alignment: g.named::<Alignment>("solver.alignment")?,
         },
-        other => {
-            return Err(ParamError::Inconsistent(format!(
-                "solver.method = {other:?} is in the parameter table's choices but not handled \
-                 here (an inconsistency in the parameter table)"
-            )))
-        }
     };
-    let origin = match g.choice("solver.origin")?.as_str() {
-        "absolute" => OriginMode::Absolute,
-        "first_reception" => OriginMode::FirstReception,
-        _ => OriginMode::Auto,
-    };
+    let origin = g.named::<OriginMode>("solver.origin")?;
     let mut cfg = NavConfig {
         method,
         fix_interval_s: g.double("solver.fix_interval_s")?,

@@ -3,6 +3,8 @@
 //! from; [`check_known`] refuses unknown names and wrong types.
 
 use super::{ParamError, ParamMap, ParamType, ParamValue};
+use crate::engine::OriginMode;
+use crate::solver::{Alignment, SolverKind};
 
 /// The allowed values of a numeric parameter (both ends inclusive, as in
 /// `rcl_interfaces/msg/FloatingPointRange` / `IntegerRange`, step 0).
@@ -157,7 +159,7 @@ pub fn describe() -> Vec<ParamDescriptor> {
             d(-1.5, 1.5), &[]),
         solver("solver.method", V::String("window".into()),
             "octet: the paper's recipe (fixes at reception events of the largest-period source, every other source linear through its two receptions after those of the reference); octet-grid: linear interpolation of every source between its bracketing receptions at grid epochs (not the paper's recipe); window: sliding-window polynomial least squares (reaches the Cramér-Rao bound).",
-            None, &["octet", "octet-grid", "window"]),
+            None, SolverKind::NAMES),
         solver("solver.window_s", V::Double(10.0),
             "Full width of the window solver's window, s of receiver clock.",
             d(1e-3, 1e7), &[]),
@@ -166,7 +168,7 @@ pub fn describe() -> Vec<ParamDescriptor> {
             i(0, 8), &[]),
         solver("solver.alignment", V::String("trailing".into()),
             "Where the fix epoch sits in the window: trailing (window ends at the epoch: real time) or centred (epoch at the centre, where the data allow: offline smoothing).",
-            None, &["trailing", "centred"]),
+            None, Alignment::NAMES),
         solver("solver.fix_interval_s", V::Double(1.0),
             "Spacing of the fix grid, s: fixes at the multiples of it on the receiver clock.",
             d(1e-6, 1e7), &[]),
@@ -181,7 +183,7 @@ pub fn describe() -> Vec<ParamDescriptor> {
             i(4, 1000), &[]),
         solver("solver.origin", V::String("auto".into()),
             "Origin of the coordinates: absolute (pulse numbers are phases of the timing model), first_reception (the paper's self-positioning: origin at the first reception event), or auto (absolute when every source's first arrival has a pulse number).",
-            None, &["auto", "absolute", "first_reception"]),
+            None, OriginMode::NAMES),
         solver("solver.fault_exclusion", V::Bool(true),
             "Exclude a source whose fit fails its chi-square test (or the one whose removal repairs the geometric test; needs 6+ sources).",
             None, &[]),

@@ -6,7 +6,7 @@ use nalgebra::{Matrix4, Vector3, Vector4};
 
 use super::chi2::chi2_threshold;
 use super::fix::{Fix, FixStatus, SourceResidual};
-use super::{PhaseEstimate, SolveError};
+use super::{PhaseEstimate, SolveError, SolverKind};
 use crate::dd::Dd;
 use crate::frame::{Event, NullFrame, WeightedDual, MIN_SOURCES};
 use crate::gravity::{Propagation, PropagationError};
@@ -149,7 +149,7 @@ pub fn combine(
     epoch: ClockTime,
     prior: Option<&Prior>,
     cfg: &CombineConfig,
-    method: &'static str,
+    method: SolverKind,
 ) -> Result<Fix, SolveError> {
     let n = frame.len();
     let mut used: Vec<bool> = ests.iter().map(Option::is_some).collect();
@@ -338,7 +338,7 @@ pub fn combine_propagated(
     epoch: ClockTime,
     prior: Option<&Prior>,
     cfg: &CombineConfig,
-    method: &'static str,
+    method: SolverKind,
     propagation: &Propagation,
 ) -> Result<Fix, SolveError> {
     let mut fix = combine(frame, ests, notes, epoch, prior, cfg, method)?;

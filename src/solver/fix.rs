@@ -3,6 +3,7 @@
 
 use nalgebra::{Matrix4, Vector3, Vector4};
 
+use super::SolverKind;
 use crate::frame::{Dops, Event};
 use crate::source::SourceId;
 use crate::time::ClockTime;
@@ -109,7 +110,7 @@ pub struct Fix {
     /// Status with reason.
     pub status: FixStatus,
     /// Solver that made it (`octet`, `octet-grid` or `window`).
-    pub method: &'static str,
+    pub method: SolverKind,
     /// Where the coordinates have their origin (stamped by the navigator,
     /// which decides it; solvers leave [`Origin::Absolute`]).
     pub origin: Origin,

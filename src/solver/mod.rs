@@ -103,6 +103,26 @@ pub enum Alignment {
     /// The window ends at the epoch (the newest data): real time.
     Trailing,
 }
+crate::named_enum!(Alignment, "window alignment", [
+    Alignment::Trailing => "trailing",
+    Alignment::Centred => "centred",
+]);
+
+/// Which solver made a fix.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SolverKind {
+    /// The paper's octet at reception events.
+    Octet,
+    /// Linear interpolation at grid epochs (not the paper's recipe).
+    OctetGrid,
+    /// Sliding-window polynomial least squares.
+    Window,
+}
+crate::named_enum!(SolverKind, "solver method", [
+    SolverKind::Octet => "octet",
+    SolverKind::OctetGrid => "octet-grid",
+    SolverKind::Window => "window",
+]);
 
 /// Why a source left out of a fix is not used.
 pub const NOT_USABLE: &str = "not usable (stale, reset or excluded)";
@@ -120,7 +140,7 @@ pub struct EventEpoch {
 /// A navigation solver.
 pub trait Solver: Send + Sync {
     /// `octet`, `octet-grid` or `window`.
-    fn name(&self) -> &'static str;
+    fn kind(&self) -> SolverKind;
 
     /// How far past the epoch the solver needs data.
     fn lookahead(&self) -> ClockDuration;
@@ -192,7 +212,7 @@ pub trait Solver: Send + Sync {
             epoch,
             prior,
             cfg,
-            self.name(),
+            self.kind(),
             propagation,
         )
     }
@@ -211,7 +231,7 @@ pub fn combine_phases(
     epoch: ClockTime,
     prior: Option<&Prior>,
     cfg: &CombineConfig,
-    method: &'static str,
+    method: SolverKind,
     propagation: &Propagation,
 ) -> Result<Fix, SolveError> {
     if !absolute && !propagation.is_flat() {

@@ -14,7 +14,7 @@ use std::collections::VecDeque;
 use super::octet_grid::through;
 use super::{
     combine_phases, CombineConfig, EstimateError, EventEpoch, Fix, PhaseEstimate, Prior,
-    SolveError, Solver, NOT_USABLE,
+    SolveError, Solver, SolverKind, NOT_USABLE,
 };
 use crate::frame::NullFrame;
 use crate::gravity::Propagation;
@@ -113,8 +113,8 @@ pub fn through_pair(
 }
 
 impl Solver for OctetSolver {
-    fn name(&self) -> &'static str {
-        "octet"
+    fn kind(&self) -> SolverKind {
+        SolverKind::Octet
     }
 
     /// Zero: the data an octet waits for follow from its receptions
@@ -213,7 +213,7 @@ impl Solver for OctetSolver {
             at,
             prior,
             cfg,
-            self.name(),
+            self.kind(),
             propagation,
         )
     }

@@ -6,7 +6,7 @@
 
 use std::collections::VecDeque;
 
-use super::{EstimateError, PhaseEstimate, Solver};
+use super::{EstimateError, PhaseEstimate, Solver, SolverKind};
 use crate::dd::Dd;
 use crate::time::{ClockDuration, ClockTime};
 use crate::tracker::{bracket, TrackedPulse};
@@ -48,8 +48,8 @@ pub fn through(
 }
 
 impl Solver for GridOctetSolver {
-    fn name(&self) -> &'static str {
-        "octet-grid"
+    fn kind(&self) -> SolverKind {
+        SolverKind::OctetGrid
     }
 
     fn lookahead(&self) -> ClockDuration {

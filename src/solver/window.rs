@@ -6,7 +6,7 @@
 use std::collections::VecDeque;
 
 use super::polyfit::PolyFit;
-use super::{Alignment, EstimateError, PhaseEstimate, Solver};
+use super::{Alignment, EstimateError, PhaseEstimate, Solver, SolverKind};
 use crate::dd::Dd;
 use crate::time::{ClockDuration, ClockTime};
 use crate::tracker::{pulses_between, TrackedPulse};
@@ -36,8 +36,8 @@ impl WindowSolver {
 }
 
 impl Solver for WindowSolver {
-    fn name(&self) -> &'static str {
-        "window"
+    fn kind(&self) -> SolverKind {
+        SolverKind::Window
     }
 
     fn lookahead(&self) -> ClockDuration {

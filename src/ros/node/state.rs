@@ -8,7 +8,6 @@ use std::time::{Duration, Instant};
 
 use ros2_client::ParameterValue as RclValue;
 
-use crate::engine::Method;
 use crate::msg::convert::{fix_messages, ros_stamp_at, sources_from_set, FixMessages};
 use crate::msg::{DiagnosticArray, Header, PulseArrival, SourceSet, Time};
 use crate::params::{nav_setup, NavSetup, ParamMap};
@@ -361,15 +360,7 @@ impl NodeState {
             .zip(nav.stats())
             .map(|(s, st)| (s.name.clone(), st.accepted))
             .collect();
-        let method = match nav.config().method {
-            Method::Octet => "octet".to_string(),
-            Method::OctetGrid => "octet-grid".to_string(),
-            Method::Window {
-                width_s,
-                degree,
-                alignment,
-            } => format!("window {width_s} s, degree {degree}, {alignment:?}").to_lowercase(),
-        };
+        let method = nav.config().method.to_string();
         let d = DiagInput {
             node_name: &self.names.node,
             hardware_id: &self.setup.node.hardware_id,
