@@ -8,7 +8,7 @@ mod common;
 use common::sim::solve;
 use pulsar_nav::engine::{Method, NavConfig};
 use pulsar_nav::sim::scenario::{Scenario, Simulation};
-use pulsar_nav::solver::Fix;
+use pulsar_nav::solver::{Fix, SolverKind};
 use pulsar_nav::source::six_msp_set;
 use pulsar_nav::time::ClockTime;
 
@@ -46,7 +46,7 @@ fn assert_at_reference_receptions(sim: &Simulation, fixes: &[Fix], interval_s: f
             "fix at {} is not the first after {g}",
             f.epoch
         );
-        assert_eq!(f.method, "octet");
+        assert_eq!(f.method, SolverKind::Octet);
     }
 }
 
@@ -136,7 +136,7 @@ fn grid_octet_keeps_its_grid_epochs_and_paper_octet_moves_to_receptions() {
     assert!(grid.len() >= 18 && paper.len() >= 18);
     for f in &grid {
         assert_eq!(f.epoch.attos() % 250_000_000_000_000_000, 0, "{}", f.epoch);
-        assert_eq!(f.method, "octet-grid");
+        assert_eq!(f.method, SolverKind::OctetGrid);
     }
     let r = reference(&sim);
     let period = sim.frame.sources()[r].period_s();
@@ -167,8 +167,8 @@ fn solver_method_names_both_octets() {
             ..NavConfig::default()
         }
         .solver()
-        .name(),
-        "octet"
+        .kind(),
+        SolverKind::Octet
     );
     assert_eq!(
         NavConfig {
@@ -176,8 +176,8 @@ fn solver_method_names_both_octets() {
             ..NavConfig::default()
         }
         .solver()
-        .name(),
-        "octet-grid"
+        .kind(),
+        SolverKind::OctetGrid
     );
 }
 
