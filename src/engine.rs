@@ -15,6 +15,7 @@ use crate::solver::octet_grid::GridOctetSolver;
 use crate::solver::window::WindowSolver;
 use crate::solver::{
     Alignment, CombineConfig, EventEpoch, Fix, Origin, Prior, SolveError, Solver, SolverKind,
+    SourceNote,
 };
 use crate::time::{ClockDuration, ClockTime};
 use crate::tracker::{SourceTracker, TrackOutcome, TrackerConfig};
@@ -543,11 +544,7 @@ impl Navigator {
     /// Phase of each source at the first reception (relative origin).
     fn determine_origin(&mut self) -> Result<(), SolveError> {
         let Some(t0) = self.first_reception else {
-            return Err(SolveError::TooFewSources {
-                usable: 0,
-                total: self.frame.len(),
-                why: "no arrivals yet".into(),
-            });
+            return Err(SolveError::NoArrivals);
         };
         // The origin estimate looks forward from the first reception: both
         // octets extrapolate each source linearly from its first two
@@ -566,25 +563,21 @@ impl Navigator {
             }),
         };
         let mut off = Vec::with_capacity(self.frame.len());
-        let mut why = Vec::new();
+        let mut missing = Vec::new();
         for (i, t) in self.trackers.iter().enumerate() {
             match est.estimate(t.history(), t0) {
                 Ok(e) => off.push((e.phase.to_f64(), e.var)),
                 Err(err) => {
-                    why.push(format!("{}: {err}", self.frame.sources()[i].name));
+                    missing.push((
+                        self.frame.sources()[i].name.clone(),
+                        SourceNote::NoPhase(err),
+                    ));
                     off.push((f64::NAN, 0.0));
                 }
             }
         }
-        if !why.is_empty() {
-            return Err(SolveError::TooFewSources {
-                usable: off.iter().filter(|x| x.0.is_finite()).count(),
-                total: self.frame.len(),
-                why: format!(
-                    "origin at the first reception not yet determined: {}",
-                    why.join("; ")
-                ),
-            });
+        if !missing.is_empty() {
+            return Err(SolveError::OriginUndetermined { missing });
         }
         self.origin = Some(off);
         Ok(())

@@ -248,5 +248,5 @@ fn flat_model_on_pint_files_shows_the_shapiro_bias() {
     assert!((3.0e3..4.0e3).contains(&st.bias_m), "bias {}", st.bias_m);
     assert!(fixes
         .iter()
-        .all(|f| f.status.label() == "degraded" && f.status.reason().contains("chi2")));
+        .all(|f| f.status.label() == "degraded" && f.status.failed_chi2()));
 }

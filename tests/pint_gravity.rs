@@ -283,7 +283,7 @@ fn flat_model_forced_on_pint_files_is_flagged_by_chi2() {
         assert!(r.stats.bias_m > 1e3, "bias {}", r.stats.bias_m);
         for f in &r.fixes {
             assert_eq!(f.status.label(), "degraded", "{variant} {}", f.epoch);
-            assert!(f.status.reason().contains("chi2"), "{}", f.status.reason());
+            assert!(f.status.failed_chi2(), "{:?}", f.status);
         }
     }
 }

@@ -164,7 +164,7 @@ pub fn nav_fix_with_header(
         dof: u32::try_from(fix.dof).unwrap_or(u32::MAX),
         clock_rate: fix.clock_rate,
         status: status_code(&fix.status),
-        status_reason: fix.status.reason().to_string(),
+        status_reason: fix.status_reason(frame),
         sources,
     })
 }
@@ -451,7 +451,7 @@ mod tests {
                 .map(|i| Res {
                     source: crate::source::SourceId(i),
                     used: i != 2,
-                    note: String::new(),
+                    note: crate::solver::SourceNote::Used,
                     prefit_m: (i > 0).then_some(i as f64),
                     postfit_m: -(i as f64),
                     normalized: 0.5,
@@ -463,7 +463,9 @@ mod tests {
                 .collect(),
             chi2: 3.5,
             dof: 2,
-            status: FixStatus::Degraded("source excluded".into()),
+            status: FixStatus::Degraded(vec![crate::solver::Degradation::GeometryExcluded(
+                crate::source::SourceId(2),
+            )]),
             method: crate::solver::SolverKind::Window,
             origin: Origin::FirstReception {
                 clock: ClockTime::from_attos(2 * AS_PER_S + 9),
@@ -498,7 +500,7 @@ mod tests {
         assert_eq!((m.chi2, m.dof, m.clock_rate), (3.5, 2, 1e-9));
         assert_eq!(
             (m.status, m.status_reason.as_str()),
-            (NavFix::DEGRADED, "source excluded")
+            (NavFix::DEGRADED, "B0021-72N excluded (chi2)")
         );
         assert_eq!(m.sources.len(), 6);
         assert_eq!(m.sources[4].source_id, "J0437-4715");

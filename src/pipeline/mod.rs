@@ -18,7 +18,7 @@ pub use config::{FrameError, PipelineConfig, DEFAULT_HOLD_LIMIT};
 use crate::arrival::Arrival;
 use crate::engine::{ArrivalError, ConfigError, FixAttempt, Navigator};
 use crate::frame::NullFrame;
-use crate::solver::{Fix, FixStatus, SolveError};
+use crate::solver::{Fix, FixStatus, Invalidity, SolveError};
 use crate::source::Source;
 use crate::time::ClockTime;
 use crate::tracker::{SlipReason, TrackOutcome};
@@ -370,9 +370,10 @@ fn navigator(cfg: &PipelineConfig, input: &[Source]) -> Result<Navigator, Pipeli
 fn apply_min_sources(min_sources: usize, fix: &mut Fix) {
     let n = fix.n_used();
     if n < min_sources && !matches!(fix.status, FixStatus::Invalid(_)) {
-        fix.status = FixStatus::Invalid(format!(
-            "only {n} sources used; solver.min_sources = {min_sources}"
-        ));
+        fix.status = FixStatus::Invalid(Invalidity::TooFewSources {
+            used: n,
+            min: min_sources,
+        });
     }
 }
 

@@ -181,8 +181,14 @@ fn fix_status(d: &DiagInput) -> DiagnosticStatus {
                 OK,
                 format!("fix OK from {} sources, GDOP {:.3}", f.n_used(), f.dops.gdop),
             ),
-            FixStatus::Degraded(r) => (WARN, format!("fix degraded: {r}")),
-            FixStatus::Invalid(r) => (ERROR, format!("fix invalid: {r}")),
+            FixStatus::Degraded(_) => (
+                WARN,
+                format!("fix degraded: {}", f.status_reason(d.frame)),
+            ),
+            FixStatus::Invalid(_) => (
+                ERROR,
+                format!("fix invalid: {}", f.status_reason(d.frame)),
+            ),
         },
     };
     if let (Some(e), Some(_)) = (d.last_error, d.last_fix) {
@@ -195,7 +201,7 @@ fn fix_status(d: &DiagInput) -> DiagnosticStatus {
         let s = f.position_sigma();
         v.extend([
             kv("status", f.status.label()),
-            kv("status_reason", f.status.reason()),
+            kv("status_reason", f.status_reason(d.frame)),
             kv("gdop", g(f.dops.gdop)),
             kv("pdop", g(f.dops.pdop)),
             kv("tdop", g(f.dops.tdop)),

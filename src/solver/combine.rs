@@ -5,7 +5,7 @@
 use nalgebra::{Matrix4, Vector3, Vector4};
 
 use super::chi2::chi2_threshold;
-use super::fix::{Fix, FixStatus, SourceResidual};
+use super::fix::{Degradation, Fix, FixStatus, Invalidity, SourceNote, SourceResidual};
 use super::{PhaseEstimate, SolveError, SolverKind};
 use crate::dd::Dd;
 use crate::frame::{Event, NullFrame, WeightedDual, MIN_SOURCES};
@@ -145,7 +145,7 @@ fn solve_subset(
 pub fn combine(
     frame: &NullFrame,
     ests: &[Option<PhaseEstimate>],
-    notes: &[String],
+    notes: &[SourceNote],
     epoch: ClockTime,
     prior: Option<&Prior>,
     cfg: &CombineConfig,
@@ -153,7 +153,7 @@ pub fn combine(
 ) -> Result<Fix, SolveError> {
     let n = frame.len();
     let mut used: Vec<bool> = ests.iter().map(Option::is_some).collect();
-    let mut note: Vec<String> = notes.to_vec();
+    let mut note: Vec<SourceNote> = notes.to_vec();
     let lam: Vec<Dd> = (0..n).map(|i| frame.wavelength(SourceId(i))).collect();
     let mut rho = vec![Dd::ZERO; n];
     let mut phase = vec![Dd::ZERO; n];
@@ -170,7 +170,7 @@ pub fn combine(
             rate_sig[i] = l * e.rate_var.max(0.0).sqrt();
         }
     }
-    let mut reasons: Vec<String> = Vec::new();
+    let mut reasons: Vec<Degradation> = Vec::new();
     // Per-source fit test: a source whose own fit is inconsistent (outliers
     // or a miscount inside its window) is excluded when enough remain.
     if cfg.fault_exclusion {
@@ -180,26 +180,26 @@ pub fn combine(
                 let others = used.iter().filter(|&&u| u).count() - 1;
                 if e.fit_chi2 > thr && others >= MIN_SOURCES {
                     used[i] = false;
-                    note[i] = format!(
-                        "excluded: its phase fit chi2 {:.1} exceeds {:.1} (dof {})",
-                        e.fit_chi2, thr, e.fit_dof
-                    );
-                    reasons.push(format!("{} excluded (fit chi2)", frame.sources()[i].name));
+                    note[i] = SourceNote::FitExcluded {
+                        chi2: e.fit_chi2,
+                        threshold: thr,
+                        dof: e.fit_dof,
+                    };
+                    reasons.push(Degradation::FitExcluded(SourceId(i)));
                 }
             }
         }
     }
     let usable = used.iter().filter(|&&u| u).count();
     if usable < MIN_SOURCES {
-        let why = (0..n)
+        let missing = (0..n)
             .filter(|&i| !used[i])
-            .map(|i| format!("{}: {}", frame.sources()[i].name, note[i]))
-            .collect::<Vec<_>>()
-            .join("; ");
+            .map(|i| (frame.sources()[i].name.clone(), note[i].clone()))
+            .collect();
         return Err(SolveError::TooFewSources {
             usable,
             total: n,
-            why,
+            missing,
         });
     }
     let mut sol = solve_subset(frame, &phase, &rho, &sig, &rate, &rate_sig, &used)?;
@@ -220,11 +220,11 @@ pub fn combine(
         if let Some((k, s)) = best {
             if s.chi2_geom <= chi2_threshold(geom_dof - 1, cfg.chi2_alpha) {
                 used[k] = false;
-                note[k] = format!(
-                    "excluded: leaving it out brings the geometric chi2 from {:.1} to {:.1}",
-                    sol.chi2_geom, s.chi2_geom
-                );
-                reasons.push(format!("{} excluded (chi2)", frame.sources()[k].name));
+                note[k] = SourceNote::GeometryExcluded {
+                    before: sol.chi2_geom,
+                    after: s.chi2_geom,
+                };
+                reasons.push(Degradation::GeometryExcluded(SourceId(k)));
                 sol = s;
             }
         }
@@ -266,29 +266,31 @@ pub fn combine(
             }
         })
         .collect::<Vec<_>>();
-    for (i, s) in sources.iter().enumerate() {
-        if ests[i].is_none() {
-            reasons.push(format!("{} missing ({})", frame.sources()[i].name, s.note));
-        }
-    }
+    reasons.extend(
+        (0..n)
+            .filter(|&i| ests[i].is_none())
+            .map(|i| Degradation::Missing(SourceId(i))),
+    );
     let total_thr = chi2_threshold(dof, cfg.chi2_alpha);
     if chi2 > total_thr {
-        reasons.push(format!(
-            "chi2 {chi2:.1} exceeds {total_thr:.1} for {dof} dof: the data do not fit the model"
-        ));
+        reasons.push(Degradation::Chi2 {
+            chi2,
+            threshold: total_thr,
+            dof,
+        });
     }
     if dops.gdop > cfg.warn_gdop {
-        reasons.push(format!("weak geometry: GDOP {:.0}", dops.gdop));
+        reasons.push(Degradation::WeakGeometry { gdop: dops.gdop });
     }
     let status = if dops.gdop > cfg.max_gdop {
-        FixStatus::Invalid(format!(
-            "GDOP {:.0} above the limit {:.0}",
-            dops.gdop, cfg.max_gdop
-        ))
+        FixStatus::Invalid(Invalidity::GdopAboveLimit {
+            gdop: dops.gdop,
+            limit: cfg.max_gdop,
+        })
     } else if reasons.is_empty() {
         FixStatus::Ok
     } else {
-        FixStatus::Degraded(reasons.join("; "))
+        FixStatus::Degraded(reasons)
     };
     let u = sol.u;
     let speed_norm2 = u[0] * u[0] - u[1] * u[1] - u[2] * u[2] - u[3] * u[3];
@@ -334,7 +336,7 @@ const MAX_DELAY_PASSES: usize = 6;
 pub fn combine_propagated(
     frame: &NullFrame,
     ests: &[Option<PhaseEstimate>],
-    notes: &[String],
+    notes: &[SourceNote],
     epoch: ClockTime,
     prior: Option<&Prior>,
     cfg: &CombineConfig,

@@ -3,21 +3,81 @@
 
 use nalgebra::{Matrix4, Vector3, Vector4};
 
-use super::SolverKind;
-use crate::frame::{Dops, Event};
+use super::{EstimateError, SolverKind};
+use crate::frame::{Dops, Event, NullFrame};
 use crate::source::SourceId;
 use crate::time::ClockTime;
 
-/// How trustworthy a fix is.
+/// How trustworthy a fix is. The reasons are typed; their text is made at
+/// the message boundary ([`Fix::status_reason`]).
 #[derive(Clone, Debug, PartialEq)]
 pub enum FixStatus {
     /// Consistent and within the configured geometry limits.
     Ok,
-    /// Usable with care; the reason says why (a failed chi-square test, an
-    /// excluded source, a weak geometry).
-    Degraded(String),
-    /// Not to be used; the reason says why.
-    Invalid(String),
+    /// Usable with care, for these reasons.
+    Degraded(Vec<Degradation>),
+    /// Not to be used, for this reason.
+    Invalid(Invalidity),
+}
+
+/// Why a fix is usable only with care.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Degradation {
+    /// This source's own phase fit failed its chi-square test; it was left
+    /// out.
+    FitExcluded(SourceId),
+    /// Leaving this source out repaired the geometric chi-square test.
+    GeometryExcluded(SourceId),
+    /// This source of the frame has no phase at this epoch (its note says
+    /// why).
+    Missing(SourceId),
+    /// The whole fit fails its chi-square test: the data do not fit the
+    /// model.
+    Chi2 {
+        /// Chi-square.
+        chi2: f64,
+        /// The test's threshold.
+        threshold: f64,
+        /// Degrees of freedom.
+        dof: usize,
+    },
+    /// The geometry is weak (GDOP above the warning level).
+    WeakGeometry {
+        /// The GDOP.
+        gdop: f64,
+    },
+}
+
+/// Why a fix must not be used.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Invalidity {
+    /// GDOP above `solver.max_gdop`.
+    GdopAboveLimit {
+        /// The GDOP.
+        gdop: f64,
+        /// The limit.
+        limit: f64,
+    },
+    /// Fewer sources used than `solver.min_sources`.
+    TooFewSources {
+        /// Sources used.
+        used: usize,
+        /// The minimum.
+        min: usize,
+    },
+}
+
+impl std::fmt::Display for Invalidity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Invalidity::GdopAboveLimit { gdop, limit } => {
+                write!(f, "GDOP {gdop:.0} above the limit {limit:.0}")
+            }
+            Invalidity::TooFewSources { used, min } => {
+                write!(f, "only {used} sources used; solver.min_sources = {min}")
+            }
+        }
+    }
 }
 
 impl FixStatus {
@@ -30,11 +90,61 @@ impl FixStatus {
         }
     }
 
-    /// The reason ("" when ok).
-    pub fn reason(&self) -> &str {
+    /// Whether a chi-square test failed: the whole fit's, or a source's
+    /// that excluded it.
+    pub fn failed_chi2(&self) -> bool {
+        matches!(self, FixStatus::Degraded(why) if why.iter().any(|d| matches!(
+            d,
+            Degradation::Chi2 { .. } | Degradation::FitExcluded(_) | Degradation::GeometryExcluded(_)
+        )))
+    }
+}
+
+/// Why a source did or did not enter a fix.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SourceNote {
+    /// It entered the solution.
+    Used,
+    /// Left out before estimation: stale, reset (unanchored) or excluded.
+    NotUsable,
+    /// Its phase could not be estimated at this epoch.
+    NoPhase(EstimateError),
+    /// Excluded: its own phase fit failed its chi-square test.
+    FitExcluded {
+        /// Its fit's chi-square.
+        chi2: f64,
+        /// The threshold.
+        threshold: f64,
+        /// Degrees of freedom.
+        dof: usize,
+    },
+    /// Excluded: leaving it out repaired the geometric chi-square test.
+    GeometryExcluded {
+        /// Geometric chi-square with it.
+        before: f64,
+        /// Without it.
+        after: f64,
+    },
+}
+
+impl std::fmt::Display for SourceNote {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            FixStatus::Ok => "",
-            FixStatus::Degraded(r) | FixStatus::Invalid(r) => r,
+            SourceNote::Used => f.write_str("used"),
+            SourceNote::NotUsable => f.write_str("not usable (stale, reset or excluded)"),
+            SourceNote::NoPhase(e) => write!(f, "{e}"),
+            SourceNote::FitExcluded {
+                chi2,
+                threshold,
+                dof,
+            } => write!(
+                f,
+                "excluded: its phase fit chi2 {chi2:.1} exceeds {threshold:.1} (dof {dof})"
+            ),
+            SourceNote::GeometryExcluded { before, after } => write!(
+                f,
+                "excluded: leaving it out brings the geometric chi2 from {before:.1} to {after:.1}"
+            ),
         }
     }
 }
@@ -60,8 +170,8 @@ pub struct SourceResidual {
     pub source: SourceId,
     /// Whether it entered the solution.
     pub used: bool,
-    /// Why not, when not used.
-    pub note: String,
+    /// Why it was (not) used.
+    pub note: SourceNote,
     /// Range residual against the a-priori state (the previous fix carried
     /// forward along its 4-velocity), m; `None` for the first fix.
     pub prefit_m: Option<f64>,
@@ -129,6 +239,46 @@ impl Fix {
             self.covariance[(2, 2)].max(0.0).sqrt(),
             self.covariance[(3, 3)].max(0.0).sqrt(),
         )
+    }
+
+    /// The status reason as text, with the frame's source names ("" when
+    /// ok): the one place where a status becomes prose.
+    pub fn status_reason(&self, frame: &NullFrame) -> String {
+        let name = |id: SourceId| {
+            frame
+                .sources()
+                .get(id.0)
+                .map_or_else(|| format!("#{}", id.0), |s| s.name.clone())
+        };
+        match &self.status {
+            FixStatus::Ok => String::new(),
+            FixStatus::Invalid(why) => why.to_string(),
+            FixStatus::Degraded(why) => why
+                .iter()
+                .map(|d| match d {
+                    Degradation::FitExcluded(id) => format!("{} excluded (fit chi2)", name(*id)),
+                    Degradation::GeometryExcluded(id) => format!("{} excluded (chi2)", name(*id)),
+                    Degradation::Missing(id) => {
+                        let note = self
+                            .sources
+                            .get(id.0)
+                            .map_or(String::new(), |s| s.note.to_string());
+                        format!("{} missing ({note})", name(*id))
+                    }
+                    Degradation::Chi2 {
+                        chi2,
+                        threshold,
+                        dof,
+                    } => format!(
+                        "chi2 {chi2:.1} exceeds {threshold:.1} for {dof} dof: the data do not fit the model"
+                    ),
+                    Degradation::WeakGeometry { gdop } => {
+                        format!("weak geometry: GDOP {gdop:.0}")
+                    }
+                })
+                .collect::<Vec<_>>()
+                .join("; "),
+        }
     }
 
     /// 1-sigma of the coordinate time, s.

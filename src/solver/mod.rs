@@ -30,7 +30,7 @@ use std::collections::VecDeque;
 use thiserror::Error;
 
 pub use combine::{combine, combine_propagated, CombineConfig, Prior};
-pub use fix::{Fix, FixStatus, Origin, SourceResidual};
+pub use fix::{Degradation, Fix, FixStatus, Invalidity, Origin, SourceNote, SourceResidual};
 
 use crate::dd::Dd;
 use crate::frame::{FrameError, NullFrame};
@@ -76,15 +76,26 @@ pub enum EstimateError {
 pub enum SolveError {
     /// Fewer than four usable sources.
     #[error(
-        "only {usable} of {total} sources have a phase at this epoch ({why}); a fix needs four"
+        "only {usable} of {total} sources have a phase at this epoch ({}); a fix needs four",
+        notes(missing)
     )]
     TooFewSources {
         /// Usable sources.
         usable: usize,
         /// Sources in the frame.
         total: usize,
-        /// Per-source reasons.
-        why: String,
+        /// The others, by name, with why.
+        missing: Vec<(String, SourceNote)>,
+    },
+    /// Nothing has arrived yet.
+    #[error("no arrivals yet")]
+    NoArrivals,
+    /// Relative coordinates: the phase of some source at the first
+    /// reception is not known yet.
+    #[error("origin at the first reception not yet determined: {}", notes(missing))]
+    OriginUndetermined {
+        /// The sources without one, by name, with why.
+        missing: Vec<(String, SourceNote)>,
     },
     /// The frame could not be inverted with these sources.
     #[error(transparent)]
@@ -124,8 +135,14 @@ crate::named_enum!(SolverKind, "solver method", [
     SolverKind::Window => "window",
 ]);
 
-/// Why a source left out of a fix is not used.
-pub const NOT_USABLE: &str = "not usable (stale, reset or excluded)";
+/// `name: why; name: why`.
+fn notes(missing: &[(String, SourceNote)]) -> String {
+    missing
+        .iter()
+        .map(|(n, w)| format!("{n}: {w}"))
+        .collect::<Vec<_>>()
+        .join("; ")
+}
 
 /// The epoch a scheduled fix is made at and the data it waits for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -198,9 +215,9 @@ pub trait Solver: Send + Sync {
             .enumerate()
             .map(|(i, h)| {
                 if usable[i] {
-                    self.estimate(h, epoch).map_err(|e| e.to_string())
+                    self.estimate(h, epoch).map_err(SourceNote::NoPhase)
                 } else {
-                    Err(NOT_USABLE.to_string())
+                    Err(SourceNote::NotUsable)
                 }
             })
             .collect();
@@ -225,7 +242,7 @@ pub trait Solver: Send + Sync {
 #[allow(clippy::too_many_arguments)]
 pub fn combine_phases(
     frame: &NullFrame,
-    ests: Vec<Result<PhaseEstimate, String>>,
+    ests: Vec<Result<PhaseEstimate, SourceNote>>,
     offsets: &[(f64, f64)],
     absolute: bool,
     epoch: ClockTime,
@@ -254,7 +271,7 @@ pub fn combine_phases(
                         .add_f64(src.linear_phase_correction(e.phase.to_f64()));
                 }
                 phases.push(Some(e));
-                notes.push(String::new());
+                notes.push(SourceNote::Used);
             }
             Err(why) => {
                 phases.push(None);

@@ -14,7 +14,7 @@ use std::collections::VecDeque;
 use super::octet_grid::through;
 use super::{
     combine_phases, CombineConfig, EstimateError, EventEpoch, Fix, PhaseEstimate, Prior,
-    SolveError, Solver, SolverKind, NOT_USABLE,
+    SolveError, Solver, SolverKind, SourceNote,
 };
 use crate::frame::NullFrame;
 use crate::gravity::Propagation;
@@ -181,8 +181,8 @@ impl Solver for OctetSolver {
         propagation: &Propagation,
     ) -> Result<Fix, SolveError> {
         let n = frame.len();
-        let not_usable = || Err(NOT_USABLE.to_string());
-        let mut ests: Vec<Result<PhaseEstimate, String>> = (0..n).map(|_| not_usable()).collect();
+        let mut ests: Vec<Result<PhaseEstimate, SourceNote>> =
+            (0..n).map(|_| Err(SourceNote::NotUsable)).collect();
         let at = match Self::reference_pair(frame, histories, usable, epoch) {
             Ok(pair) => {
                 let (t1, t5) = (pair.r1.clock, pair.r5.clock);
@@ -192,14 +192,14 @@ impl Solver for OctetSolver {
                     } else {
                         through_pair(histories[i], t1, t5)
                     };
-                    *est = e.map_err(|e| e.to_string());
+                    *est = e.map_err(SourceNote::NoPhase);
                 }
                 t1
             }
             Err(why) => {
                 for (i, est) in ests.iter_mut().enumerate() {
                     if usable[i] {
-                        *est = Err(why.clone());
+                        *est = Err(SourceNote::NoPhase(EstimateError::Missing(why.clone())));
                     }
                 }
                 epoch
