@@ -8,38 +8,19 @@
 
 mod common;
 
-use common::pint::{load, PintSet};
+use common::pint::{
+    dense_centres, load, ls, pint_directions, six_hour_centres, solve_at_epochs, PintSet,
+    PAPER_FOUR,
+};
 use pulsar_nav::crb::{rms_position, CrbSpec, MotionModel, Origin, WindowPulses};
-use pulsar_nav::engine::{Method, NavConfig, Navigator, OriginMode};
-use pulsar_nav::evaluate::{compare, summarize, ErrorStats};
-use pulsar_nav::frame::NullFrame;
-use pulsar_nav::solver::{Alignment, Fix};
-use pulsar_nav::source::{Direction, Source};
+use pulsar_nav::engine::{Method, NavConfig, OriginMode};
+use pulsar_nav::evaluate::ErrorStats;
+use pulsar_nav::solver::Fix;
+use pulsar_nav::source::Source;
 use pulsar_nav::time::{ClockDuration, ClockTime};
-
-const PAPER_FOUR: [&str; 4] = ["J1730-2304", "J2322+2057", "B0021-72N", "B1937+21"];
 
 fn solve_at(set: &PintSet, method: Method, epochs_s: &[f64]) -> ErrorStats {
     solve_with(set, method, epochs_s, true).0
-}
-
-/// The sources with PINT's own unit vectors (dataset.json) instead of the
-/// ones computed from the .par coordinates. They differ by <= 5e-16, which is
-/// 7e-5 m of range at 1 AU and, through PDOP 163, ~1 cm of position: only
-/// the noise-free millimetre comparisons need this.
-fn with_pint_directions(set: &PintSet) -> Vec<Source> {
-    set.sources()
-        .iter()
-        .enumerate()
-        .map(|(i, s)| {
-            Source::new(
-                s.name.clone(),
-                s.spin,
-                Direction::Icrs(set.pulsar_info(i).nhat_icrs),
-            )
-            .unwrap()
-        })
-        .collect()
 }
 
 fn solve_with(
@@ -64,28 +45,14 @@ fn solve_frame(
     epochs_s: &[f64],
     fault_exclusion: bool,
 ) -> (ErrorStats, Vec<Fix>) {
-    let frame = NullFrame::new(sources).unwrap();
     let mut cfg = NavConfig {
         method,
         origin: OriginMode::Absolute,
         ..NavConfig::default()
     };
     cfg.combine.fault_exclusion = fault_exclusion;
-    let mut nav = Navigator::new(frame, cfg).unwrap();
-    for a in set.arrivals() {
-        nav.push(*a).unwrap();
-    }
-    let fixes: Vec<Fix> = epochs_s
-        .iter()
-        .map(|&t| {
-            nav.solve_at(ClockTime::from_seconds_f64(t).unwrap())
-                .unwrap()
-        })
-        .collect();
+    let (st, fixes) = solve_at_epochs(set, sources, cfg, epochs_s);
     assert!(fixes.iter().all(|f| f.n_used() == set.sources().len()));
-    let st = summarize(&compare(&fixes, |t| {
-        set.truth.state(t).map(|s| (s.event, s.vel_mps))
-    }));
     println!(
         "{} {} pulsars {:?}: RMS 3-D {:.4e} m (own sigma {:.4e} m), bias {:.3e} m, {} fixes",
         set.variant,
@@ -97,26 +64,6 @@ fn solve_frame(
         st.n
     );
     (st, fixes)
-}
-
-fn ls(width_s: f64) -> Method {
-    Method::Window {
-        width_s,
-        degree: 2,
-        alignment: Alignment::Centred,
-    }
-}
-
-/// Six-hour set: centres every 300 s, half-way between 10-s grid times.
-fn six_hour_centres(half: f64) -> Vec<f64> {
-    (1..=70)
-        .map(|k| 300.0 * k as f64 + 5.0)
-        .filter(|&c| c - half >= 0.0 && c + half <= 21590.0)
-        .collect()
-}
-
-fn dense_centres() -> Vec<f64> {
-    (0..40).map(|i| 5.5 + 49.0 * i as f64 / 39.0).collect()
 }
 
 fn within(got: f64, reference: f64) {
@@ -212,7 +159,7 @@ fn six_hour_flat_noise_free_octet_and_window_match_reference() {
     let epochs: Vec<f64> = (0..1990).map(|i| 7.0 + 10.7993 * i as f64).collect();
     let st = solve_at(&four, Method::OctetGrid, &epochs);
     within(st.rms_3d_m, 0.284);
-    let pint_dirs = with_pint_directions(&four);
+    let pint_dirs = pint_directions(&four);
     let (st, _) = solve_frame(&four, pint_dirs, ls(600.0), &six_hour_centres(300.0), true);
     within(st.rms_3d_m, 0.00392);
 }

@@ -8,23 +8,24 @@ mod common;
 
 use std::sync::Arc;
 
-use common::pint::{load, PintSet, PULSARS};
+use common::pint::{
+    dense_centres, load, ls, pint_directions, six_hour_centres, solve_at_epochs, PintSet,
+    PAPER_FOUR, PULSARS,
+};
 use nalgebra::Vector3;
 use pulsar_nav::arrival::Arrival;
 use pulsar_nav::dd::Dd;
 use pulsar_nav::engine::{ConfigError, Method, NavConfig, Navigator, OriginMode};
 use pulsar_nav::ephemeris::{Ephemeris, EphemerisError};
-use pulsar_nav::evaluate::{compare, summarize, ErrorStats};
+use pulsar_nav::evaluate::ErrorStats;
 use pulsar_nav::frame::NullFrame;
 use pulsar_nav::gravity::{
     Propagation, PropagationError, PropagationModel, ReceiverSite, SolarSystemDelay,
 };
-use pulsar_nav::solver::{Alignment, Fix, SolveError};
-use pulsar_nav::source::{Direction, Source, C_M_PER_S};
+use pulsar_nav::solver::{Fix, SolveError};
+use pulsar_nav::source::{Source, C_M_PER_S};
 use pulsar_nav::time::ClockTime;
 use pulsar_nav::timescale::{clock_to_tdb, Tdb, TimeScale, TDB_SERIES_BOUND_S};
-
-const PAPER_FOUR: [&str; 4] = ["J1730-2304", "J2322+2057", "B0021-72N", "B1937+21"];
 
 /// The Sun's delay with the embedded DE421, coordinate time 0 at PEPOCH.
 fn sun_model(set: &PintSet) -> Propagation {
@@ -34,43 +35,6 @@ fn sun_model(set: &PintSet) -> Propagation {
         Tdb::from_mjd(set.info.pepoch_tdb_mjd, Dd::ZERO),
         ReceiverSite::OnEarth,
     )
-}
-
-/// The sources with PINT's own unit vectors (dataset.json); they differ from
-/// the .par ones by <= 5e-16, which only the noise-free comparisons see.
-fn pint_directions(set: &PintSet) -> Vec<Source> {
-    set.sources()
-        .iter()
-        .enumerate()
-        .map(|(i, s)| {
-            Source::new(
-                s.name.clone(),
-                s.spin,
-                Direction::Icrs(set.pulsar_info(i).nhat_icrs),
-            )
-            .unwrap()
-        })
-        .collect()
-}
-
-fn ls(width_s: f64) -> Method {
-    Method::Window {
-        width_s,
-        degree: 2,
-        alignment: Alignment::Centred,
-    }
-}
-
-/// Six-hour set: centres every 300 s, half-way between 10-s grid times.
-fn six_hour_centres(half: f64) -> Vec<f64> {
-    (1..=70)
-        .map(|k| 300.0 * k as f64 + 5.0)
-        .filter(|&c| c - half >= 0.0 && c + half <= 21590.0)
-        .collect()
-}
-
-fn dense_centres() -> Vec<f64> {
-    (0..40).map(|i| 5.5 + 49.0 * i as f64 / 39.0).collect()
 }
 
 struct Run {
@@ -95,27 +59,13 @@ fn solve(
     epochs_s: &[f64],
     propagation: Propagation,
 ) -> Run {
-    let frame = NullFrame::new(sources).unwrap();
     let cfg = NavConfig {
         method,
         origin: OriginMode::Absolute,
         propagation: propagation.clone(),
         ..NavConfig::default()
     };
-    let mut nav = Navigator::new(frame, cfg).unwrap();
-    for a in set.arrivals() {
-        nav.push(*a).unwrap();
-    }
-    let fixes: Vec<Fix> = epochs_s
-        .iter()
-        .map(|&t| {
-            nav.solve_at(ClockTime::from_seconds_f64(t).unwrap())
-                .unwrap()
-        })
-        .collect();
-    let stats = summarize(&compare(&fixes, |t| {
-        set.truth.state(t).map(|s| (s.event, s.vel_mps))
-    }));
+    let (stats, fixes) = solve_at_epochs(set, sources, cfg, epochs_s);
     let ok = fixes.iter().filter(|f| f.status.label() == "ok").count();
     println!(
         "{} {} pulsars {:?} propagation {}: RMS 3-D {:.4e} m (own sigma {:.4e} m), bias {:.3e} m, {} fixes, {} ok",

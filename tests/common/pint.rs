@@ -454,3 +454,78 @@ fn spline_second_derivatives(h: &[f64], z: &[f64], end: SplineEnd) -> Vec<f64> {
     }
     m
 }
+
+/// The paper's four pulsars (the first four of [`PULSARS`]).
+pub const PAPER_FOUR: [&str; 4] = ["J1730-2304", "J2322+2057", "B0021-72N", "B1937+21"];
+
+/// The sources with PINT's own unit vectors (dataset.json) instead of the
+/// ones computed from the .par coordinates. They differ by <= 5e-16, which is
+/// 7e-5 m of range at 1 AU and, through PDOP 163, ~1 cm of position: only
+/// the noise-free millimetre comparisons need this.
+pub fn pint_directions(set: &PintSet) -> Vec<Source> {
+    set.sources()
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            Source::new(
+                s.name.clone(),
+                s.spin,
+                pulsar_nav::source::Direction::Icrs(set.pulsar_info(i).nhat_icrs),
+            )
+            .unwrap()
+        })
+        .collect()
+}
+
+/// The reference's least-squares setting: a centred window of degree 2.
+pub fn ls(width_s: f64) -> pulsar_nav::engine::Method {
+    pulsar_nav::engine::Method::Window {
+        width_s,
+        degree: 2,
+        alignment: pulsar_nav::solver::Alignment::Centred,
+    }
+}
+
+/// Six-hour set: centres every 300 s, half-way between 10-s grid times.
+pub fn six_hour_centres(half: f64) -> Vec<f64> {
+    (1..=70)
+        .map(|k| 300.0 * k as f64 + 5.0)
+        .filter(|&c| c - half >= 0.0 && c + half <= 21590.0)
+        .collect()
+}
+
+/// Dense set: 40 centres.
+pub fn dense_centres() -> Vec<f64> {
+    (0..40).map(|i| 5.5 + 49.0 * i as f64 / 39.0).collect()
+}
+
+/// Every arrival of `set` through a navigator with `sources` and `cfg`, then
+/// a fix at each of the clock readings `epochs_s` (the reference's
+/// evaluation events, not a grid), with their errors against the truth.
+pub fn solve_at_epochs(
+    set: &PintSet,
+    sources: Vec<Source>,
+    cfg: pulsar_nav::engine::NavConfig,
+    epochs_s: &[f64],
+) -> (
+    pulsar_nav::evaluate::ErrorStats,
+    Vec<pulsar_nav::solver::Fix>,
+) {
+    use pulsar_nav::evaluate::{compare, summarize};
+    let frame = pulsar_nav::frame::NullFrame::new(sources).unwrap();
+    let mut nav = pulsar_nav::engine::Navigator::new(frame, cfg).unwrap();
+    for a in set.arrivals() {
+        nav.push(*a).unwrap();
+    }
+    let fixes: Vec<_> = epochs_s
+        .iter()
+        .map(|&t| {
+            nav.solve_at(ClockTime::from_seconds_f64(t).unwrap())
+                .unwrap()
+        })
+        .collect();
+    let st = summarize(&compare(&fixes, |t| {
+        set.truth.state(t).map(|s| (s.event, s.vel_mps))
+    }));
+    (st, fixes)
+}
