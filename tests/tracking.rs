@@ -6,22 +6,15 @@
 use pulsar_nav::arrival::Arrival;
 use pulsar_nav::engine::{Method, NavConfig, OriginMode};
 use pulsar_nav::evaluate::{compare, summarize, ErrorStats};
-use pulsar_nav::pipeline::{self, Output, Pipeline, PipelineConfig};
+mod common;
+
+use common::sim::run;
+use pulsar_nav::pipeline::{self, Output};
 use pulsar_nav::sim::faults::FaultConfig;
 use pulsar_nav::sim::scenario::{Scenario, Simulation};
 use pulsar_nav::solver::{Alignment, Fix};
 use pulsar_nav::source::{six_msp_set, SourceId};
 use pulsar_nav::time::{ClockDuration, ClockTime};
-
-/// Runs `arrivals` through a pipeline with the simulation's sources.
-fn run(sim: &Simulation, cfg: NavConfig, arrivals: &[Arrival]) -> (Vec<Output>, Pipeline) {
-    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
-        cfg,
-        sim.frame.sources().to_vec(),
-    ))
-    .unwrap();
-    (pipe.run(arrivals, |_| {}), pipe)
-}
 
 /// The simulation's arrivals without pulse numbers, with source 3
 /// (B1937+21) silent from `from_s` to `to_s` after the first arrival: a gap
@@ -102,12 +95,7 @@ fn counted_pulses_survive_dropouts_and_spurious_pulses() {
         origin: OriginMode::FirstReception,
         ..NavConfig::default()
     };
-    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
-        cfg,
-        sim.frame.sources().to_vec(),
-    ))
-    .unwrap();
-    let outputs = pipe.run(&arrivals, |_| {});
+    let (outputs, pipe) = run(&sim, cfg, &arrivals);
     let refused = pipe.counters();
     assert_eq!((refused.unknown_source, refused.bad_value), (0, 0));
     let nav = pipe.navigator().unwrap();

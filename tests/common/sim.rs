@@ -1,9 +1,10 @@
 //! Solving a simulation through the pipeline, as every front end does, and
 //! comparing with its truth.
 
+use pulsar_nav::arrival::Arrival;
 use pulsar_nav::engine::{Method, NavConfig, OriginMode};
 use pulsar_nav::evaluate::{compare, summarize, ErrorStats};
-use pulsar_nav::pipeline::{fixes, Pipeline, PipelineConfig};
+use pulsar_nav::pipeline::{fixes, Output, Pipeline, PipelineConfig};
 use pulsar_nav::sim::scenario::Simulation;
 use pulsar_nav::solver::Fix;
 
@@ -28,4 +29,15 @@ pub fn solve(sim: &Simulation, method: Method, interval_s: f64) -> (Vec<Fix>, Er
         sim.truth.at_clock(t).ok().map(|s| (s.event, s.vel_m_s))
     }));
     (fixes, st)
+}
+
+/// `arrivals` (in `sim`'s frame) through a pipeline with `sim`'s sources
+/// and `cfg`: every output, and the pipeline for its counters.
+pub fn run(sim: &Simulation, cfg: NavConfig, arrivals: &[Arrival]) -> (Vec<Output>, Pipeline) {
+    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
+        cfg,
+        sim.frame.sources().to_vec(),
+    ))
+    .unwrap();
+    (pipe.run(arrivals, |_| {}), pipe)
 }
