@@ -21,6 +21,8 @@
 pub mod endpoints;
 pub mod services;
 pub mod state;
+#[cfg(test)]
+mod state_tests;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;

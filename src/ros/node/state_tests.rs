@@ -1,0 +1,162 @@
+//! The node's state machine driven without DDS: the same fixes as the
+//! offline pipeline, frames from a SourceSet with held-back arrivals, and
+//! parameter changes that apply atomically or not at all.
+
+use ros2_client::ParameterValue as RclValue;
+
+use super::state::{Effect, Names, NodeState};
+use crate::engine::{Method, NavConfig, OriginMode};
+use crate::msg::convert::{fix_messages, header_at, source_set, SourceSetInfo};
+use crate::msg::{NavFix, PulseArrival};
+use crate::params::ParamMap;
+use crate::pipeline::{Output, Pipeline, PipelineConfig};
+use crate::ros::params::ParamStore;
+use crate::sim::scenario::{Scenario, Simulation};
+use crate::solver::Alignment;
+
+fn sim() -> Simulation {
+    Scenario::leo().duration_s(60.0).seed(4).build().unwrap()
+}
+
+fn names() -> Names {
+    Names {
+        node: "pulsar_nav".into(),
+        input_topic: "/pulse_arrivals".into(),
+        source_set_topic: "/source_set".into(),
+    }
+}
+
+/// A node with default parameters (no sources: the frame comes from the
+/// SourceSet) and a trailing 10-s window, a fix every second.
+fn node() -> NodeState {
+    NodeState::new(names(), ParamStore::new(&ParamMap::new()).unwrap()).unwrap()
+}
+
+fn arrivals(sim: &Simulation) -> Vec<PulseArrival> {
+    let mut a = sim.arrivals.clone();
+    a.sort_by_key(|a| a.clock);
+    a.iter()
+        .map(|a| {
+            let name = &sim.frame.source(a.source).name;
+            PulseArrival::from_arrival(a, name, header_at(a.clock, "")).unwrap()
+        })
+        .collect()
+}
+
+fn details(effects: Vec<Effect>) -> Vec<NavFix> {
+    effects
+        .into_iter()
+        .filter_map(|e| match e {
+            Effect::Fix(m) => Some(m.detail),
+            Effect::SetUseSimTime(_) => None,
+        })
+        .collect()
+}
+
+#[test]
+fn arrivals_held_until_the_source_set_give_the_offline_fixes() {
+    let sim = sim();
+    let msgs = arrivals(&sim);
+    let mut st = node();
+    // The first 30 arrivals come before the SourceSet: held back.
+    for m in &msgs[..30] {
+        st.on_arrival(m.clone(), 0);
+    }
+    assert_eq!(st.pipeline().held(), 30);
+    assert!(st.take_effects().is_empty());
+    let set = source_set(
+        &sim.frame,
+        &SourceSetInfo::default(),
+        sim.arrivals[0].clock,
+        "icrs",
+    );
+    st.on_source_set(set);
+    assert_eq!(st.pipeline().held(), 0);
+    for m in &msgs[30..] {
+        st.on_arrival(m.clone(), 0);
+    }
+    let live = details(st.take_effects());
+
+    // The offline pipeline with the same settings, converted the same way.
+    let cfg = NavConfig {
+        method: Method::Window {
+            width_s: 10.0,
+            degree: 2,
+            alignment: Alignment::Trailing,
+        },
+        origin: OriginMode::Auto,
+        ..NavConfig::default()
+    };
+    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
+        cfg,
+        sim.frame.sources().to_vec(),
+    ))
+    .unwrap();
+    let mut sorted = sim.arrivals.clone();
+    sorted.sort_by_key(|a| a.clock);
+    let offline: Vec<NavFix> = pipe
+        .run(&sorted, |_| {})
+        .into_iter()
+        .filter_map(|o| match o {
+            Output::Fix(f) => Some(
+                fix_messages(&f, &sim.frame, header_at(f.epoch, "icrs"), "receiver")
+                    .unwrap()
+                    .detail,
+            ),
+            Output::NoFix { .. } => None,
+        })
+        .collect();
+    assert!(live.len() >= 15, "{} live fixes", live.len());
+    // The live node has not flushed the epochs at the end of the data.
+    // (Compared as text: the first fix's missing pre-fit residuals are NaN.)
+    let text = |v: &[NavFix]| format!("{v:?}");
+    assert_eq!(text(&live), text(&offline[..live.len()]));
+    assert!(offline.len() - live.len() <= 2);
+}
+
+#[test]
+fn a_refused_change_leaves_everything_as_it_was_and_an_accepted_one_applies() {
+    let sim = sim();
+    let msgs = arrivals(&sim);
+    let mut st = node();
+    st.on_source_set(source_set(
+        &sim.frame,
+        &SourceSetInfo::default(),
+        sim.arrivals[0].clock,
+        "icrs",
+    ));
+    let half = msgs.len() / 2;
+    for m in &msgs[..half] {
+        st.on_arrival(m.clone(), 0);
+    }
+    let before = details(st.take_effects()).len();
+    assert!(before > 0);
+    // Excluding four of six sources leaves too few: refused, nothing changes.
+    let four: Vec<String> = sim.frame.sources()[..4]
+        .iter()
+        .map(|s| s.name.clone())
+        .collect();
+    let bad = [("sources.exclude".to_string(), RclValue::StringArray(four))];
+    let e = st.apply(&bad).unwrap_err();
+    assert!(e.contains("at least"), "{e}");
+    assert_eq!(st.pipeline().frame().unwrap().len(), 6);
+    assert!(st.setup().exclude.is_empty());
+    // Dropping one applies at the next fix, without waiting for a new window.
+    let one = sim.frame.sources()[4].name.clone();
+    let good = [(
+        "sources.exclude".to_string(),
+        RclValue::StringArray(vec![one.clone()]),
+    )];
+    st.apply(&good).unwrap();
+    assert_eq!(st.pipeline().frame().unwrap().len(), 5);
+    for m in &msgs[half..] {
+        st.on_arrival(m.clone(), 0);
+    }
+    let after = details(st.take_effects());
+    assert!(!after.is_empty());
+    assert!(after
+        .iter()
+        .all(|f| f.sources.len() == 5 && f.sources.iter().all(|s| s.source_id != one)));
+    // An arrival of the excluded source is not counted as bad.
+    assert_eq!(st.pipeline().counters().unknown_source, 0);
+}
