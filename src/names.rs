@@ -1,4 +1,4 @@
-//! Settings enums name themselves once: [`named_enum!`] gives a fieldless
+//! Settings enums name themselves once: [`named_enum!`](crate::named_enum) gives a fieldless
 //! enum its list of variants and names, `Display`, and a `FromStr` whose
 //! error lists the valid names (an unknown string is never a fallback).
 //! Parameters, flags, metadata and diagnostics all use these names.

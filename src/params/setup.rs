@@ -30,7 +30,7 @@ pub struct NavSetup {
     pub relative_frame_id: String,
     /// `child_frame_id`.
     pub child_frame_id: String,
-    /// `sources.exclude`: names left out of the frame ([`NavSetup::frame_sources`]).
+    /// `sources.exclude`: names left out of the frame (applied by [`crate::pipeline::PipelineConfig::frame_sources`]).
     pub exclude: Vec<String>,
     /// The settings only the ROS node reads.
     pub node: NodeSettings,
