@@ -5,6 +5,7 @@
 //! [`reader::BagReader`] that survives truncated and damaged files.
 
 pub mod reader;
+mod records;
 pub mod writer;
 
 use std::path::PathBuf;
@@ -13,7 +14,7 @@ use thiserror::Error;
 
 use crate::msg::MsgError;
 
-pub use reader::{BagMessage, BagReader, ChannelInfo, KnownMessage, Messages};
+pub use reader::{BagMessage, BagReader, ChannelInfo, KnownMessage, Messages, UnfinishedEnd};
 pub use writer::{BagSummary, BagWriter, Topic, WriterOptions};
 
 /// Why a bag could not be written or read.

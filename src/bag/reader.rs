@@ -25,14 +25,11 @@ use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use mcap::records::Record;
-
+use super::records::{self, frame, op};
 use super::BagError;
 use crate::msg::*;
 
 const MAGIC: &[u8] = &[0x89, b'M', b'C', b'A', b'P', 0x30, b'\r', b'\n'];
-const OP_DATA_END: u8 = 0x0F;
-const OP_FOOTER: u8 = 0x02;
 
 /// A channel (topic) of the bag with its schema.
 #[derive(Clone, Debug, PartialEq)]
@@ -186,6 +183,8 @@ impl BagReader {
             seq: 0,
             done: false,
             error: None,
+            tolerate_unfinished: false,
+            end: None,
         }
     }
 
@@ -200,16 +199,36 @@ impl BagReader {
     /// The entries of the metadata record `name`, if the bag was finished
     /// (metadata records are found through the summary).
     pub fn metadata(&self, name: &str) -> Option<BTreeMap<String, String>> {
-        let summary = mcap::Summary::read(self.bytes()).ok()??;
-        let idx = summary.metadata_indexes.iter().find(|m| m.name == name)?;
-        let md = mcap::read::metadata(self.bytes(), idx).ok()?;
-        Some(md.metadata)
+        let summary = records::summary(self.bytes(), MAGIC)?;
+        let (_, offset, length) = summary.metadata.iter().find(|m| m.0 == name)?;
+        records::metadata_at(self.bytes(), *offset, *length)
     }
 
     /// The message count of the summary's statistics (finished bags only).
     pub fn message_count(&self) -> Option<u64> {
-        let summary = mcap::Summary::read(self.bytes()).ok()??;
-        summary.stats.map(|s| s.message_count)
+        records::summary(self.bytes(), MAGIC)?.message_count
+    }
+
+    /// Whether the file ends with a footer and the closing magic (a writer
+    /// that was killed, or is still writing, leaves neither).
+    pub fn is_finished(&self) -> bool {
+        let b = self.bytes();
+        b.len() >= 2 * MAGIC.len() + 29
+            && b.ends_with(MAGIC)
+            && b[b.len() - MAGIC.len() - 29] == op::FOOTER
+    }
+
+    /// The warning for a bag that [`BagReader::is_finished`] says is not,
+    /// for tools that read it anyway with [`Messages::tolerate_unfinished`].
+    pub fn unfinished_warning(&self) -> Option<String> {
+        (!self.is_finished()).then(|| {
+            format!(
+                "{} is unfinished (no summary or footer: the recorder was killed or is still writing); \
+                 reading every complete record. `pulsar-nav recover {} -o FIXED.mcap` makes a finished bag",
+                self.path.display(),
+                self.path.display()
+            )
+        })
     }
 }
 
@@ -237,23 +256,12 @@ fn single_mcap_in(dir: &Path) -> Result<PathBuf, BagError> {
     }
 }
 
-/// Largest uncompressed chunk accepted (rosbag2 writes 768 KiB chunks).
-const MAX_CHUNK_BYTES: u64 = 1 << 30;
-
-/// Splits `opcode, u64 length, body` off the front of `buf`, if complete.
-fn frame(buf: &[u8]) -> Option<(u8, &[u8])> {
-    if buf.len() < 9 {
-        return None;
-    }
-    let len = u64::from_le_bytes(buf[1..9].try_into().ok()?);
-    if len > (buf.len() - 9) as u64 {
-        return None;
-    }
-    Some((buf[0], &buf[9..9 + len as usize]))
-}
+/// Largest uncompressed chunk accepted (rosbag2 writes 768 KiB chunks, the
+/// `mcap` CLI 4 MiB); a larger size is taken for damage.
+pub const MAX_CHUNK_BYTES: u64 = 256 << 20;
 
 /// Decompresses a chunk's records and checks their length and CRC.
-fn decompress_chunk(h: &mcap::records::ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {
+fn decompress_chunk(h: &records::Chunk<'_>) -> Result<Vec<u8>, String> {
     use std::io::Read;
     if h.uncompressed_size > MAX_CHUNK_BYTES {
         return Err(format!(
@@ -262,22 +270,28 @@ fn decompress_chunk(h: &mcap::records::ChunkHeader, data: &[u8]) -> Result<Vec<u
         ));
     }
     let size = h.uncompressed_size as usize;
-    let out = match h.compression.as_str() {
-        "" => data.to_vec(),
-        "zstd" => zstd::bulk::decompress(data, size).map_err(|e| format!("zstd: {e}"))?,
+    let data = h.data;
+    // Streaming decoders capped at the declared size + 1: memory grows with
+    // the bytes really decompressed, never with a size read from the file.
+    let mut out = Vec::new();
+    match h.compression.as_str() {
+        "" => out = data.to_vec(),
+        "zstd" => {
+            zstd::stream::read::Decoder::new(data)
+                .and_then(|d| d.take(size as u64 + 1).read_to_end(&mut out))
+                .map_err(|e| format!("zstd: {e}"))?;
+        }
         "lz4" => {
-            let mut out = Vec::with_capacity(size);
             lz4::Decoder::new(data)
                 .and_then(|d| d.take(size as u64 + 1).read_to_end(&mut out))
                 .map_err(|e| format!("lz4: {e}"))?;
-            out
         }
         other => {
             return Err(format!(
                 "unsupported compression {other:?} (zstd, lz4 or none)"
             ))
         }
-    };
+    }
     if out.len() != size {
         return Err(format!(
             "it decompresses to {} bytes, not the {size} its header says",
@@ -325,6 +339,17 @@ struct SchemaInfo {
     text: String,
 }
 
+/// How a message stream ended early without damage: the file stops at a
+/// record boundary, or inside the chunk a writer had open (its length still
+/// the placeholder `u64::MAX`), as a killed recorder leaves it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnfinishedEnd {
+    /// Byte offset where the complete records end.
+    pub offset: u64,
+    /// What was found there.
+    pub detail: String,
+}
+
 /// The message stream of a [`BagReader`].
 pub struct Messages<'a> {
     path: &'a Path,
@@ -337,9 +362,30 @@ pub struct Messages<'a> {
     seq: u64,
     done: bool,
     error: Option<BagError>,
+    tolerate_unfinished: bool,
+    end: Option<UnfinishedEnd>,
 }
 
 impl Messages<'_> {
+    /// Ends the stream without an error where an unfinished bag ends (see
+    /// [`UnfinishedEnd`]); [`Messages::unfinished_end`] then says where.
+    /// Damage, and a record cut short that is not the writer's open chunk
+    /// (a partial copy), are still errors.
+    pub fn tolerate_unfinished(mut self) -> Self {
+        self.tolerate_unfinished = true;
+        self
+    }
+
+    /// Where an unfinished bag ended, once the stream has ended there.
+    pub fn unfinished_end(&self) -> Option<&UnfinishedEnd> {
+        self.end.as_ref()
+    }
+
+    /// Byte offset just past the last complete top-level record read.
+    pub fn complete_until(&self) -> u64 {
+        self.pos as u64
+    }
+
     fn truncated(&self, offset: usize, detail: String) -> BagError {
         BagError::Truncated {
             path: self.path.to_path_buf(),
@@ -357,19 +403,27 @@ impl Messages<'_> {
     }
 
     /// Handles one record from the top level or from a chunk.
-    fn take_record(&mut self, rec: Record<'_>, offset: usize) -> Result<(), BagError> {
-        match rec {
-            Record::Schema { header, data } => {
+    fn take_record(&mut self, opcode: u8, body: &[u8], offset: usize) -> Result<(), BagError> {
+        let bad = |s: &Self, e: String| {
+            s.corrupt(
+                offset,
+                format!("record opcode 0x{opcode:02x} does not parse: {e}"),
+            )
+        };
+        match opcode {
+            op::SCHEMA => {
+                let h = records::schema(body).map_err(|e| bad(self, e))?;
                 self.schemas.insert(
-                    header.id,
+                    h.id,
                     SchemaInfo {
-                        name: header.name,
-                        encoding: header.encoding,
-                        text: String::from_utf8_lossy(&data).into_owned(),
+                        name: h.name,
+                        encoding: h.encoding,
+                        text: String::from_utf8_lossy(&h.data).into_owned(),
                     },
                 );
             }
-            Record::Channel(c) => {
+            op::CHANNEL => {
+                let c = records::channel(body).map_err(|e| bad(self, e))?;
                 let (schema_name, schema_encoding, schema_text) = if c.schema_id == 0 {
                     Default::default()
                 } else {
@@ -397,30 +451,27 @@ impl Messages<'_> {
                     }),
                 );
             }
-            Record::Message { header, data } => {
-                let channel = self
-                    .channels
-                    .get(&header.channel_id)
-                    .cloned()
-                    .ok_or_else(|| {
-                        self.corrupt(
-                            offset,
-                            format!(
-                                "message refers to channel {} that was not defined before it",
-                                header.channel_id
-                            ),
-                        )
-                    })?;
+            op::MESSAGE => {
+                let m = records::message(body).map_err(|e| bad(self, e))?;
+                let channel = self.channels.get(&m.channel_id).cloned().ok_or_else(|| {
+                    self.corrupt(
+                        offset,
+                        format!(
+                            "message refers to channel {} that was not defined before it",
+                            m.channel_id
+                        ),
+                    )
+                })?;
                 self.seq += 1;
                 self.heap.push(Reverse(Pending {
-                    log_time: header.log_time,
+                    log_time: m.log_time,
                     seq: self.seq,
                     msg: BagMessage {
                         channel,
-                        sequence: header.sequence,
-                        log_time_ns: header.log_time,
-                        publish_time_ns: header.publish_time,
-                        data: data.into_owned(),
+                        sequence: m.sequence,
+                        log_time_ns: m.log_time,
+                        publish_time_ns: m.publish_time,
+                        data: m.data.to_vec(),
                     },
                 }));
             }
@@ -430,10 +481,25 @@ impl Messages<'_> {
     }
 
     /// Reads the next top-level record. Sets `done` at the data end, at the
-    /// footer or on damage (with `error`).
+    /// footer, at an unfinished end (when tolerated) or on damage (with
+    /// `error`).
     fn advance(&mut self) {
         if let Err(e) = self.advance_inner() {
             self.done = true;
+            if self.tolerate_unfinished {
+                if let BagError::Truncated {
+                    offset, ref detail, ..
+                } = e
+                {
+                    if unfinished_detail(detail) {
+                        self.end = Some(UnfinishedEnd {
+                            offset,
+                            detail: detail.clone(),
+                        });
+                        return;
+                    }
+                }
+            }
             self.error = Some(e);
         }
     }
@@ -442,49 +508,41 @@ impl Messages<'_> {
         let start = self.pos;
         let rest = &self.buf[start..];
         if rest.is_empty() {
-            return Err(self.truncated(
-                start,
-                "the file ends without a data-end record or footer".into(),
-            ));
+            return Err(self.truncated(start, AT_BOUNDARY.into()));
         }
-        if rest.len() < 9 {
-            return Err(self.truncated(
-                start,
-                format!("a record header needs 9 bytes, {} remain", rest.len()),
-            ));
-        }
-        let opcode = rest[0];
-        let len = u64::from_le_bytes(rest[1..9].try_into().expect("8 bytes"));
-        let avail = (rest.len() - 9) as u64;
-        if len > avail {
-            return Err(self.truncated(
-                start,
-                format!(
-                    "record opcode 0x{opcode:02x} declares {len} bytes but only {avail} remain"
-                ),
-            ));
-        }
-        let body = &rest[9..9 + len as usize];
-        self.pos = start + 9 + len as usize;
-        if opcode == OP_DATA_END || opcode == OP_FOOTER {
+        let (opcode, body) = match frame(rest) {
+            None => {
+                return Err(self.truncated(start, format!("{HEADER_CUT}, {} remain", rest.len())))
+            }
+            Some(Err(len)) => {
+                let avail = rest.len() - 9;
+                let what = if len == u64::MAX && rest[0] == op::CHUNK {
+                    format!("{OPEN_CHUNK} ({avail} bytes of it were written)")
+                } else {
+                    format!(
+                        "record opcode 0x{:02x} declares {len} bytes but only {avail} remain",
+                        rest[0]
+                    )
+                };
+                return Err(self.truncated(start, what));
+            }
+            Some(Ok(fb)) => fb,
+        };
+        self.pos = start + 9 + body.len();
+        if opcode == op::DATA_END || opcode == op::FOOTER {
             self.done = true;
             return Ok(());
         }
-        let rec = mcap::parse_record(opcode, body).map_err(|e| {
-            self.corrupt(
-                start,
-                format!("record opcode 0x{opcode:02x} does not parse: {e}"),
-            )
-        })?;
-        match rec {
-            Record::Chunk { header, data } => {
+        match opcode {
+            op::CHUNK => {
+                let header = records::chunk(body)
+                    .map_err(|e| self.corrupt(start, format!("chunk is damaged: {e}")))?;
                 self.horizon = header.message_start_time;
-                let content = decompress_chunk(&header, &data)
+                let content = decompress_chunk(&header)
                     .map_err(|why| self.corrupt(start, format!("chunk is damaged: {why}")))?;
                 let mut p = 0usize;
                 while p < content.len() {
-                    let inner = &content[p..];
-                    let Some((op, body)) = frame(inner) else {
+                    let Some(Ok((op, body))) = frame(&content[p..]) else {
                         return Err(self.corrupt(
                             start,
                             format!(
@@ -492,24 +550,36 @@ impl Messages<'_> {
                             ),
                         ));
                     };
-                    let r = mcap::parse_record(op, body).map_err(|e| {
-                        self.corrupt(
+                    self.take_record(op, body, start).map_err(|e| match e {
+                        BagError::Corrupt { detail, .. } => self.corrupt(
                             start,
-                            format!("chunk is damaged: record opcode 0x{op:02x} at chunk byte {p} does not parse: {e}"),
-                        )
+                            format!("chunk is damaged: at chunk byte {p}: {detail}"),
+                        ),
+                        e => e,
                     })?;
                     p += 9 + body.len();
-                    self.take_record(r, start)?;
                 }
             }
-            Record::Message { ref header, .. } => {
-                self.horizon = header.log_time;
-                self.take_record(rec, start)?;
+            op::MESSAGE => {
+                if let Ok(m) = records::message(body) {
+                    self.horizon = m.log_time;
+                }
+                self.take_record(opcode, body, start)?;
             }
-            other => self.take_record(other, start)?,
+            _ => self.take_record(opcode, body, start)?,
         }
         Ok(())
     }
+}
+
+const AT_BOUNDARY: &str = "the file ends without a data-end record or footer";
+const HEADER_CUT: &str = "a record header needs 9 bytes";
+const OPEN_CHUNK: &str = "the file ends inside the chunk the writer had open";
+
+/// Whether a [`BagError::Truncated`] detail is how an unfinished (killed)
+/// writer leaves a file, rather than a partial copy.
+fn unfinished_detail(detail: &str) -> bool {
+    detail == AT_BOUNDARY || detail.starts_with(HEADER_CUT) || detail.starts_with(OPEN_CHUNK)
 }
 
 impl Iterator for Messages<'_> {

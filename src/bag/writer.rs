@@ -89,9 +89,10 @@ impl<T> Copy for Topic<T> {}
 #[derive(Debug)]
 struct TopicInfo {
     name: String,
-    type_name: &'static str,
+    type_name: String,
     hash: String,
-    qos: Qos,
+    /// The `offered_qos_profiles` YAML item, at indent 0.
+    qos_yaml: String,
     channel_id: u16,
     count: u64,
     sequence: u32,
@@ -244,9 +245,9 @@ impl BagWriter {
             .map_err(self.write_err("channel"))?;
         self.topics.push(TopicInfo {
             name: topic.to_string(),
-            type_name: T::TYPE_NAME,
+            type_name: T::TYPE_NAME.to_string(),
             hash,
-            qos,
+            qos_yaml: qos.to_yaml_item(0),
             channel_id,
             count: 0,
             sequence: 0,
@@ -286,6 +287,89 @@ impl BagWriter {
             .expect("BagWriter used after finish")
             .write_to_known_channel(&header, &data)
             .map_err(self.write_err("message"))?;
+        self.after_write(log_time_ns)
+    }
+
+    /// Adds a channel copied from another bag (schema text, encoding and
+    /// metadata as they were), for tools that copy messages without
+    /// decoding them (`recover`). Returns the new channel id for
+    /// [`BagWriter::write_raw`].
+    pub fn add_raw_channel(&mut self, c: &super::ChannelInfo) -> Result<u16, BagError> {
+        let schema_id = if c.schema_name.is_empty() {
+            0
+        } else {
+            let path = self.path.clone();
+            self.inner
+                .as_mut()
+                .expect("BagWriter used after finish")
+                .add_schema(&c.schema_name, &c.schema_encoding, c.schema_text.as_bytes())
+                .map_err(|source| BagError::Write {
+                    path,
+                    what: "schema",
+                    source,
+                })?
+        };
+        let channel_id = self
+            .inner
+            .as_mut()
+            .expect("BagWriter used after finish")
+            .add_channel(schema_id, &c.topic, &c.message_encoding, &c.metadata)
+            .map_err(self.write_err("channel"))?;
+        let qos_yaml = c
+            .metadata
+            .get("offered_qos_profiles")
+            .cloned()
+            .unwrap_or_else(|| Qos::DEFAULT.to_yaml_item(0));
+        self.topics.push(TopicInfo {
+            name: c.topic.clone(),
+            type_name: c.schema_name.clone(),
+            hash: c
+                .metadata
+                .get("topic_type_hash")
+                .cloned()
+                .unwrap_or_default(),
+            qos_yaml,
+            channel_id,
+            count: 0,
+            sequence: 0,
+        });
+        Ok(channel_id)
+    }
+
+    /// Writes one already-encoded message on a channel of
+    /// [`BagWriter::add_raw_channel`], keeping its sequence number. Flushes
+    /// when due, as [`BagWriter::write`].
+    pub fn write_raw(
+        &mut self,
+        channel_id: u16,
+        sequence: u32,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), BagError> {
+        let Some(info) = self.topics.iter_mut().find(|t| t.channel_id == channel_id) else {
+            return Err(BagError::BadTopic {
+                topic: format!("channel {channel_id}"),
+                why: "not added to this writer",
+            });
+        };
+        info.count += 1;
+        info.sequence = sequence;
+        let header = MessageHeader {
+            channel_id,
+            sequence,
+            log_time: log_time_ns,
+            publish_time: publish_time_ns,
+        };
+        self.inner
+            .as_mut()
+            .expect("BagWriter used after finish")
+            .write_to_known_channel(&header, data)
+            .map_err(self.write_err("message"))?;
+        self.after_write(log_time_ns)
+    }
+
+    fn after_write(&mut self, log_time_ns: u64) -> Result<(), BagError> {
         self.start_ns = Some(self.start_ns.map_or(log_time_ns, |s| s.min(log_time_ns)));
         self.end_ns = self.end_ns.max(log_time_ns);
         let last = *self.last_flush_log.get_or_insert(log_time_ns);
@@ -356,10 +440,12 @@ impl BagWriter {
             for t in &self.topics {
                 y.push_str("    - topic_metadata:\n");
                 y.push_str(&format!("        name: {}\n", yaml_str(&t.name)));
-                y.push_str(&format!("        type: {}\n", yaml_str(t.type_name)));
+                y.push_str(&format!("        type: {}\n", yaml_str(&t.type_name)));
                 y.push_str("        serialization_format: cdr\n");
                 y.push_str("        offered_qos_profiles:\n");
-                y.push_str(&t.qos.to_yaml_item(10));
+                for line in t.qos_yaml.lines() {
+                    y.push_str(&format!("          {line}\n"));
+                }
                 y.push_str(&format!("        type_description_hash: {}\n", t.hash));
                 y.push_str(&format!("      message_count: {}\n", t.count));
             }
@@ -395,7 +481,7 @@ impl BagWriter {
             topics: self
                 .topics
                 .iter()
-                .map(|t| (t.name.clone(), t.type_name.to_string(), t.count))
+                .map(|t| (t.name.clone(), t.type_name.clone(), t.count))
                 .collect(),
         }
     }

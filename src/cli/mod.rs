@@ -7,6 +7,7 @@ pub mod import_tim;
 pub mod node;
 pub mod progress;
 pub mod record;
+pub mod recover;
 pub mod replay;
 pub mod report;
 pub mod simulate;
@@ -35,6 +36,10 @@ pub enum Command {
     Node(node::NodeArgs),
     /// Record topics over DDS into a rosbag2-compatible .mcap.
     Record(record::RecordArgs),
+    /// Rebuild a finished bag (summary, indexes) from every complete
+    /// message of an unfinished or damaged one (a killed `record`'s
+    /// X.mcap.partial).
+    Recover(recover::RecoverArgs),
     /// Publish a bag's messages over DDS (paced, or as fast as subscribers take them).
     Replay(replay::ReplayArgs),
     /// Simulate a scenario into a bag: PulseArrival on /pulse_arrivals, the
@@ -57,6 +62,7 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         Command::Demo(a) => demo::run(&a),
         Command::Node(a) => node::run(&a),
         Command::Record(a) => record::run(&a),
+        Command::Recover(a) => recover::run(&a),
         Command::Replay(a) => replay::run(&a),
         Command::Simulate(a) => simulate::run(&a),
         Command::Solve(a) => solve::run(&a),

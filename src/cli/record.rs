@@ -10,7 +10,8 @@ use crate::ros::context::DdsOptions;
 /// Flags of `record`.
 #[derive(Debug, Args)]
 pub struct RecordArgs {
-    /// Output bag (.mcap).
+    /// Output bag (.mcap); written as OUT.partial until a clean stop
+    /// (`pulsar-nav recover` finishes a killed recording's OUT.partial).
     #[arg(short, long)]
     pub output: PathBuf,
     /// Topics to record: NAME (type from discovery) or NAME@pkg/msg/Type.

@@ -14,6 +14,7 @@ use std::path::Path;
 use super::fixes::read_fixes_bag;
 use super::output::{create_text, PartialFile};
 use super::OfflineError;
+use crate::bag::BagReader;
 use crate::msg::{CoordinateTime, NavFix};
 use crate::source::C_M_PER_S;
 
@@ -74,7 +75,13 @@ pub fn csv_row(f: &NavFix) -> Result<String, OfflineError> {
 
 /// Writes the CSV of every fix of `bag` to `csv` (via `csv.partial`);
 /// returns the number of rows.
+///
+/// An unfinished bag (a killed recorder's) is read up to its last complete
+/// record, with a warning on stderr.
 pub fn export_csv(bag: &Path, csv: &Path) -> Result<usize, OfflineError> {
+    if let Some(w) = BagReader::open(bag)?.unfinished_warning() {
+        eprintln!("warning: {w}");
+    }
     let fb = read_fixes_bag(bag)?;
     if fb.fixes.is_empty() {
         return Err(OfflineError::Input(format!(

@@ -135,7 +135,7 @@ pub fn read_fixes_bag(path: &Path) -> Result<FixesBag, OfflineError> {
         settings: r.metadata(SOLVE_METADATA).unwrap_or_default(),
         ..FixesBag::default()
     };
-    for m in r.messages() {
+    for m in r.messages().tolerate_unfinished() {
         let m = m?;
         match m.decode_known() {
             Ok(KnownMessage::NavFix(f)) => out.fixes.push(*f),

@@ -10,6 +10,7 @@
 //! | simulation → arrivals bag | [`simulate::write_simulation`] | `simulate` |
 //! | arrivals bag → fixes bag | [`solve::solve_bag`] | `solve` |
 //! | `.par`/`.tim` → arrivals bag | [`import::import_tim`] | `import-tim` |
+//! | unfinished bag → finished bag | [`recover::recover_bag`] | `recover` |
 //! | fixes bag → CSV | [`export::export_csv`] | `export` |
 //! | fixes bag (+ truth) → report | [`report::make_report`] | `report` |
 //!
@@ -21,6 +22,7 @@ pub mod export;
 pub mod fixes;
 pub mod import;
 pub mod output;
+pub mod recover;
 pub mod report;
 pub mod simulate;
 pub mod solve;

@@ -132,6 +132,9 @@ pub fn solve_bag(
     progress: Progress,
 ) -> Result<SolveSummary, OfflineError> {
     let reader = BagReader::open(input)?;
+    if let Some(w) = reader.unfinished_warning() {
+        eprintln!("warning: {w}");
+    }
     let total = reader.message_count().unwrap_or(0);
     let part = PartialFile::new(output)?;
     let wopts = WriterOptions {
@@ -166,7 +169,7 @@ pub fn solve_bag(
     let mut outputs = Vec::new();
     let mut last_ns = 0u64;
     let mut read = 0u64;
-    for m in reader.messages() {
+    for m in reader.messages().tolerate_unfinished() {
         let m = m?;
         read += 1;
         if read.is_multiple_of(4096) {

@@ -19,7 +19,7 @@ use ros2_client::{
 };
 use thiserror::Error;
 
-use crate::bag::{self, BagError, BagReader, BagWriter, Qos};
+use crate::bag::{self, BagError, BagReader, BagWriter, Qos, WriterOptions};
 use crate::msg::*;
 
 use super::args::RosArgs;
@@ -267,7 +267,20 @@ pub fn record(o: &RecordOptions) -> Result<bag::BagSummary, BagIoError> {
         }
         std::thread::sleep(Duration::from_millis(100));
     }
-    let mut w = BagWriter::create(&o.output)?;
+    // rosbag2-style: write X.mcap.partial (flushed at least once a second,
+    // so a SIGKILL loses at most ~1 s; `pulsar-nav recover` finishes it) and
+    // rename it to X.mcap on a clean stop.
+    let partial = partial_path(&o.output);
+    let mut w = BagWriter::create_with(
+        &partial,
+        WriterOptions {
+            recorded_name: o
+                .output
+                .file_name()
+                .map(|f| f.to_string_lossy().into_owned()),
+            ..WriterOptions::default()
+        },
+    )?;
     let qos = QosProfile::subscription_default()
         .reliability(Reliability::Reliable {
             when_full: WhenFull::DEFAULT,
@@ -312,10 +325,11 @@ pub fn record(o: &RecordOptions) -> Result<bag::BagSummary, BagIoError> {
             })?;
     }
     eprintln!(
-        "[INFO] [record]: recording {} topic(s) to {} ({}); SIGINT finishes the file",
+        "[INFO] [record]: recording {} topic(s) to {} ({}); SIGINT finishes it as {}",
         recs.len(),
-        o.output.display(),
-        o.dds.describe()
+        partial.display(),
+        o.dds.describe(),
+        o.output.display()
     );
     let started = Instant::now();
     let mut events = Events::with_capacity(64);
@@ -341,12 +355,24 @@ pub fn record(o: &RecordOptions) -> Result<bag::BagSummary, BagIoError> {
         r.drain(&mut w)?;
     }
     let summary = w.finish()?;
+    std::fs::rename(&partial, &o.output).map_err(|source| BagIoError::Io {
+        what: "renaming the finished X.mcap.partial to X.mcap",
+        source,
+    })?;
     node.stop_spinner();
     drop(recs);
     let _ = spin.join();
     drop(node);
     drop(ctx);
     Ok(summary)
+}
+
+/// `X.mcap.partial` for `X.mcap`: where `record` writes until it stops
+/// cleanly.
+pub fn partial_path(output: &Path) -> PathBuf {
+    let mut name = output.as_os_str().to_os_string();
+    name.push(".partial");
+    PathBuf::from(name)
 }
 
 // ---------------------------------------------------------------- replay
