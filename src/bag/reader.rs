@@ -129,6 +129,7 @@ impl BagMessage {
 pub struct BagReader {
     path: PathBuf,
     map: Option<memmap2::Mmap>,
+    owned: Vec<u8>,
 }
 
 impl BagReader {
@@ -153,7 +154,25 @@ impl BagReader {
             // SIGBUS, as for any mmap reader of a file truncated underneath.
             Some(unsafe { memmap2::Mmap::map(&file) }.map_err(io("cannot map the bag"))?)
         };
-        let r = BagReader { path, map };
+        let r = BagReader {
+            path,
+            map,
+            owned: Vec::new(),
+        };
+        if !r.bytes().starts_with(MAGIC) {
+            return Err(BagError::NotMcap { path: r.path });
+        }
+        Ok(r)
+    }
+
+    /// A bag held in memory (`label` names it in errors), e.g. for fuzzing
+    /// or for bytes received over a network.
+    pub fn from_bytes(label: impl Into<PathBuf>, bytes: Vec<u8>) -> Result<BagReader, BagError> {
+        let r = BagReader {
+            path: label.into(),
+            map: None,
+            owned: bytes,
+        };
         if !r.bytes().starts_with(MAGIC) {
             return Err(BagError::NotMcap { path: r.path });
         }
@@ -166,7 +185,7 @@ impl BagReader {
     }
 
     fn bytes(&self) -> &[u8] {
-        self.map.as_deref().unwrap_or(&[])
+        self.map.as_deref().unwrap_or(&self.owned)
     }
 
     /// All messages in log-time order, then (if the file is damaged) one

@@ -146,6 +146,20 @@ pub type ParamMap = BTreeMap<String, ParamValue>;
 /// file), the value and what is allowed.
 #[derive(Debug, Error, PartialEq)]
 pub enum ParamError {
+    /// A string or array value is over its documented size limit.
+    #[error("{name}: {what} is {got} {unit}, more than the {max} allowed (see the parameter's constraints)")]
+    TooLarge {
+        /// The parameter.
+        name: String,
+        /// Which part (the string, the array, entry k).
+        what: String,
+        /// Its size.
+        got: usize,
+        /// The limit.
+        max: usize,
+        /// `bytes` or `entries`.
+        unit: &'static str,
+    },
     /// The YAML text could not be parsed or does not have the ROS 2 layout.
     #[error("{origin}: {why}")]
     Yaml {

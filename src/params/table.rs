@@ -49,9 +49,75 @@ pub struct ParamDescriptor {
     pub node_only: bool,
 }
 
+/// Longest string value (and string-array element) of a parameter, bytes:
+/// names, frame ids, choices, decimal text.
+pub const MAX_STRING_BYTES: usize = 256;
+/// Longest path (an element of `sources.par_files`), bytes (Linux PATH_MAX).
+pub const MAX_PATH_BYTES: usize = 4096;
+/// Most entries of an array parameter.
+pub const MAX_ARRAY_LEN: usize = 10_000;
+
 impl ParamDescriptor {
-    /// The text for `ParameterDescriptor.additional_constraints`: choices
-    /// and ranges in words.
+    /// Longest string (or string-array element) accepted, bytes; `None`
+    /// for non-string types.
+    pub fn max_string_bytes(&self) -> Option<usize> {
+        match self.ty {
+            ParamType::String | ParamType::StringArray if self.name == "sources.par_files" => {
+                Some(MAX_PATH_BYTES)
+            }
+            ParamType::String | ParamType::StringArray => Some(MAX_STRING_BYTES),
+            _ => None,
+        }
+    }
+
+    /// Most entries accepted; `None` for scalars.
+    pub fn max_items(&self) -> Option<usize> {
+        matches!(
+            self.ty,
+            ParamType::BoolArray
+                | ParamType::IntegerArray
+                | ParamType::DoubleArray
+                | ParamType::StringArray
+        )
+        .then_some(MAX_ARRAY_LEN)
+    }
+
+    /// Refuses a value longer than [`ParamDescriptor::max_string_bytes`] or
+    /// with more entries than [`ParamDescriptor::max_items`], naming the limit.
+    pub fn check_size(&self, value: &ParamValue) -> Result<(), ParamError> {
+        let too_long =
+            |what: String, got: usize, max: usize, unit: &'static str| ParamError::TooLarge {
+                name: self.name.to_string(),
+                what,
+                got,
+                max,
+                unit,
+            };
+        let n = match value {
+            ParamValue::BoolArray(v) => v.len(),
+            ParamValue::IntegerArray(v) => v.len(),
+            ParamValue::DoubleArray(v) => v.len(),
+            ParamValue::StringArray(v) => v.len(),
+            _ => 0,
+        };
+        if let Some(max) = self.max_items().filter(|&m| n > m) {
+            return Err(too_long("the array".into(), n, max, "entries"));
+        }
+        let max = self.max_string_bytes().unwrap_or(MAX_PATH_BYTES);
+        match value {
+            ParamValue::String(s) if s.len() > max => {
+                Err(too_long("the string".into(), s.len(), max, "bytes"))
+            }
+            ParamValue::StringArray(v) => match v.iter().position(|s| s.len() > max) {
+                Some(k) => Err(too_long(format!("entry {k}"), v[k].len(), max, "bytes")),
+                None => Ok(()),
+            },
+            _ => Ok(()),
+        }
+    }
+
+    /// The text for `ParameterDescriptor.additional_constraints`: choices,
+    /// ranges and size limits in words.
     pub fn constraints(&self) -> String {
         let mut parts = Vec::new();
         if !self.choices.is_empty() {
@@ -61,6 +127,12 @@ impl ParamDescriptor {
             Some(ParamRange::Integer { from, to }) => parts.push(format!("{from} ..= {to}")),
             Some(ParamRange::Double { from, to }) => parts.push(format!("{from:e} ..= {to:e}")),
             None => {}
+        }
+        if let Some(n) = self.max_items() {
+            parts.push(format!("at most {n} entries"));
+        }
+        if let Some(b) = self.max_string_bytes() {
+            parts.push(format!("strings at most {b} bytes"));
         }
         parts.join("; ")
     }
@@ -237,7 +309,8 @@ pub fn compatible(got: ParamType, want: ParamType) -> bool {
         || (got == ParamType::IntegerArray && want == ParamType::DoubleArray)
 }
 
-/// Refuses unknown names (with the closest known one) and wrong types.
+/// Refuses unknown names (with the closest known one), wrong types and
+/// values over their size limit ([`ParamDescriptor::check_size`]).
 pub fn check_known(map: &ParamMap) -> Result<(), ParamError> {
     let table = describe();
     for (name, value) in map {
@@ -262,6 +335,7 @@ pub fn check_known(map: &ParamMap) -> Result<(), ParamError> {
                 want: d.ty,
             });
         }
+        d.check_size(value)?;
     }
     Ok(())
 }
@@ -293,9 +367,17 @@ mod tests {
                 }
             }
         }
-        assert_eq!(t.len(), 27);
+        assert_eq!(t.len(), 28);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
-        assert_eq!(m.constraints(), "one of: octet, window");
+        assert_eq!(
+            m.constraints(),
+            "one of: octet, window; strings at most 256 bytes"
+        );
+        let p = t.iter().find(|d| d.name == "sources.par_files").unwrap();
+        assert_eq!(
+            p.constraints(),
+            "at most 10000 entries; strings at most 4096 bytes"
+        );
     }
 
     #[test]
@@ -314,6 +396,46 @@ mod tests {
         let mut m = ParamMap::new();
         m.insert("solver.window_s".into(), ParamValue::Integer(3));
         m.insert("sources.period_s".into(), ParamValue::IntegerArray(vec![1]));
+        check_known(&m).unwrap();
+    }
+
+    #[test]
+    fn strings_and_arrays_over_their_limit_are_refused_naming_it() {
+        let mut m = ParamMap::new();
+        m.insert("frame_id".into(), ParamValue::String("x".repeat(100_000)));
+        let e = check_known(&m).unwrap_err().to_string();
+        assert!(
+            e.contains("frame_id: the string is 100000 bytes, more than the 256 allowed"),
+            "{e}"
+        );
+        let mut m = ParamMap::new();
+        m.insert("frame_id".into(), ParamValue::String("x".repeat(256)));
+        check_known(&m).unwrap();
+        let mut m = ParamMap::new();
+        m.insert(
+            "sources.period_s".into(),
+            ParamValue::DoubleArray(vec![0.01; 10_001]),
+        );
+        let e = check_known(&m).unwrap_err().to_string();
+        assert!(
+            e.contains("sources.period_s: the array is 10001 entries, more than the 10000 allowed"),
+            "{e}"
+        );
+        let mut m = ParamMap::new();
+        m.insert(
+            "sources.names".into(),
+            ParamValue::StringArray(vec!["A".into(), "B".repeat(257)]),
+        );
+        let e = check_known(&m).unwrap_err().to_string();
+        assert!(
+            e.contains("sources.names: entry 1 is 257 bytes, more than the 256"),
+            "{e}"
+        );
+        let mut m = ParamMap::new();
+        m.insert(
+            "sources.par_files".into(),
+            ParamValue::StringArray(vec!["/d/".repeat(1000)]),
+        );
         check_known(&m).unwrap();
     }
 }

@@ -67,6 +67,83 @@ pub fn node_matches(pattern: &str, fqn: &str) -> bool {
     m(&p, &n)
 }
 
+/// Deepest nesting a parameter file may have (mappings, lists, flow
+/// brackets together). ROS parameter files need about 6; the limit is
+/// checked by a linear scan before the YAML is parsed, because parsing and
+/// flattening deeper documents costs time quadratic in the depth.
+pub const MAX_YAML_DEPTH: usize = 32;
+
+/// The nesting depth of YAML text, by one linear pass: block indentation
+/// levels (a `- ` item counts as one more) plus open flow brackets, outside
+/// quotes and comments. An over-estimate for odd layouts, never an under-
+/// estimate of the real structure's depth.
+fn nesting_depth(text: &str) -> usize {
+    let mut indents: Vec<usize> = Vec::new();
+    let mut flow = 0usize;
+    let mut deepest = 0usize;
+    let mut quote: Option<char> = None;
+    for line in text.lines() {
+        let body = line.trim_start_matches(' ');
+        let mut indent = line.len() - body.len();
+        if quote.is_none() && flow == 0 {
+            if body.is_empty() || body.starts_with('#') {
+                continue;
+            }
+            let mut rest = body;
+            while let Some(r) = rest
+                .strip_prefix("- ")
+                .or_else(|| rest.strip_prefix('-').filter(|r| r.is_empty()))
+            {
+                // `- - x`: each dash opens one more level.
+                while indents.last().is_some_and(|&t| t >= indent) {
+                    indents.pop();
+                }
+                indents.push(indent);
+                indent += 2;
+                rest = r.trim_start_matches(' ');
+            }
+            while indents.last().is_some_and(|&t| t >= indent) {
+                indents.pop();
+            }
+            indents.push(indent);
+        }
+        let mut prev = ' ';
+        for c in body.chars() {
+            match quote {
+                Some(q) if c == q => quote = None,
+                Some(_) => {}
+                None => match c {
+                    '"' | '\'' => quote = Some(c),
+                    '#' if prev == ' ' || prev == '\t' => break,
+                    '{' | '[' => flow += 1,
+                    '}' | ']' => flow = flow.saturating_sub(1),
+                    _ => {}
+                },
+            }
+            prev = c;
+            deepest = deepest.max(indents.len() + flow);
+        }
+        deepest = deepest.max(indents.len() + flow);
+        // A single-quoted scalar does not continue on the next line in a
+        // block context often enough to matter; double quotes may.
+        if quote == Some('\'') && flow == 0 {
+            quote = None;
+        }
+    }
+    deepest
+}
+
+fn check_depth(text: &str) -> Result<(), String> {
+    let d = nesting_depth(text);
+    if d > MAX_YAML_DEPTH {
+        return Err(format!(
+            "nesting is {d} levels deep, more than the {MAX_YAML_DEPTH} a parameter file may have; \
+             a ROS 2 parameter file needs about 6 (node, ros__parameters, dotted groups)"
+        ));
+    }
+    Ok(())
+}
+
 /// Parses the VALUE of a command-line `-p NAME:=VALUE` (YAML, typed as in
 /// a parameter file; an empty VALUE is the empty string).
 pub fn parse_param_value(name: &str, text: &str) -> Result<ParamValue, ParamError> {
@@ -77,6 +154,7 @@ pub fn parse_param_value(name: &str, text: &str) -> Result<ParamValue, ParamErro
     if text.trim().is_empty() {
         return Ok(ParamValue::String(String::new()));
     }
+    check_depth(text).map_err(yerr)?;
     let v: Value = serde_yaml::from_str(text).map_err(|e| yerr(format!("not valid YAML: {e}")))?;
     if let Value::Mapping(_) = v {
         return Err(yerr("a mapping is not a parameter value".into()));
@@ -117,6 +195,7 @@ fn parse_with_origin(
         origin: origin.to_string(),
         why,
     };
+    check_depth(text).map_err(yerr)?;
     let doc: Value =
         serde_yaml::from_str(text).map_err(|e| yerr(format!("not valid YAML: {e}")))?;
     let mut out = ParamMap::new();
@@ -418,5 +497,52 @@ other_node:
             .unwrap_err()
             .to_string()
             .contains("/nonexistent/x.yaml"));
+    }
+
+    #[test]
+    fn deep_nesting_is_refused_before_parsing() {
+        // Flow style, 40 000 levels: refused at once (4.3 s of parsing before).
+        let n = 40_000;
+        let text = format!(
+            "pulsar_nav:\n  ros__parameters:\n    a: {}1{}\n",
+            "[".repeat(n),
+            "]".repeat(n)
+        );
+        let t0 = std::time::Instant::now();
+        let e = parse_params_yaml(&text, NODE_NAME, None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("nesting is 40003 levels deep, more than the 32"),
+            "{e}"
+        );
+        assert!(t0.elapsed().as_secs_f64() < 1.0, "{:?}", t0.elapsed());
+        // Block style, 33 levels of mappings under ros__parameters.
+        let mut text = String::from("pulsar_nav:\n  ros__parameters:\n");
+        for k in 0..33 {
+            text.push_str(&format!("{}g{k}:\n", " ".repeat(4 + 2 * k)));
+        }
+        text.push_str(&format!("{}x: 1\n", " ".repeat(4 + 2 * 33)));
+        let e = parse_params_yaml(&text, NODE_NAME, None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("levels deep, more than the 32"), "{e}");
+        // Just within the limit it parses (and flattens to one dotted name).
+        let mut text = String::from("pulsar_nav:\n  ros__parameters:\n");
+        for k in 0..28 {
+            text.push_str(&format!("{}g{k}:\n", " ".repeat(4 + 2 * k)));
+        }
+        text.push_str(&format!("{}x: [1, 2]\n", " ".repeat(4 + 2 * 28)));
+        assert_eq!(nesting_depth(&text), 32);
+        let m = parse_params_yaml(&text, NODE_NAME, None).unwrap();
+        assert_eq!(m.len(), 1);
+        assert!(m.keys().next().unwrap().ends_with("g27.x"));
+        // A command-line value too.
+        let e = parse_param_value("x", &"[".repeat(100))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("more than the 32"), "{e}");
+        // Quotes and comments do not count.
+        assert_eq!(nesting_depth("a: \"[[[[{{{{\"  # [[[[[\n"), 1);
     }
 }

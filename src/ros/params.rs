@@ -13,7 +13,11 @@
 //! client.
 //!
 //! Parameters without a default (the optional `sources.*` arrays) are
-//! declared but NOT_SET until given; setting one to NOT_SET unsets it again.
+//! declared but NOT_SET until given; setting one that is given to NOT_SET
+//! unsets it again. Any other NOT_SET request (a parameter with a default,
+//! or one not given), and a type code that is not an `rcl_interfaces`
+//! type ([`raw_change`]), is refused with a reason: nothing would change,
+//! and answering "successful" would say it had.
 
 use ros2_client::parameters::raw;
 use ros2_client::rcl_interfaces::ListParametersResult;
@@ -74,6 +78,21 @@ fn as_declared(value: ParamValue, want: ParamType) -> ParamValue {
         }
         (v, _) => v,
     }
+}
+
+/// One `rcl_interfaces/msg/Parameter` of a set request as a change, or the
+/// reason it is refused: ros2-client maps a type code it does not know to
+/// NOT_SET, which would unset the parameter or be answered "successful"
+/// while nothing changed, so the code is checked here first.
+pub fn raw_change(p: raw::Parameter) -> Result<(String, RclValue), String> {
+    if p.value.ptype > 9 {
+        return Err(format!(
+            "parameter {}: type code {} is not an rcl_interfaces/msg/ParameterType (0..=9)",
+            p.name, p.value.ptype
+        ));
+    }
+    let p = ros2_client::Parameter::from(p);
+    Ok((p.name, p.value))
 }
 
 /// The declared parameters and the values given (explicitly) so far.
@@ -137,7 +156,18 @@ impl ParamStore {
             }
             let Some(pv) = from_rcl(v) else {
                 if matches!(v, RclValue::NotSet) {
-                    m.remove(name);
+                    if let Some(def) = &d.default {
+                        return Err(format!(
+                            "parameter {name} cannot be unset (NOT_SET): it has a default ({def}); set a value of type {} instead",
+                            d.ty
+                        ));
+                    }
+                    if m.remove(name).is_none() {
+                        return Err(format!(
+                            "parameter {name} is not set, so NOT_SET changes nothing; give a value of type {}",
+                            d.ty
+                        ));
+                    }
                     continue;
                 }
                 return Err(format!(
@@ -152,6 +182,7 @@ impl ParamStore {
                     d.ty
                 ));
             }
+            d.check_size(&pv).map_err(|e| e.to_string())?;
             let pv = as_declared(pv, d.ty);
             let nums: Vec<f64> = match &pv {
                 ParamValue::Integer(i) => vec![*i as f64],
@@ -332,7 +363,10 @@ mod tests {
         let d = s.describe(&["solver.degree".into(), "solver.method".into()]);
         assert_eq!(d[0].integer_range[0].to_value, 8);
         assert_eq!(d[0].r#type, 2);
-        assert_eq!(d[1].additional_constraints, "one of: octet, window");
+        assert_eq!(
+            d[1].additional_constraints,
+            "one of: octet, window; strings at most 256 bytes"
+        );
         // Unset optional arrays: declared, typed, NOT_SET.
         assert_eq!(s.get_types(&["sources.names".into()]), vec![9]);
         assert_eq!(s.get_many(&["sources.names".into()])[0].ptype, 0);
@@ -362,5 +396,54 @@ mod tests {
             );
         }
         assert_eq!(from_rcl(&RclValue::NotSet), None);
+    }
+
+    #[test]
+    fn not_set_invalid_type_codes_and_oversize_values_are_refused() {
+        let s = ParamStore::new(&ParamMap::new()).unwrap();
+        // NOT_SET on a parameter with a default: refused (was "successful").
+        let e = s
+            .candidate(&[("solver.window_s".into(), RclValue::NotSet)])
+            .unwrap_err();
+        assert!(
+            e.contains("solver.window_s cannot be unset (NOT_SET)"),
+            "{e}"
+        );
+        // NOT_SET on an optional parameter that is not set: refused.
+        let e = s
+            .candidate(&[("sources.names".into(), RclValue::NotSet)])
+            .unwrap_err();
+        assert!(e.contains("is not set, so NOT_SET changes nothing"), "{e}");
+        // NOT_SET on one that is set: unsets it.
+        let names = ParamValue::StringArray(vec!["A".into(), "B".into()]);
+        let given: ParamMap = [("sources.names".to_string(), names)].into_iter().collect();
+        let s2 = ParamStore::new(&given).unwrap();
+        let m = s2
+            .candidate(&[("sources.names".into(), RclValue::NotSet)])
+            .unwrap();
+        assert!(!m.contains_key("sources.names"));
+        // A type code beyond 9: refused before ros2-client turns it into NOT_SET.
+        let mut v = raw::ParameterValue::from(RclValue::Double(3.0));
+        v.ptype = 42;
+        let e = raw_change(raw::Parameter {
+            name: "solver.window_s".into(),
+            value: v,
+        })
+        .unwrap_err();
+        assert!(e.contains("type code 42 is not an rcl_interfaces"), "{e}");
+        let ok = raw_change(raw::Parameter {
+            name: "solver.window_s".into(),
+            value: raw::ParameterValue::from(RclValue::Double(3.0)),
+        })
+        .unwrap();
+        assert_eq!(ok, ("solver.window_s".to_string(), RclValue::Double(3.0)));
+        // A 100 kB frame_id: refused naming the limit.
+        let e = s
+            .candidate(&[("frame_id".into(), RclValue::String("f".repeat(100_000)))])
+            .unwrap_err();
+        assert!(
+            e.contains("frame_id: the string is 100000 bytes, more than the 256 allowed"),
+            "{e}"
+        );
     }
 }
