@@ -31,6 +31,15 @@ echo "== peer checks (rosbags, mcap-ros2-support, colcon-built type hashes)"
 # plain `cargo test` above (it needs PyPI), so run it here explicitly.
 cargo test --release --test peers_bags -- --ignored --nocapture
 
+# ---- fuzzing (branch `reliability`; keep this block separate) ----
+# Every target of fuzz/ for 20 s with the address sanitizer, from the
+# committed seeds; any crash, panic, timeout or out-of-memory fails the run.
+# Needs the nightly toolchain and cargo-fuzz (`cargo install cargo-fuzz`).
+# Cost: 6 targets x 20 s, plus the nightly ASan build of the crate (cold:
+# see README "Robustness"; warm: seconds).
+echo "== fuzz targets, 20 s each (scripts/fuzz.sh)"
+bash scripts/fuzz.sh 20
+
 # ---- ROS 2 node peers (branch `node`; keep this block separate) ----
 # rclpy (Kilted wheels) and Cyclone DDS against the node, all inside a
 # private network namespace with only lo (needs root for `unshare -n`).

@@ -1,0 +1,130 @@
+//! Structure-aware: arbitrary arrival sequences (sources known and not,
+//! clocks forwards, backwards and repeated, pulse numbers right, off by a
+//! few, wild or absent, sigmas good, zero, negative, NaN, infinite) through
+//! the `Pipeline` the node and `solve` use, under either solver. It must
+//! not panic, every fix it yields that is not invalid must be finite, and
+//! it must stay bounded: at most one output per grid epoch of the clock
+//! span seen.
+#![no_main]
+
+use arbitrary::Arbitrary;
+use libfuzzer_sys::fuzz_target;
+use pulsar_nav::engine::{Method, NavConfig};
+use pulsar_nav::pipeline::{ArrivalIn, Output, Pipeline, PipelineConfig};
+use pulsar_nav::solver::{Alignment, FixStatus};
+use pulsar_nav::source::paper_quartet;
+use pulsar_nav::time::{ClockTime, AS_PER_S};
+
+/// Longest arrival sequence tried (keeps one input well under a second).
+const MAX_ARRIVALS: usize = 4096;
+/// Clocks are kept in [0, MAX_CLOCK_S]. A far-future clock makes the
+/// navigator enumerate every empty grid epoch up to it (the known memory
+/// blow-up of issue 9, part 1, being fixed in src/engine.rs); until that
+/// lands the target bounds its clocks so CI stays green. Widen this (e.g.
+/// to 1e12) once epochs without data are skipped in O(1).
+const MAX_CLOCK_S: i128 = 600;
+const FIX_INTERVAL_S: f64 = 0.5;
+
+#[derive(Arbitrary, Debug)]
+enum Sigma {
+    Good(u16),
+    Zero,
+    Negative,
+    NaN,
+    Inf,
+}
+
+#[derive(Arbitrary, Debug)]
+enum Pulse {
+    None,
+    /// The right pulse number for the clock, plus a small offset.
+    Near(i8),
+    Wild(i64),
+}
+
+#[derive(Arbitrary, Debug)]
+struct Step {
+    /// 0..=3 the quartet, 4 an unknown name.
+    source: u8,
+    /// Clock step, µs (negative: backwards).
+    dt_us: i32,
+    pulse: Pulse,
+    sigma: Sigma,
+}
+
+#[derive(Arbitrary, Debug)]
+struct Input {
+    octet: bool,
+    steps: Vec<Step>,
+}
+
+fuzz_target!(|input: Input| {
+    let sources = paper_quartet();
+    let method = if input.octet {
+        Method::Octet
+    } else {
+        Method::Window {
+            width_s: 2.0,
+            degree: 1,
+            alignment: Alignment::Trailing,
+        }
+    };
+    let nav = NavConfig {
+        method,
+        fix_interval_s: FIX_INTERVAL_S,
+        ..NavConfig::default()
+    };
+    let Ok(mut pipe) = Pipeline::new(PipelineConfig::with_sources(nav, sources.clone())) else {
+        return;
+    };
+    let names: Vec<String> = sources.iter().map(|s| s.name.clone()).collect();
+    let max_attos = MAX_CLOCK_S * AS_PER_S;
+    let mut clock: i128 = 0;
+    let mut out = Vec::new();
+    for s in input.steps.iter().take(MAX_ARRIVALS) {
+        clock = (clock + s.dt_us as i128 * 1_000_000_000_000).clamp(0, max_attos);
+        let k = (s.source % 5) as usize;
+        let name = if k < 4 { names[k].as_str() } else { "J0000+0000" };
+        let period = sources[k.min(3)].period_s();
+        let pulse = match s.pulse {
+            Pulse::None => None,
+            Pulse::Near(d) => Some((clock as f64 / AS_PER_S as f64 / period).round() as i64 + d as i64),
+            Pulse::Wild(p) => Some(p),
+        };
+        let sigma_s = match s.sigma {
+            Sigma::Good(x) => 1e-9 * (1.0 + x as f64),
+            Sigma::Zero => 0.0,
+            Sigma::Negative => -1e-9,
+            Sigma::NaN => f64::NAN,
+            Sigma::Inf => f64::INFINITY,
+        };
+        let _ = pipe.push(
+            ArrivalIn {
+                source: name,
+                clock: ClockTime::from_attos(clock),
+                pulse,
+                sigma_s,
+            },
+            &mut out,
+        );
+    }
+    pipe.finish(&mut out);
+    // Bounded: one output per grid epoch of [0, MAX_CLOCK_S] at most.
+    let epochs = (MAX_CLOCK_S as f64 / FIX_INTERVAL_S) as usize + 2;
+    assert!(out.len() <= epochs, "{} outputs for at most {epochs} epochs", out.len());
+    for o in &out {
+        if let Output::Fix(f) = o {
+            if matches!(f.status, FixStatus::Invalid(_)) {
+                continue;
+            }
+            assert!(
+                f.event.ct_m.to_f64().is_finite()
+                    && f.event.pos_m.iter().all(|x| x.is_finite())
+                    && f.covariance.iter().all(|x| x.is_finite())
+                    && f.chi2.is_finite(),
+                "a {} fix that is not finite: {f:?}",
+                f.status.label()
+            );
+        }
+    }
+});
