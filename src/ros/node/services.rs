@@ -9,6 +9,7 @@ use ros2_client::ParameterValue as RclValue;
 
 use super::endpoints::ParamServers;
 use super::state::NodeState;
+use crate::ros::params::raw_change;
 
 fn result(r: Result<(), String>) -> raw::SetParametersResult {
     match r {
@@ -49,23 +50,14 @@ pub fn serve(st: &mut NodeState, ps: &ParamServers) {
         let results = req
             .parameter
             .into_iter()
-            .map(|p| {
-                let p = ros2_client::Parameter::from(p);
-                result(st.apply(&[(p.name, p.value)]))
-            })
+            .map(|p| result(raw_change(p).and_then(|c| st.apply(&[c]))))
             .collect();
         let _ = ps.set.send_response(id, SetParametersResponse { results });
     }
     while let Ok(Some((id, req))) = ps.set_atomic.receive_request() {
-        let changes: Vec<(String, RclValue)> = req
-            .parameter
-            .into_iter()
-            .map(|p| {
-                let p = ros2_client::Parameter::from(p);
-                (p.name, p.value)
-            })
-            .collect();
-        let result = result(st.apply(&changes));
+        let changes: Result<Vec<(String, RclValue)>, String> =
+            req.parameter.into_iter().map(raw_change).collect();
+        let result = result(changes.and_then(|c| st.apply(&c)));
         let _ = ps
             .set_atomic
             .send_response(id, SetParametersAtomicallyResponse { result });
