@@ -48,6 +48,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         clock_timescale: "TT".into(),
         time_origin_mjd: "60800".into(),
         time_scale: "TCB".into(),
+        propagation_model: "flat".into(),
         sources: vec![
             SourceDef {
                 name: "J0437-4715".into(),

@@ -96,7 +96,9 @@ fn import_tim_of_the_pint_set_solves_to_the_reference_accuracy() {
     let pairs = pint_pairs("flat_1us");
     let mut args: Vec<&str> = vec!["import-tim"];
     args.extend(pairs.iter().map(String::as_str));
-    args.extend(["-o", arr.to_str().unwrap()]);
+    // The flat twin's TOAs have no Shapiro delay, though its .pars
+    // (PLANET_SHAPIRO N) imply the Sun's: declare what the TOAs are.
+    args.extend(["--propagation", "flat", "-o", arr.to_str().unwrap()]);
     let out = ok(&args);
     assert!(out.contains("clock_s = (MJD - 60800) x 86400"), "{out}");
 
@@ -121,6 +123,8 @@ fn import_tim_of_the_pint_set_solves_to_the_reference_accuracy() {
     let set = set.unwrap();
     assert_eq!(set.clock_epoch_mjd, "60800");
     assert_eq!(set.time_origin_mjd, "60795");
+    assert_eq!(set.propagation_model, "flat");
+    assert_eq!(set.clock_timescale, "UTC");
     assert_eq!(set.sources[0].f0_hz_text, "123.1072263941893389141943");
     assert_eq!(set.sources[5].name, "J1012+5307");
     assert!(first_clock.unwrap().sec < 20);

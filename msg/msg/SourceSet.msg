@@ -13,4 +13,11 @@ string clock_timescale
 string time_origin_mjd
 string time_scale
 
+# The propagation model under which the pulse numbers were assigned: "flat"
+# (no gravitational delay), "sun" (the Sun's Shapiro delay, tempo2/PINT
+# convention) or "planets" (the Sun, Jupiter, Saturn, Venus, Uranus and
+# Neptune). Solvers apply it unless told otherwise; empty (older bags) means
+# "flat".
+string propagation_model
+
 SourceDef[] sources

@@ -5,9 +5,13 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 
 use super::progress::{bar, updater};
+use crate::dd::Dd;
+use crate::gravity::{Propagation, PropagationModel, ReceiverSite};
 use crate::offline::simulate::{default_truth_interval_s, write_simulation, SimBagOptions};
+use crate::params::propagation::embedded;
 use crate::params::{load_params_file, nav_setup, NODE_NAME};
 use crate::sim::{FaultConfig, Scenario};
+use crate::timescale::Tdb;
 
 /// The presets.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -20,7 +24,37 @@ pub enum ScenarioName {
     Helio,
     /// Low Earth orbit, six MSPs, 100 ns, every 1 s, 6000 s.
     Leo,
+    /// Heliocentric cruise, six MSPs, J1730-2304's line of sight 5° from
+    /// the Sun at mid-run, 100 ns, every 10 s, 1 day (give --gravity sun or
+    /// planets for the delay).
+    SunPass,
 }
+
+/// `--gravity`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum GravityArg {
+    /// Flat spacetime (no delay).
+    None,
+    /// The Sun's Shapiro delay.
+    Sun,
+    /// The Sun, Jupiter, Saturn, Venus, Uranus and Neptune.
+    Planets,
+}
+
+impl GravityArg {
+    /// The propagation model.
+    pub fn model(self) -> PropagationModel {
+        match self {
+            GravityArg::None => PropagationModel::Flat,
+            GravityArg::Sun => PropagationModel::Sun,
+            GravityArg::Planets => PropagationModel::SunPlanets,
+        }
+    }
+}
+
+/// TDB MJD of coordinate time 0 of every simulation (2025-05-19, inside the
+/// embedded DE421's 2024-2034).
+pub const SIM_TIME_ORIGIN_MJD: i64 = 60800;
 
 /// Options of `simulate` (unset options keep the preset's value).
 #[derive(Debug, Args)]
@@ -67,6 +101,11 @@ pub struct SimulateArgs {
     /// samples).
     #[arg(long, value_name = "S")]
     pub truth_interval_s: Option<f64>,
+    /// Gravitational delay the simulated pulses carry (embedded DE421, t = 0
+    /// at TDB MJD 60800); recorded in the SourceSet, so that `solve` and the
+    /// node apply it.
+    #[arg(long, value_enum, default_value_t = GravityArg::None)]
+    pub gravity: GravityArg,
     /// Output bag (.mcap).
     #[arg(short = 'o', long = "output", value_name = "OUT.mcap")]
     pub output: PathBuf,
@@ -74,12 +113,21 @@ pub struct SimulateArgs {
 
 /// Runs `simulate`.
 pub fn run(a: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
+    if a.gravity != GravityArg::None && a.no_pulse_numbers {
+        return Err("--gravity needs pulse numbers (the delay is evaluated at absolute events); drop --no-pulse-numbers".into());
+    }
+    let origin = Tdb::from_mjd(SIM_TIME_ORIGIN_MJD, Dd::ZERO);
+    let gravity = Propagation::new(a.gravity.model(), embedded(), origin, ReceiverSite::OnEarth);
     let mut sc = match a.scenario {
         ScenarioName::Rest => Scenario::rest(),
         ScenarioName::Parkes => Scenario::parkes(),
         ScenarioName::Helio => Scenario::helio(),
         ScenarioName::Leo => Scenario::leo(),
+        ScenarioName::SunPass => Scenario::sun_pass(gravity.clone())?,
     };
+    if a.gravity != GravityArg::None {
+        sc = sc.gravity(gravity);
+    }
     if let Some(d) = a.duration_s {
         sc = sc.duration_s(d);
     }

@@ -71,6 +71,14 @@ pub struct SolveArgs {
     /// Skip topics of unknown type (with a warning) instead of failing.
     #[arg(long)]
     pub skip_unknown: bool,
+    /// Gravitational light delay (propagation.model): the data's declared
+    /// model unless given; anything else overrides it, and the fixes say so.
+    #[arg(long, value_name = "MODEL", value_parser = ["declared", "flat", "sun", "planets"])]
+    pub propagation: Option<String>,
+    /// SPK kernels for the delay (ephemeris.files; default: the embedded
+    /// DE421, 2024-2034).
+    #[arg(long, value_name = "FILE", num_args = 1..)]
+    pub ephemeris: Vec<PathBuf>,
 }
 
 /// The parameter map `solve` runs with.
@@ -106,7 +114,18 @@ pub fn param_map(a: &SolveArgs) -> Result<ParamMap, Box<dyn std::error::Error>> 
     if let Some(x) = a.fix_interval_s {
         m.insert("solver.fix_interval_s".into(), ParamValue::Double(x));
     }
+    if let Some(x) = &a.propagation {
+        m.insert("propagation.model".into(), s(x));
+    }
+    if !a.ephemeris.is_empty() {
+        m.insert("ephemeris.files".into(), ephemeris_param(&a.ephemeris));
+    }
     Ok(m)
+}
+
+/// `--ephemeris FILE...` as the value of `ephemeris.files`.
+pub fn ephemeris_param(files: &[PathBuf]) -> ParamValue {
+    ParamValue::StringArray(files.iter().map(|p| p.display().to_string()).collect())
 }
 
 /// Runs `solve`.
@@ -127,6 +146,9 @@ pub fn run(a: &SolveArgs) -> Result<(), Box<dyn std::error::Error>> {
             "warning: {} arrivals came too late for their fixes and were dropped",
             s.late
         );
+    }
+    if let Some(o) = &s.propagation_override {
+        eprintln!("note: propagation model overridden: {o}");
     }
     if let Some(why) = &s.first_failure {
         eprintln!(

@@ -53,9 +53,11 @@ use super::{
 };
 use crate::dd::Dd;
 use crate::frame::{Event, NullFrame};
+use crate::gravity::PropagationModel;
 use crate::solver::{Fix, FixStatus, Origin};
 use crate::source::{Direction, Source, SpinModel, C_M_PER_S};
 use crate::time::ClockTime;
+use crate::timescale::TimeScale;
 
 /// Significant digits of `SourceDef.f0_hz_text` (all a double-double holds).
 pub const F0_TEXT_DIGITS: usize = 31;
@@ -273,17 +275,51 @@ pub fn odometry(fix: &Fix, header: Header, child_frame_id: &str) -> Odometry {
     }
 }
 
-/// What a `SourceSet` says besides the sources (all may be empty).
+/// What a `SourceSet` says besides the sources, typed: the clock's time
+/// scale and the propagation model are parsed at this boundary
+/// ([`source_set_info`]), so an unknown name is an error here rather than a
+/// silent default later.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SourceSetInfo {
-    /// MJD text of the receiver clock's zero.
+    /// MJD text of the receiver clock's zero (may be empty).
     pub clock_epoch_mjd: String,
-    /// Receiver clock time scale.
-    pub clock_timescale: String,
-    /// MJD text of coordinate time zero.
+    /// Receiver clock time scale (`None`: not stated).
+    pub clock_timescale: Option<TimeScale>,
+    /// MJD text of coordinate time zero (may be empty).
     pub time_origin_mjd: String,
-    /// Coordinate time scale.
+    /// Coordinate time scale (may be empty).
     pub time_scale: String,
+    /// The propagation model of the pulse numbers (empty on the wire: flat).
+    pub propagation_model: PropagationModel,
+}
+
+/// The typed [`SourceSetInfo`] of a `SourceSet`: an unknown
+/// `clock_timescale` or `propagation_model` is refused (empty means "not
+/// stated" and "flat").
+pub fn source_set_info(set: &SourceSet) -> Result<SourceSetInfo, MsgError> {
+    let clock_timescale = if set.clock_timescale.trim().is_empty() {
+        None
+    } else {
+        Some(
+            set.clock_timescale
+                .parse::<TimeScale>()
+                .map_err(|e| MsgError::BadSourceSet(format!("clock_timescale: {e}")))?,
+        )
+    };
+    let propagation_model = if set.propagation_model.trim().is_empty() {
+        PropagationModel::Flat
+    } else {
+        set.propagation_model
+            .parse::<PropagationModel>()
+            .map_err(|e| MsgError::BadSourceSet(format!("propagation_model: {e}")))?
+    };
+    Ok(SourceSetInfo {
+        clock_epoch_mjd: set.clock_epoch_mjd.clone(),
+        clock_timescale,
+        time_origin_mjd: set.time_origin_mjd.clone(),
+        time_scale: set.time_scale.clone(),
+        propagation_model,
+    })
 }
 
 /// The `SourceDef` of a source (spin epoch at coordinate time 0, no MJD).
@@ -310,9 +346,13 @@ pub fn source_set(
     SourceSet {
         header: header_at(stamp, frame_id),
         clock_epoch_mjd: info.clock_epoch_mjd.clone(),
-        clock_timescale: info.clock_timescale.clone(),
+        clock_timescale: info
+            .clock_timescale
+            .map(|t| t.name().to_string())
+            .unwrap_or_default(),
         time_origin_mjd: info.time_origin_mjd.clone(),
         time_scale: info.time_scale.clone(),
+        propagation_model: info.propagation_model.name().to_string(),
         sources: frame.sources().iter().map(source_def).collect(),
     }
 }

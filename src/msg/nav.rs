@@ -277,6 +277,9 @@ pub struct SourceSet {
     pub time_origin_mjd: String,
     /// Coordinate time scale (may be empty).
     pub time_scale: String,
+    /// Propagation model of the pulse numbers: `flat`, `sun`, `planets`
+    /// (empty: flat).
+    pub propagation_model: String,
     /// The sources.
     pub sources: Vec<SourceDef>,
 }

@@ -6,7 +6,11 @@
 //! of all files (`SourceSet.clock_epoch_mjd` = E). Pulse numbers come from
 //! `-pn`; sigmas from the error column (µs). The `SourceSet` keeps each F0
 //! exactly as written and the spin epoch (`pepoch_mjd`; all pars must share
-//! one PEPOCH, which becomes `time_origin_mjd`, scale TDB).
+//! one PEPOCH, which becomes `time_origin_mjd`, scale TDB). The propagation
+//! model comes from `PLANET_SHAPIRO` (the Sun always, the planets with `Y`);
+//! an `EPHEM` that no loaded kernel is, is refused. The clock scale is UTC
+//! for observatory TOAs (tempo2 reads site clocks as UTC), TDB for
+//! barycentric ones (site `@`).
 //!
 //! Timing-model components the engine does not model (binary orbits, DM,
 //! proper motion, ...) are an error, or warnings with `allow_unmodelled`;
@@ -18,9 +22,11 @@ use super::output::PartialFile;
 use super::{OfflineError, Progress, TOPIC_ARRIVALS, TOPIC_SOURCE_SET};
 use crate::bag::{BagSummary, BagWriter, Qos, WriterOptions};
 use crate::frame::NullFrame;
+use crate::gravity::PropagationModel;
 use crate::msg::convert::{header_at, ros_time_ns, source_set, SourceSetInfo};
 use crate::msg::{PulseArrival, SourceSet};
-use crate::timing::{load_pairs, LoadError, ParError, ParOptions};
+use crate::params::PropagationSetup;
+use crate::timing::{load_pairs, toa_timescale, LoadError, ParError, ParOptions};
 
 /// Options of an import.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -29,6 +35,12 @@ pub struct ImportOptions {
     pub allow_unmodelled: bool,
     /// `header.frame_id` of the arrivals (default `receiver`).
     pub receiver_frame_id: Option<String>,
+    /// The kernels the data will be solved with: a `.par` whose `EPHEM` none
+    /// of them is, is refused (default: the embedded DE421).
+    pub ephemeris: PropagationSetup,
+    /// Declare this propagation model instead of the one the `.par` files
+    /// imply (for TOAs made without the delay the pars say).
+    pub declare: Option<PropagationModel>,
 }
 
 /// What an import did.
@@ -57,7 +69,7 @@ pub fn import_tim(
     let popts = ParOptions {
         allow_unmodelled: opts.allow_unmodelled,
     };
-    let (pars, _tims, set) = load_pairs(pairs, popts).map_err(|e| match e {
+    let (pars, tims, set) = load_pairs(pairs, popts).map_err(|e| match e {
         LoadError::Par(p @ ParError::Unmodelled { .. }) => OfflineError::Input(format!(
             "{p}\n(import-tim: pass --allow-unmodelled to import anyway, with these as warnings; the fixes will then be biased by what is not modelled)"
         )),
@@ -88,6 +100,22 @@ pub fn import_tim(
             pars[0].pepoch_text.as_deref().unwrap_or("(none)")
         )));
     }
+    // The pulse numbers mean what the timing model says only under its
+    // propagation model and ephemeris.
+    let model = pars[0].propagation_model;
+    if let Some(p) = pars.iter().find(|p| p.propagation_model != model) {
+        return Err(OfflineError::Input(format!(
+            "{} implies propagation model {} (PLANET_SHAPIRO), but {} implies {}; one SourceSet declares one model: give the pars the same PLANET_SHAPIRO",
+            p.origin, p.propagation_model, pars[0].origin, model
+        )));
+    }
+    for p in &pars {
+        if let Some(e) = &p.ephem {
+            opts.ephemeris
+                .check_ephem(e, &p.origin)
+                .map_err(OfflineError::Input)?;
+        }
+    }
     let frame = NullFrame::new(set.sources.clone()).map_err(|e| {
         OfflineError::Input(format!("the .par sources do not make a null frame: {e}"))
     })?;
@@ -98,9 +126,10 @@ pub fn import_tim(
         .clock;
     let info = SourceSetInfo {
         clock_epoch_mjd: set.epoch_mjd.to_string(),
-        clock_timescale: String::new(),
+        clock_timescale: Some(toa_timescale(&tims)),
         time_origin_mjd: pars[0].pepoch_text.clone().unwrap_or_default(),
         time_scale: "TDB".into(),
+        propagation_model: opts.declare.unwrap_or(model),
     };
     let mut msg: SourceSet = source_set(&frame, &info, first, "icrs");
     for (d, p) in msg.sources.iter_mut().zip(&pars) {

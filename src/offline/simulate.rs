@@ -18,6 +18,7 @@ use crate::msg::convert::{header_at, ros_time_ns, source_set, truth_msg, SourceS
 use crate::msg::{PulseArrival, SourceSet, Truth};
 use crate::sim::Simulation;
 use crate::time::{ClockDuration, ClockTime};
+use crate::timescale::{Tdb, TimeScale};
 
 /// How a simulation is written.
 #[derive(Clone, Debug, PartialEq)]
@@ -88,7 +89,7 @@ pub fn write_simulation(
     let ta = w.add_topic::<PulseArrival>(TOPIC_ARRIVALS, Qos::DEFAULT)?;
     let tt = w.add_topic::<Truth>(TOPIC_TRUTH, Qos::DEFAULT)?;
 
-    let set = source_set(&sim.frame, &SourceSetInfo::default(), start, &opts.frame_id);
+    let set = source_set(&sim.frame, &set_info(sim), start, &opts.frame_id);
     let t0 = ros_time_ns(start);
     w.write(&ts, t0, t0, &set)?;
 
@@ -124,6 +125,43 @@ pub fn write_simulation(
     Ok(summary)
 }
 
+/// What the `SourceSet` says of a simulation: with a gravitational delay,
+/// the model, coordinate time 0 (TDB MJD) and the clock's scale (TDB: the
+/// simulator's coordinate time is TDB, and its clock reads the receiver's
+/// proper time from it); flat simulations have no date.
+fn set_info(sim: &Simulation) -> SourceSetInfo {
+    let g = &sim.gravity;
+    match g.tdb_at(crate::dd::Dd::ZERO).filter(|_| !g.is_flat()) {
+        None => SourceSetInfo::default(),
+        Some(origin) => SourceSetInfo {
+            clock_timescale: Some(TimeScale::Tdb),
+            time_origin_mjd: mjd_text(origin),
+            time_scale: "TDB".into(),
+            propagation_model: g.model(),
+            ..SourceSetInfo::default()
+        },
+    }
+}
+
+/// A TDB instant as MJD text: exact for whole seconds (`60800`,
+/// `60800.5`), else to 1e-12 day.
+fn mjd_text(t: Tdb) -> String {
+    // Seconds since MJD 0 TDB: (s_J2000 + 51544.5 d).
+    let s = t.seconds_since_j2000() + crate::dd::Dd::from_i64(51_544 * 86_400 + 43_200);
+    let (whole, frac) = s.floor_split();
+    let day = whole.div_euclid(86_400);
+    let sec = whole.rem_euclid(86_400);
+    if frac == 0.0 && sec == 0 {
+        return day.to_string();
+    }
+    let f = (sec as f64 + frac) / 86_400.0;
+    let digits = format!("{f:.12}");
+    format!(
+        "{day}{}",
+        digits.trim_start_matches('0').trim_end_matches('0')
+    )
+}
+
 fn write_truth(
     w: &mut BagWriter,
     tt: &crate::bag::Topic<Truth>,
@@ -153,5 +191,20 @@ mod tests {
         assert_eq!(default_truth_interval_s(86_400.0), 1.0);
         assert_eq!(default_truth_interval_s(3.0 * 86_400.0), 5.0);
         assert_eq!(default_truth_interval_s(400.0 * 86_400.0), 10.0);
+    }
+
+    #[test]
+    fn mjd_text_is_exact_for_whole_seconds() {
+        use crate::dd::Dd;
+        assert_eq!(mjd_text(Tdb::from_mjd(60800, Dd::ZERO)), "60800");
+        assert_eq!(
+            mjd_text(Tdb::from_mjd(60800, Dd::from_f64(43_200.0))),
+            "60800.5"
+        );
+        let t = Tdb::from_mjd_text(&mjd_text(Tdb::from_mjd(60800, Dd::from_f64(6.0)))).unwrap();
+        let back = (t.seconds_since_j2000()
+            - Tdb::from_mjd(60800, Dd::from_f64(6.0)).seconds_since_j2000())
+        .to_f64();
+        assert!(back.abs() < 1e-6, "{back}");
     }
 }

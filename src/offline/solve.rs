@@ -34,9 +34,11 @@ use crate::bag::{
     BagError, BagMessage, BagReader, BagSummary, BagWriter, KnownMessage, Qos, Topic, WriterOptions,
 };
 use crate::engine::Method;
-use crate::msg::convert::{fix_messages, header_at, source_set, sources_from_set, SourceSetInfo};
+use crate::msg::convert::{
+    fix_messages, header_at, source_set, source_set_info, sources_from_set, SourceSetInfo,
+};
 use crate::msg::{NavFix, PoseWithCovarianceStamped, PulseArrival, SourceSet, Truth};
-use crate::params::NavSetup;
+use crate::params::{NavSetup, Resolved};
 use crate::pipeline::{
     Admitted, ArrivalIn, Counters, FrameOffer, Output, Pipeline, Refusal, Tally,
 };
@@ -78,6 +80,11 @@ pub struct SolveSummary {
     pub first_reception: Option<ClockTime>,
     /// The written bag.
     pub bag: Option<BagSummary>,
+    /// The propagation model applied (the declared one unless overridden).
+    pub propagation: Option<String>,
+    /// Set when `propagation.model` overrode the declared model, e.g.
+    /// `flat (data declare sun)`.
+    pub propagation_override: Option<String>,
 }
 
 /// The output side: the bag, its topics, and the tally.
@@ -90,6 +97,8 @@ struct Sink<'a> {
     tally: Tally,
     /// The source set to write before the first output (the frame used).
     pending_set: Option<SourceSet>,
+    /// The propagation model, once the first `SourceSet` has declared one.
+    resolved: Option<Resolved>,
 }
 
 impl Sink<'_> {
@@ -161,6 +170,7 @@ pub fn solve_bag(
                 &setup.frame_id,
             )
         }),
+        resolved: None,
     };
     let mut sum = SolveSummary::default();
     let mut outputs = Vec::new();
@@ -230,6 +240,11 @@ pub fn solve_bag(
     sum.invalid = sink.tally.invalid;
     sum.failed_epochs = sink.tally.no_fix;
     sum.first_failure = sink.tally.first_no_fix.clone();
+    sum.propagation = sink
+        .resolved
+        .as_ref()
+        .map(|r| r.propagation.model().name().to_string());
+    sum.propagation_override = sink.resolved.as_ref().and_then(Resolved::override_note);
     let meta = settings_metadata(setup, &sum, input, from_params);
     sink.w.write_metadata(SOLVE_METADATA, meta)?;
     sum.bag = Some(sink.w.finish()?);
@@ -255,6 +270,18 @@ fn on_source_set(
         ))
     };
     let sources = sources_from_set(&s).map_err(|e| bad(e.to_string()))?;
+    if sink.resolved.is_none() {
+        // The first SourceSet declares the propagation model.
+        let info = source_set_info(&s).map_err(|e| bad(e.to_string()))?;
+        let (cfg, r) = sink
+            .setup
+            .pipeline_config_for(&info)
+            .map_err(|e| bad(e.to_string()))?;
+        let mut next = pipe.reconfigured(cfg).map_err(|e| bad(e.to_string()))?;
+        next.take_held_from(pipe, outputs);
+        *pipe = next;
+        sink.resolved = Some(r);
+    }
     let held = pipe.held() > 0;
     match pipe
         .offer_sources(sources, outputs)
@@ -356,6 +383,12 @@ fn settings_metadata(
         }
     }
     m.insert("fix_interval_s".into(), format!("{}", cfg.fix_interval_s));
+    if let Some(p) = &sum.propagation {
+        m.insert("propagation".into(), p.clone());
+    }
+    if let Some(o) = &sum.propagation_override {
+        m.insert("propagation_override".into(), o.clone());
+    }
     let origin = match sum.absolute {
         Some(true) => "absolute",
         Some(false) => "first_reception",

@@ -24,6 +24,7 @@
 //! assert!(setup.sources.is_empty()); // the frame then comes from the bag
 //! ```
 
+pub mod propagation;
 pub mod setup;
 pub mod table;
 pub mod yaml;
@@ -33,6 +34,7 @@ use std::fmt;
 
 use thiserror::Error;
 
+pub use propagation::{PropagationSetup, Resolved};
 pub use setup::{nav_setup, NavSetup, NodeSettings};
 pub use table::{describe, ParamDescriptor, ParamRange};
 pub use yaml::{load_params_file, node_matches, parse_param_value, parse_params_yaml, NODE_NAME};

@@ -6,9 +6,13 @@ use super::table::{check_known, describe, ParamRange, DIRECTION_FRAMES};
 use super::{ParamError, ParamMap, ParamValue};
 use crate::dd::Dd;
 use crate::engine::{Method, NavConfig, OriginMode};
+use crate::gravity::PropagationModel;
+use crate::msg::convert::SourceSetInfo;
 use crate::pipeline::PipelineConfig;
 use crate::solver::{Alignment, Origin};
 use crate::source::{Direction, Source, SpinModel};
+
+use super::propagation::{PropagationSetup, Resolved};
 
 /// What a parameter set configures: the sources (may be empty: then the
 /// frame comes from the input, e.g. a bag's `SourceSet`), the navigator
@@ -32,6 +36,8 @@ pub struct NavSetup {
     pub child_frame_id: String,
     /// `sources.exclude`: names left out of the frame ([`NavSetup::frame_sources`]).
     pub exclude: Vec<String>,
+    /// `propagation.model` and `ephemeris.files` (the kernels loaded).
+    pub propagation: PropagationSetup,
     /// The settings only the ROS node reads.
     pub node: NodeSettings,
 }
@@ -73,6 +79,26 @@ impl NavSetup {
             min_sources: self.min_sources,
             hold_limit: self.node.queue_depth.max(1),
         }
+    }
+
+    /// The pipeline configuration for data whose `SourceSet` says `info`:
+    /// the declared propagation model (or `propagation.model`'s override)
+    /// with the set's time origin and the loaded ephemeris. Front ends call
+    /// this when the first `SourceSet` arrives and reconfigure the pipeline
+    /// with it ([`crate::pipeline::Pipeline::reconfigured`]).
+    pub fn pipeline_config_for(
+        &self,
+        info: &SourceSetInfo,
+    ) -> Result<(PipelineConfig, Resolved), ParamError> {
+        let r = self
+            .propagation
+            .resolve(info.propagation_model, &info.time_origin_mjd)?;
+        let mut cfg = self.pipeline_config();
+        cfg.nav.propagation = r.propagation.clone();
+        cfg.nav
+            .validate()
+            .map_err(|e| ParamError::Inconsistent(format!("propagation: {e}")))?;
+        Ok((cfg, r))
     }
 }
 
@@ -258,8 +284,18 @@ pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
             "relative_frame_id equals frame_id: relative fixes (origin at the first reception) must not be published in the absolute frame; give them different names".into(),
         ));
     }
+    let forced = match g.choice("propagation.model")?.as_str() {
+        "declared" => None,
+        m => Some(
+            m.parse::<PropagationModel>()
+                .map_err(|e| invalid("propagation.model", format!("{m:?}"), e.to_string()))?,
+        ),
+    };
+    let propagation =
+        PropagationSetup::new(forced, g.strings("ephemeris.files").unwrap_or_default())?;
     Ok(NavSetup {
-        sources: sources(&g)?,
+        sources: sources(&g, &propagation)?,
+        propagation,
         cfg,
         default_sigma_s: g.double("solver.default_sigma_s")?,
         min_sources: g.integer("solver.min_sources")? as usize,
@@ -287,7 +323,7 @@ fn check_len<T>(name: &str, v: &[T], n: usize, what: &str) -> Result<(), ParamEr
     Ok(())
 }
 
-fn sources(g: &Get) -> Result<Vec<Source>, ParamError> {
+fn sources(g: &Get, prop: &PropagationSetup) -> Result<Vec<Source>, ParamError> {
     let given: Vec<&str> = g
         .map
         .keys()
@@ -306,7 +342,7 @@ fn sources(g: &Get) -> Result<Vec<Source>, ParamError> {
                 "{other} cannot be combined with sources.par_files (the .par files define the sources)"
             )));
         }
-        let list = par_sources(&files)?;
+        let list = par_sources(&files, prop)?;
         if let Some(names) = g.strings("sources.names") {
             check_len("sources.names", &names, list.len(), "sources.par_files")?;
             for (k, (n, s)) in names.iter().zip(&list).enumerate() {
@@ -459,13 +495,17 @@ fn directions(g: &Get, n: usize) -> Result<Vec<Direction>, ParamError> {
         .collect()
 }
 
-fn par_sources(files: &[String]) -> Result<Vec<Source>, ParamError> {
+fn par_sources(files: &[String], prop: &PropagationSetup) -> Result<Vec<Source>, ParamError> {
     files
         .iter()
         .enumerate()
         .map(|(k, f)| {
             let par = crate::timing::load_par(Path::new(f))
                 .map_err(|e| ParamError::Source(format!("sources.par_files[{k}]: {e}")))?;
+            if let Some(eph) = &par.ephem {
+                prop.check_ephem(eph, f)
+                    .map_err(|e| ParamError::Source(format!("sources.par_files[{k}]: {e}")))?;
+            }
             par.to_source()
                 .map_err(|e| ParamError::Source(format!("sources.par_files[{k}]: {e}")))
         })

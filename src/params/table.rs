@@ -66,6 +66,9 @@ impl ParamDescriptor {
     }
 }
 
+/// Allowed values of `propagation.model`.
+pub const PROPAGATION_MODELS: &[&str] = &["declared", "flat", "sun", "planets"];
+
 /// Allowed direction frames of `sources.direction_frame`.
 pub const DIRECTION_FRAMES: &[&str] = &["ecliptic", "equatorial", "icrs"];
 
@@ -197,6 +200,15 @@ pub fn describe() -> Vec<ParamDescriptor> {
         solver("sources.exclude", V::StringArray(Vec::new()),
             "Names of sources to leave out of the null frame (e.g. a faulty pulsar); they must be sources of the frame (from sources.* or the input's SourceSet), and the rest must still make a frame of at least solver.min_sources. The node applies a change atomically.",
             None, &[]),
+        solver("propagation.model", V::String("declared".into()),
+            "Gravitational light delay in the measurement model: declared (the input's SourceSet.propagation_model; empty there means flat), flat (none), sun (the Sun's Shapiro delay, tempo2/PINT convention) or planets (the Sun, Jupiter, Saturn, Venus, Uranus, Neptune). Anything but declared overrides the data, and fixes made under an override say so (diagnostics and solve metadata key propagation_override). Non-flat models need absolute pulse numbers.",
+            None, PROPAGATION_MODELS),
+        ParamDescriptor {
+            read_only: true,
+            ..solver("ephemeris.files", V::StringArray(Vec::new()),
+            "SPK kernels (.bsp, e.g. NAIF's de440.bsp) for the gravitational delay, paths relative to the parameter file's directory; empty: the embedded DE421 (2024-2034). The ephemeris a kernel is (for a .par's EPHEM) is read from its file name (de440*.bsp is DE440). An unreadable file is refused at start-up; a fix outside the kernels' span is refused with the span named.",
+            None, &[])
+        },
         node("use_sim_time", V::Bool(false),
             "Take ROS time from /clock (for replay with --clock). Node only.",
             None, false),
@@ -293,7 +305,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(t.len(), 28);
+        assert_eq!(t.len(), 30);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(m.constraints(), "one of: octet, octet-grid, window");
     }

@@ -85,7 +85,7 @@ pub fn parse_param_value(name: &str, text: &str) -> Result<ParamValue, ParamErro
 }
 
 /// Parses parameter-file text for node `node`. `base_dir`: the directory
-/// that relative paths in `sources.par_files` are relative to (the YAML
+/// that relative paths in `sources.par_files` and `ephemeris.files` are relative to (the YAML
 /// file's directory); `None` leaves them as written.
 pub fn parse_params_yaml(
     text: &str,
@@ -145,12 +145,12 @@ fn parse_with_origin(
         }
         flatten("", &params, &mut out).map_err(|why| yerr(format!("{key}: {why}")))?;
     }
-    if let (Some(dir), Some(ParamValue::StringArray(files))) =
-        (base_dir, out.get_mut("sources.par_files"))
-    {
-        for f in files.iter_mut() {
-            if Path::new(f.as_str()).is_relative() {
-                *f = dir.join(f.as_str()).display().to_string();
+    for key in ["sources.par_files", "ephemeris.files"] {
+        if let (Some(dir), Some(ParamValue::StringArray(files))) = (base_dir, out.get_mut(key)) {
+            for f in files.iter_mut() {
+                if Path::new(f.as_str()).is_relative() {
+                    *f = dir.join(f.as_str()).display().to_string();
+                }
             }
         }
     }

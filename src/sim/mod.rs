@@ -6,11 +6,17 @@
 //! X_N = (c t + nhat_N · x(t)) / λ_N = k, with λ_N = c / f0_N. The receiver's
 //! clock shows its proper time (dτ/dt = sqrt(1 - v²/c²)), distorted by an
 //! optional offset, rate error and reading noise. No gravity, no aberration
-//! of the sources, no dispersion.
+//! of the sources, no dispersion — unless the scenario has a gravitational
+//! delay ([`Scenario::gravity`]): then each pulse arrives later by the Sun's
+//! (and the planets') Shapiro delay at the receiver's event, from the
+//! embedded DE421 with TDB = the scenario's time origin + t. World-line
+//! positions are then read as barycentric (ICRS, origin at the SSB): the
+//! Keplerian presets keep their fiction of a Sun at the origin (the real Sun
+//! is ~1e9 m from the SSB), which only shapes the path, not the delay.
 //!
 //! Entry points:
 //! - [`Scenario`] presets [`Scenario::rest`], [`Scenario::parkes`],
-//!   [`Scenario::helio`], [`Scenario::leo`], chainable setters, and
+//!   [`Scenario::helio`], [`Scenario::leo`], [`Scenario::sun_pass`], chainable setters, and
 //!   [`Scenario::build`] → [`Simulation`] { `frame`, `arrivals`, `truth`,
 //!   `faults` };
 //! - [`Truth::at_clock`]: the true event, velocity and 4-velocity for a
@@ -38,6 +44,7 @@
 
 use thiserror::Error;
 
+use crate::ephemeris::EphemerisError;
 use crate::frame::FrameError;
 use crate::time::TimeError;
 
@@ -48,6 +55,7 @@ pub mod observatory;
 pub mod proper_time;
 pub mod receptions;
 pub mod scenario;
+pub mod sun_pass;
 mod trig;
 pub mod truth;
 pub mod worldline;
@@ -111,4 +119,7 @@ pub enum SimError {
     /// A clock reading could not be represented.
     #[error("a clock reading could not be represented: {0}")]
     Time(#[from] TimeError),
+    /// The ephemeris could not give the gravitational delay.
+    #[error("the simulated gravitational delay: {0}")]
+    Ephemeris(#[from] EphemerisError),
 }

@@ -8,10 +8,19 @@
 //! evaluation: the quadratic remainder |nhat·a| step² / 2c is then < 1e-28 s.
 //! Successive pulses start from a second-order prediction, so nearly every
 //! reception costs one world-line evaluation.
+//!
+//! With a gravitational delay ([`Propagation`] not flat) pulse k arrives Δ
+//! later: f(t) = c t + nhat·x(t) − c Δ(x(t), t) − k λ = 0, the solver's
+//! measurement model ([`crate::solver::combine_propagated`]) with Δ from
+//! [`SolarSystemDelay`] at the receiver's event (bodies at their positions
+//! at TDB = origin + t, as tempo2/PINT). The Newton derivative leaves out
+//! c dΔ/dt (≲ 1e-9 of c near the Sun), so the iteration converges linearly
+//! at that rate: still to below 1e-13 s in two steps.
 
 use nalgebra::Vector3;
 
 use crate::dd::Dd;
+use crate::gravity::{Propagation, SolarSystemDelay};
 use crate::source::{Source, C_M_PER_S};
 
 use super::worldline::{State, WorldLine};
@@ -54,6 +63,50 @@ impl Beam {
         self.range_m(s) / self.lambda_m
     }
 
+    /// The gravitational delay of this source at the receiver's event, s
+    /// (0 when `prop` is flat).
+    pub fn delay_s(&self, prop: &Propagation, s: &State) -> Result<f64, SimError> {
+        let (Some(eph), Some(tdb)) = (prop.ephemeris(), prop.tdb_at(s.t_s)) else {
+            return Ok(0.0);
+        };
+        if prop.is_flat() {
+            return Ok(0.0);
+        }
+        let x = nalgebra::Vector3::new(
+            s.pos_m[0].to_f64(),
+            s.pos_m[1].to_f64(),
+            s.pos_m[2].to_f64(),
+        );
+        Ok(SolarSystemDelay::delay_s(
+            eph,
+            prop.model(),
+            prop.site(),
+            &self.nhat,
+            &x,
+            tdb,
+        )?)
+    }
+
+    /// c t + nhat·x − c Δ: the flat range less the delay, m.
+    fn observed_range_m(&self, prop: &Propagation, s: &State) -> Result<Dd, SimError> {
+        let d = self.delay_s(prop, s)?;
+        Ok(self.range_m(s).add_f64(-d * C_M_PER_S))
+    }
+
+    /// (X_N(r(t)) − Δ/T − k) T in seconds: [`Beam::residual_s`] with the
+    /// delay.
+    pub fn residual_delayed_s(
+        &self,
+        wl: &dyn WorldLine,
+        prop: &Propagation,
+        pulse: i64,
+        t_s: Dd,
+    ) -> Result<f64, SimError> {
+        let s = wl.state(t_s);
+        let r = self.observed_range_m(prop, &s)? - Dd::from_i64(pulse) * self.lambda_m;
+        Ok(r.to_f64() / C_M_PER_S)
+    }
+
     /// (X_N(r(t)) - k) T in seconds, for checking a reception time.
     pub fn residual_s(&self, wl: &dyn WorldLine, pulse: i64, t_s: Dd) -> f64 {
         let s = wl.state(t_s);
@@ -79,12 +132,23 @@ impl Beam {
         pulse: i64,
         guess: Dd,
     ) -> Result<(Dd, State), SimError> {
+        self.solve_in(wl, &Propagation::flat(), pulse, guess)
+    }
+
+    /// [`Beam::solve`] with the gravitational delay of `prop`.
+    pub fn solve_in(
+        &self,
+        wl: &dyn WorldLine,
+        prop: &Propagation,
+        pulse: i64,
+        guess: Dd,
+    ) -> Result<(Dd, State), SimError> {
         let target = Dd::from_i64(pulse) * self.lambda_m;
         let mut t = guess;
         let mut last = f64::NAN;
         for _ in 0..MAX_ITER {
             let s = wl.state(t);
-            let f = (self.range_m(&s) - target).to_f64();
+            let f = (self.observed_range_m(prop, &s)? - target).to_f64();
             let step = -f / self.rate(&s)?;
             if !step.is_finite() {
                 break;
@@ -125,27 +189,35 @@ fn ceil_pulse(x: Dd) -> Result<i64, SimError> {
 }
 
 /// The first pulse received at or after `t_s`, and a Newton guess for it.
-fn first_after(wl: &dyn WorldLine, beam: &Beam, t_s: Dd) -> Result<(i64, Dd), SimError> {
+fn first_after(
+    wl: &dyn WorldLine,
+    beam: &Beam,
+    prop: &Propagation,
+    t_s: Dd,
+) -> Result<(i64, Dd), SimError> {
     let s = wl.state(t_s);
-    let k = ceil_pulse(beam.phase(&s))?;
-    let f = (beam.range_m(&s) - Dd::from_i64(k) * beam.lambda_m).to_f64();
+    let observed = beam.observed_range_m(prop, &s)?;
+    let k = ceil_pulse(observed / beam.lambda_m)?;
+    let f = (observed - Dd::from_i64(k) * beam.lambda_m).to_f64();
     Ok((k, t_s.add_f64(-f / beam.rate(&s)?)))
 }
 
 /// Every pulse of `beam` received in [0, duration), in order, handed to
-/// `sink` (which may stop the run by returning an error).
+/// `sink` (which may stop the run by returning an error); `prop` is the
+/// gravitational delay the pulses carry.
 pub fn every_pulse(
     wl: &dyn WorldLine,
     beam: &Beam,
+    prop: &Propagation,
     source: usize,
     duration_s: f64,
     sink: &mut impl FnMut(Reception) -> Result<(), SimError>,
 ) -> Result<(), SimError> {
     let end = Dd::from_f64(duration_s);
     let lambda = beam.lambda_m.to_f64();
-    let (mut k, mut guess) = first_after(wl, beam, Dd::ZERO)?;
+    let (mut k, mut guess) = first_after(wl, beam, prop, Dd::ZERO)?;
     loop {
-        let (t, s) = beam.solve(wl, k, guess)?;
+        let (t, s) = beam.solve_in(wl, prop, k, guess)?;
         if t >= end {
             return Ok(());
         }
@@ -166,10 +238,11 @@ pub fn every_pulse(
 /// For each grid instant i·interval in [0, duration), the first pulse of
 /// `beam` received at or after it (like tempo2 `fake` / the PINT sample
 /// data); a pulse already taken by the previous instant is not repeated.
-/// Receptions go to `sink` in order.
+/// Receptions go to `sink` in order; `prop` is the gravitational delay.
 pub fn sampled(
     wl: &dyn WorldLine,
     beam: &Beam,
+    prop: &Propagation,
     source: usize,
     duration_s: f64,
     interval_s: f64,
@@ -181,11 +254,11 @@ pub fn sampled(
         if t_i.to_f64() >= duration_s {
             break;
         }
-        let (k, guess) = first_after(wl, beam, t_i)?;
+        let (k, guess) = first_after(wl, beam, prop, t_i)?;
         if last_k == Some(k) {
             continue;
         }
-        let (t, _) = beam.solve(wl, k, guess)?;
+        let (t, _) = beam.solve_in(wl, prop, k, guess)?;
         last_k = Some(k);
         sink(Reception {
             source,
@@ -224,7 +297,9 @@ mod tests {
                 let mut worst: f64 = 0.0;
                 let mut worst_event: f64 = 0.0;
                 for start in [0.0, DAY30] {
-                    let (mut k, mut g) = first_after(&*wl, &beam, Dd::from_f64(start)).unwrap();
+                    let (mut k, mut g) =
+                        first_after(&*wl, &beam, &Propagation::flat(), Dd::from_f64(start))
+                            .unwrap();
                     for _ in 0..200 {
                         let (t, _) = beam.solve(&*wl, k, g).unwrap();
                         worst = worst.max(beam.residual_s(&*wl, k, t).abs());
@@ -258,7 +333,7 @@ mod tests {
         let src = &paper_quartet()[3];
         let beam = Beam::of(src);
         let mut out = Vec::new();
-        every_pulse(&wl, &beam, 3, 2.0, &mut |r| {
+        every_pulse(&wl, &beam, &Propagation::flat(), 3, 2.0, &mut |r| {
             out.push(r);
             Ok(())
         })
@@ -282,7 +357,7 @@ mod tests {
         let src = &paper_quartet()[0];
         let beam = Beam::of(src);
         let mut out = Vec::new();
-        sampled(&wl, &beam, 0, 100.0, 10.0, &mut |r| {
+        sampled(&wl, &beam, &Propagation::flat(), 0, 100.0, 10.0, &mut |r| {
             out.push(r);
             Ok(())
         })

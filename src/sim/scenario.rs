@@ -13,6 +13,7 @@ use nalgebra::Vector3;
 use crate::arrival::Arrival;
 use crate::dd::Dd;
 use crate::frame::NullFrame;
+use crate::gravity::Propagation;
 use crate::source::{paper_quartet, six_msp_set, Source};
 use crate::time::ClockTime;
 
@@ -71,6 +72,9 @@ pub struct Scenario {
     pub seed: u64,
     /// Proper-time knot spacing, s.
     pub knot_s: f64,
+    /// The gravitational delay the pulses carry and the TDB of t = 0
+    /// (flat by default; [`super::receptions`]).
+    pub gravity: Propagation,
 }
 
 /// The result of a run.
@@ -87,10 +91,12 @@ pub struct Simulation {
     pub truth: Truth,
     /// What was corrupted.
     pub faults: FaultLog,
+    /// The gravitational delay the pulses carry (the scenario's).
+    pub gravity: Propagation,
 }
 
 impl Scenario {
-    fn base(name: &str, sources: Vec<Source>, wl: Arc<dyn WorldLine>) -> Scenario {
+    pub(super) fn base(name: &str, sources: Vec<Source>, wl: Arc<dyn WorldLine>) -> Scenario {
         Scenario {
             name: name.to_string(),
             sources,
@@ -102,6 +108,7 @@ impl Scenario {
             duration_s: 60.0,
             seed: 1,
             knot_s: 60.0,
+            gravity: Propagation::flat(),
         }
     }
 
@@ -194,6 +201,12 @@ impl Scenario {
     /// Sets the seed.
     pub fn seed(mut self, seed: u64) -> Self {
         self.seed = seed;
+        self
+    }
+
+    /// Sets the gravitational delay of the pulses (and the TDB of t = 0).
+    pub fn gravity(mut self, gravity: Propagation) -> Self {
+        self.gravity = gravity;
         self
     }
 
@@ -299,6 +312,7 @@ impl Scenario {
             arrivals,
             truth: Truth::new(self.worldline.clone(), proper, self.clock, times),
             faults,
+            gravity: self.gravity.clone(),
         })
     }
 
@@ -363,10 +377,18 @@ impl Scenario {
             Ok(())
         };
         match self.sampling {
-            Sampling::EveryPulse => every_pulse(wl, &beam, i, self.duration_s, &mut sink)?,
-            Sampling::Every { interval_s } => {
-                sampled(wl, &beam, i, self.duration_s, interval_s, &mut sink)?
+            Sampling::EveryPulse => {
+                every_pulse(wl, &beam, &self.gravity, i, self.duration_s, &mut sink)?
             }
+            Sampling::Every { interval_s } => sampled(
+                wl,
+                &beam,
+                &self.gravity,
+                i,
+                self.duration_s,
+                interval_s,
+                &mut sink,
+            )?,
         }
         Ok(out)
     }

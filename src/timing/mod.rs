@@ -10,6 +10,7 @@
 pub mod build;
 pub mod load;
 pub mod par;
+pub mod scale;
 pub mod tim;
 
 pub use build::{arrivals_from_pairs, BuildError, TimingSet};
@@ -17,4 +18,5 @@ pub use load::{load_pairs, load_par, load_par_with, load_tim, LoadError};
 pub use par::{
     parse_par, parse_par_with, ParError, ParFile, ParLine, ParOptions, Unmodelled, UnmodelledKind,
 };
+pub use scale::toa_timescale;
 pub use tim::{earliest_epoch_mjd, parse_tim, rebase_to_common_epoch, TimError, TimFile, TimToa};

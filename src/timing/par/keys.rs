@@ -5,8 +5,25 @@ use super::error::UnmodelledKind;
 
 /// Keys whose value the parser reads (each may appear once).
 pub(super) const INTERPRETED: &[&str] = &[
-    "PSR", "PSRJ", "PSRB", "F0", "F1", "PEPOCH", "RAJ", "DECJ", "ELONG", "ELAT", "LAMBDA", "BETA",
-    "ECL", "UNITS", "TZRMJD", "TZRSITE", "TZRFRQ",
+    "PSR",
+    "PSRJ",
+    "PSRB",
+    "F0",
+    "F1",
+    "PEPOCH",
+    "RAJ",
+    "DECJ",
+    "ELONG",
+    "ELAT",
+    "LAMBDA",
+    "BETA",
+    "ECL",
+    "UNITS",
+    "TZRMJD",
+    "TZRSITE",
+    "TZRFRQ",
+    "EPHEM",
+    "PLANET_SHAPIRO",
 ];
 
 /// The interpreted name of a key: LAMBDA/BETA are PINT's aliases of
@@ -24,11 +41,9 @@ pub(super) fn canonical(key: &str) -> &str {
 const HARMLESS: &[&str] = &[
     "POSEPOCH",
     "DMEPOCH",
-    "EPHEM",
     "EPHVER",
     "CLOCK",
     "CLK",
-    "PLANET_SHAPIRO",
     "FORMAT",
     "START",
     "FINISH",

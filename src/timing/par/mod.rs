@@ -5,12 +5,13 @@
 //! spin epoch, the phase reference (TZRMJD/TZRSITE/TZRFRQ, which must put
 //! pulse 0 at PEPOCH at the barycentre, where the engine counts pulse
 //! numbers from: [`ParError::PhaseReference`]) and the sky position
-//! (RAJ/DECJ or ELONG/ELAT with `ECL IERS2010`). Every line is `KEY VALUE [FIT_FLAG] [UNCERTAINTY]`; the
+//! (RAJ/DECJ or ELONG/ELAT with `ECL IERS2010`), and the light propagation
+//! (`PLANET_SHAPIRO`, `EPHEM`: [`ParFile::propagation_model`]). Every line is `KEY VALUE [FIT_FLAG] [UNCERTAINTY]`; the
 //! trailing columns are tolerated and ignored.
 //!
 //! Keys fall into four groups:
 //! * interpreted (above);
-//! * known and harmless for this engine (POSEPOCH, EPHEM, CLOCK, ...,
+//! * known and harmless for this engine (POSEPOCH, CLOCK, ...,
 //!   and DM, F2+, PM*, PX when they are zero);
 //! * **unmodelled**: keys that change the arrival times in ways the engine
 //!   does not model (binary orbits, dispersion, proper motion, parallax,
@@ -26,6 +27,7 @@ mod astrometry;
 mod error;
 mod keys;
 mod lex;
+mod propagation;
 mod reference;
 mod spin;
 mod validate;
@@ -34,6 +36,7 @@ mod validate;
 mod tests;
 
 use crate::dd::Dd;
+use crate::gravity::PropagationModel;
 use crate::source::{Direction, Source, SpinModel};
 
 pub use error::{ParError, Unmodelled, UnmodelledKind};
@@ -81,6 +84,12 @@ pub struct ParFile {
     /// Sky position: [`Direction::RaDec`] from RAJ/DECJ or
     /// [`Direction::Ecliptic`] from ELONG/ELAT.
     pub direction: Direction,
+    /// The gravitational delays the pulse numbers include: `PLANET_SHAPIRO
+    /// Y` → [`PropagationModel::SunPlanets`], else the Sun (tempo2 and PINT
+    /// always apply it).
+    pub propagation_model: PropagationModel,
+    /// `EPHEM` in upper case (e.g. `DE421`), if given.
+    pub ephem: Option<String>,
     /// Unmodelled components (only non-empty with
     /// [`ParOptions::allow_unmodelled`]).
     pub unmodelled: Vec<Unmodelled>,
@@ -129,6 +138,8 @@ pub fn parse_par_with(text: &str, origin: &str, opts: ParOptions) -> Result<ParF
     reference::check(&keys, origin, &spin)?;
     validate::units(&keys, &mut unmodelled);
     let direction = astrometry::direction(&keys, origin, &mut unmodelled)?;
+    let propagation_model = propagation::model(&keys, origin)?;
+    let ephem = propagation::ephem(&keys);
     validate::unmodelled_allowed(origin, &mut unmodelled, opts)?;
     let par = ParFile {
         origin: origin.to_string(),
@@ -139,6 +150,8 @@ pub fn parse_par_with(text: &str, origin: &str, opts: ParOptions) -> Result<ParF
         pepoch_mjd: spin.pepoch_mjd,
         pepoch_text: spin.pepoch_text,
         direction,
+        propagation_model,
+        ephem,
         unmodelled,
         unhandled,
     };
