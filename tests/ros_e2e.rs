@@ -324,6 +324,19 @@ fn leo_dropouts_replay_node_record_equals_offline_solve() {
     );
 }
 
+#[test]
+fn helio_sun_replay_node_record_equals_offline_solve() {
+    if !in_private_netns("helio_sun_replay_node_record_equals_offline_solve") {
+        return;
+    }
+    // The bag declares the Sun's delay: the node must apply it as solve does.
+    replay_node_record(
+        "helio_sun",
+        21,
+        "      method: window\n      window_s: 600.0\n      degree: 2\n      alignment: trailing\n      fix_interval_s: 60.0\n",
+    );
+}
+
 /// `use_sim_time` with `/clock` from `replay --clock`: the node's own
 /// stamps (its diagnostics) follow the bag's clock, not the wall clock.
 #[test]
