@@ -34,11 +34,9 @@ use crate::bag::{
     BagError, BagMessage, BagReader, BagSummary, BagWriter, KnownMessage, Qos, Topic, WriterOptions,
 };
 use crate::engine::Method;
-use crate::msg::convert::{
-    fix_messages, header_at, source_set, source_set_info, sources_from_set, SourceSetInfo,
-};
+use crate::msg::convert::{fix_messages, header_at, source_set, sources_from_set, SourceSetInfo};
 use crate::msg::{NavFix, PoseWithCovarianceStamped, PulseArrival, SourceSet, Truth};
-use crate::params::{NavSetup, Resolved};
+use crate::params::{adopt_declared_propagation, NavSetup, Resolved};
 use crate::pipeline::{
     Admitted, ArrivalIn, Counters, FrameOffer, Output, Pipeline, Refusal, Tally,
 };
@@ -272,14 +270,7 @@ fn on_source_set(
     let sources = sources_from_set(&s).map_err(|e| bad(e.to_string()))?;
     if sink.resolved.is_none() {
         // The first SourceSet declares the propagation model.
-        let info = source_set_info(&s).map_err(|e| bad(e.to_string()))?;
-        let (cfg, r) = sink
-            .setup
-            .pipeline_config_for(&info)
-            .map_err(|e| bad(e.to_string()))?;
-        let mut next = pipe.reconfigured(cfg).map_err(|e| bad(e.to_string()))?;
-        next.take_held_from(pipe, outputs);
-        *pipe = next;
+        let r = adopt_declared_propagation(sink.setup, pipe, &s, outputs).map_err(bad)?;
         sink.resolved = Some(r);
     }
     let held = pipe.held() > 0;

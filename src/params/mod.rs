@@ -35,7 +35,7 @@ use std::fmt;
 use thiserror::Error;
 
 pub use propagation::{PropagationSetup, Resolved};
-pub use setup::{nav_setup, NavSetup, NodeSettings};
+pub use setup::{adopt_declared_propagation, nav_setup, NavSetup, NodeSettings};
 pub use table::{describe, ParamDescriptor, ParamRange};
 pub use yaml::{load_params_file, node_matches, parse_param_value, parse_params_yaml, NODE_NAME};
 

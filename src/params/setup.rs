@@ -7,8 +7,10 @@ use super::{ParamError, ParamMap, ParamValue};
 use crate::dd::Dd;
 use crate::engine::{Method, NavConfig, OriginMode};
 use crate::gravity::PropagationModel;
-use crate::msg::convert::SourceSetInfo;
+use crate::msg::convert::{source_set_info, SourceSetInfo};
+use crate::msg::SourceSet;
 use crate::pipeline::PipelineConfig;
+use crate::pipeline::{Output, Pipeline};
 use crate::solver::{Alignment, Origin};
 use crate::source::{Direction, Source, SpinModel};
 
@@ -100,6 +102,27 @@ impl NavSetup {
             .map_err(|e| ParamError::Inconsistent(format!("propagation: {e}")))?;
         Ok((cfg, r))
     }
+}
+
+/// The first `SourceSet` of the input declares the propagation model: the
+/// pipeline is rebuilt with [`NavSetup::pipeline_config_for`] (keeping its
+/// held-back arrivals and counters) before the set is offered. Every front
+/// end (`solve`, the node) calls this once, on the first set, so that they
+/// solve the same model.
+pub fn adopt_declared_propagation(
+    setup: &NavSetup,
+    pipe: &mut Pipeline,
+    set: &SourceSet,
+    out: &mut Vec<Output>,
+) -> Result<Resolved, String> {
+    let info = source_set_info(set).map_err(|e| e.to_string())?;
+    let (cfg, r) = setup
+        .pipeline_config_for(&info)
+        .map_err(|e| e.to_string())?;
+    let mut next = pipe.reconfigured(cfg).map_err(|e| e.to_string())?;
+    next.take_held_from(pipe, out);
+    *pipe = next;
+    Ok(r)
 }
 
 /// Typed access to a checked map, with the table's defaults.
