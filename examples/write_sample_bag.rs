@@ -137,6 +137,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 postfit_residual_m: -0.25,
                 normalized_residual: -0.5,
                 pulses_in_window: 1200,
+                delay_us: 4.54,
             },
             SourceResidual {
                 source_id: "beacon-β".into(),
@@ -145,6 +146,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 postfit_residual_m: 9e5,
                 normalized_residual: 77.0,
                 pulses_in_window: 0,
+                delay_us: 0.0,
             },
         ],
     };

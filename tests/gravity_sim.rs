@@ -3,14 +3,20 @@
 //! the Sun (`simulate --scenario sun-pass --gravity sun`), noise-free, one
 //! day, solved with the model the bag declares, is exact to 1 mm at every
 //! fix; the same arrivals solved flat (`--propagation flat`) are biased by
-//! hundreds of km and the chi-square test flags every fix.
+//! more than 10 km and the chi-square test flags every fix. Each fix
+//! reports the delay it applied per source (`NavFix.sources[].delay_us`).
 
 use std::path::PathBuf;
 use std::process::Command;
 
+use nalgebra::Vector3;
+use pulsar_nav::dd::Dd;
+use pulsar_nav::ephemeris::Ephemeris;
+use pulsar_nav::gravity::{PropagationModel, ReceiverSite, SolarSystemDelay};
 use pulsar_nav::msg::NavFix;
 use pulsar_nav::offline::fixes::read_fixes_bag;
 use pulsar_nav::offline::report::fix_errors;
+use pulsar_nav::timescale::Tdb;
 
 const BIN: &str = env!("CARGO_BIN_EXE_pulsar-nav");
 
@@ -103,6 +109,44 @@ fn sun_pass_with_the_solar_delay_is_exact_and_flat_is_biased_and_flagged() {
     assert!(worst < 1e-3, "worst 3-D error {worst} m");
     assert!(worst_t < 1e-3, "worst c dt error {worst_t} m");
 
+    // NavFix.sources[].delay_us: the delay applied, equal to the Sun's
+    // delay at the true event (t = 0 at TDB MJD 60800) to 1 ps.
+    let eph = Ephemeris::embedded();
+    let set = fb
+        .source_set
+        .clone()
+        .expect("the fixes bag has its SourceSet");
+    assert_eq!(set.propagation_model, "sun");
+    assert_eq!(set.time_origin_mjd, "60800");
+    let origin = Tdb::from_mjd(60800, Dd::ZERO);
+    let mut largest: f64 = 0.0;
+    for (f, e) in fb.fixes.iter().zip(&errs) {
+        let (truth, _) = fb.truth_for(e.epoch).unwrap();
+        let tdb = Tdb::from_seconds_since_j2000(origin.seconds_since_j2000() + truth.t_s());
+        for (r, d) in f.sources.iter().zip(&set.sources) {
+            let n = Vector3::from(d.direction_icrs);
+            let want = SolarSystemDelay::delay_s(
+                &eph,
+                PropagationModel::Sun,
+                ReceiverSite::OnEarth,
+                &n,
+                &truth.pos_m,
+                tdb,
+            )
+            .unwrap();
+            assert!(
+                (r.delay_us * 1e-6 - want).abs() < 1e-12,
+                "{}: {} us vs {} us",
+                r.source_id,
+                r.delay_us,
+                want * 1e6
+            );
+            largest = largest.max(r.delay_us.abs());
+        }
+    }
+    eprintln!("sun: largest delay applied {largest:.3} us");
+    assert!((40.0..80.0).contains(&largest), "{largest} us");
+
     // Forced flat: biased by far more than a km, and flagged.
     let flat = d.join("flat.mcap");
     let mut a = vec![
@@ -134,6 +178,10 @@ fn sun_pass_with_the_solar_delay_is_exact_and_flat_is_biased_and_flagged() {
         .map(|e| e.error.fixed_rows::<3>(1).norm())
         .fold(f64::INFINITY, f64::min);
     eprintln!("flat: smallest 3-D error {best:.0} m");
+    assert!(fb
+        .fixes
+        .iter()
+        .all(|f| f.sources.iter().all(|r| r.delay_us == 0.0)));
     assert!(best > 1e3, "flat bias only {best} m");
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -11,3 +11,7 @@ float64 postfit_residual_m
 float64 normalized_residual
 # Pulses of this source in the solver's window.
 uint32 pulses_in_window
+# Gravitational light delay (Shapiro delay of the Sun and, with the planets
+# model, the planets) applied to this source at the fix's event,
+# microseconds; 0 in flat spacetime.
+float64 delay_us

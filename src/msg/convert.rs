@@ -138,6 +138,7 @@ pub fn nav_fix_with_header(
             postfit_residual_m: s.postfit_m,
             normalized_residual: s.normalized,
             pulses_in_window: u32::try_from(s.pulses_in_window).unwrap_or(u32::MAX),
+            delay_us: s.delay_s * 1e6,
         })
         .collect();
     Ok(NavFix {
@@ -499,6 +500,7 @@ mod tests {
                     pulses_in_window: 100 + i,
                     fit_chi2: 0.0,
                     fit_dof: 0,
+                    delay_s: 1e-6 * i as f64,
                 })
                 .collect(),
             chi2: 3.5,
@@ -548,6 +550,9 @@ mod tests {
         assert!(m.sources[0].prefit_residual_m.is_nan());
         assert_eq!(m.sources[5].prefit_residual_m, 5.0);
         assert_eq!(m.sources[5].pulses_in_window, 105);
+        // The delay in µs: 5e-6 s.
+        assert!((m.sources[5].delay_us - 5.0).abs() < 1e-12);
+        assert_eq!(m.sources[0].delay_us, 0.0);
 
         let p = pose_with_covariance(&f, "icrs");
         assert_eq!(p.header, m.header);

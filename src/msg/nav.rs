@@ -149,6 +149,8 @@ pub struct SourceResidual {
     pub normalized_residual: f64,
     /// Pulses in the solver window.
     pub pulses_in_window: u32,
+    /// Gravitational light delay applied to the source, µs (0 flat).
+    pub delay_us: f64,
 }
 ros_type!(SourceResidual, "pulsar_nav_msgs/msg/SourceResidual");
 

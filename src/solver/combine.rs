@@ -263,6 +263,7 @@ pub fn combine(
                 pulses_in_window: e.map_or(0, |e| e.pulses),
                 fit_chi2: e.map_or(0.0, |e| e.fit_chi2),
                 fit_dof: e.map_or(0, |e| e.fit_dof),
+                delay_s: 0.0,
             }
         })
         .collect::<Vec<_>>();
@@ -364,6 +365,10 @@ pub fn combine_propagated(
             .map(|i| (delays[i].0 - applied[i]).abs())
             .fold(0.0, f64::max);
         if change < DELAY_TOLERANCE_S {
+            // The fix was made with `applied`; report it per source.
+            for (r, d) in fix.sources.iter_mut().zip(&applied) {
+                r.delay_s = *d;
+            }
             return Ok(fix);
         }
         let corrected: Vec<Option<PhaseEstimate>> = ests

@@ -187,6 +187,9 @@ pub struct SourceResidual {
     pub fit_chi2: f64,
     /// Degrees of freedom of that fit.
     pub fit_dof: usize,
+    /// Gravitational light delay applied to this source at the fix's event,
+    /// s (0 in flat spacetime; [`crate::solver::combine_propagated`]).
+    pub delay_s: f64,
 }
 
 /// One navigation solution.
