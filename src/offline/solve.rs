@@ -36,7 +36,7 @@ use crate::bag::{
 use crate::engine::{Method, OriginMode};
 use crate::msg::convert::{fix_messages, header_at, source_set, sources_from_set, SourceSetInfo};
 use crate::msg::{NavFix, PoseWithCovarianceStamped, PulseArrival, SourceSet, Truth};
-use crate::params::NavSetup;
+use crate::params::{adopt_declared_propagation, NavSetup, Resolved};
 use crate::pipeline::{
     Admitted, ArrivalIn, Counters, FrameOffer, Output, Pipeline, Refusal, Tally,
 };
@@ -77,6 +77,11 @@ pub struct SolveSummary {
     pub first_reception: Option<ClockTime>,
     /// The written bag.
     pub bag: Option<BagSummary>,
+    /// The propagation model applied (the declared one unless overridden).
+    pub propagation: Option<String>,
+    /// Set when `propagation.model` overrode the declared model, e.g.
+    /// `flat (data declare sun)`.
+    pub propagation_override: Option<String>,
 }
 
 /// The output side: the bag, its topics, and the tally.
@@ -89,6 +94,8 @@ struct Sink<'a> {
     tally: Tally,
     /// The source set to write before the first output (the frame used).
     pending_set: Option<SourceSet>,
+    /// The propagation model, once the first `SourceSet` has declared one.
+    resolved: Option<Resolved>,
 }
 
 impl Sink<'_> {
@@ -163,6 +170,7 @@ pub fn solve_bag(
                 &setup.frame_id,
             )
         }),
+        resolved: None,
     };
     let mut sum = SolveSummary::default();
     let mut outputs = Vec::new();
@@ -232,6 +240,11 @@ pub fn solve_bag(
     sum.invalid = sink.tally.invalid;
     sum.failed_epochs = sink.tally.no_fix;
     sum.first_failure = sink.tally.first_no_fix.clone();
+    sum.propagation = sink
+        .resolved
+        .as_ref()
+        .map(|r| r.propagation.model().name().to_string());
+    sum.propagation_override = sink.resolved.as_ref().and_then(Resolved::override_note);
     let meta = settings_metadata(setup, &sum, input, from_params);
     sink.w.write_metadata(SOLVE_METADATA, meta)?;
     sum.bag = Some(sink.w.finish()?);
@@ -257,6 +270,11 @@ fn on_source_set(
         ))
     };
     let sources = sources_from_set(&s).map_err(|e| bad(e.to_string()))?;
+    if sink.resolved.is_none() {
+        // The first SourceSet declares the propagation model.
+        let r = adopt_declared_propagation(sink.setup, pipe, &s, outputs).map_err(bad)?;
+        sink.resolved = Some(r);
+    }
     let held = pipe.held() > 0;
     match pipe
         .offer_sources(sources, outputs)
@@ -347,6 +365,12 @@ fn settings_metadata(
         m.insert("alignment".into(), alignment.to_string());
     }
     m.insert("fix_interval_s".into(), format!("{}", cfg.fix_interval_s));
+    if let Some(p) = &sum.propagation {
+        m.insert("propagation".into(), p.clone());
+    }
+    if let Some(o) = &sum.propagation_override {
+        m.insert("propagation_override".into(), o.clone());
+    }
     let origin = match sum.absolute {
         Some(true) => OriginMode::Absolute.name(),
         Some(false) => OriginMode::FirstReception.name(),

@@ -24,6 +24,7 @@
 //! assert!(setup.sources.is_empty()); // the frame then comes from the bag
 //! ```
 
+pub mod propagation;
 pub mod setup;
 pub mod table;
 pub mod yaml;
@@ -33,7 +34,8 @@ use std::fmt;
 
 use thiserror::Error;
 
-pub use setup::{nav_setup, NavSetup, NodeSettings};
+pub use propagation::{PropagationSetup, Resolved};
+pub use setup::{adopt_declared_propagation, nav_setup, NavSetup, NodeSettings};
 pub use table::{describe, ParamDescriptor, ParamRange};
 pub use yaml::{load_params_file, node_matches, parse_param_value, parse_params_yaml, NODE_NAME};
 

@@ -6,9 +6,15 @@ use super::table::{check_known, describe, ParamRange, DIRECTION_FRAMES};
 use super::{ParamError, ParamMap, ParamValue};
 use crate::dd::Dd;
 use crate::engine::{Method, NavConfig, OriginMode};
+use crate::gravity::PropagationModel;
+use crate::msg::convert::{source_set_info, SourceSetInfo};
+use crate::msg::SourceSet;
 use crate::pipeline::PipelineConfig;
+use crate::pipeline::{Output, Pipeline};
 use crate::solver::{Alignment, Origin, SolverKind};
 use crate::source::{Direction, Source, SpinModel};
+
+use super::propagation::{PropagationSetup, Resolved};
 
 /// What a parameter set configures: the sources (may be empty: then the
 /// frame comes from the input, e.g. a bag's `SourceSet`), the navigator
@@ -32,6 +38,8 @@ pub struct NavSetup {
     pub child_frame_id: String,
     /// `sources.exclude`: names left out of the frame (applied by [`crate::pipeline::PipelineConfig::frame_sources`]).
     pub exclude: Vec<String>,
+    /// `propagation.model` and `ephemeris.files` (the kernels loaded).
+    pub propagation: PropagationSetup,
     /// The settings only the ROS node reads.
     pub node: NodeSettings,
 }
@@ -74,6 +82,47 @@ impl NavSetup {
             hold_limit: self.node.queue_depth.max(1),
         }
     }
+
+    /// The pipeline configuration for data whose `SourceSet` says `info`:
+    /// the declared propagation model (or `propagation.model`'s override)
+    /// with the set's time origin and the loaded ephemeris. Front ends call
+    /// this when the first `SourceSet` arrives and reconfigure the pipeline
+    /// with it ([`crate::pipeline::Pipeline::reconfigured`]).
+    pub fn pipeline_config_for(
+        &self,
+        info: &SourceSetInfo,
+    ) -> Result<(PipelineConfig, Resolved), ParamError> {
+        let r = self
+            .propagation
+            .resolve(info.propagation_model, &info.time_origin_mjd)?;
+        let mut cfg = self.pipeline_config();
+        cfg.nav.propagation = r.propagation.clone();
+        cfg.nav
+            .validate()
+            .map_err(|e| ParamError::Inconsistent(format!("propagation: {e}")))?;
+        Ok((cfg, r))
+    }
+}
+
+/// The first `SourceSet` of the input declares the propagation model: the
+/// pipeline is rebuilt with [`NavSetup::pipeline_config_for`] (keeping its
+/// held-back arrivals and counters) before the set is offered. Every front
+/// end (`solve`, the node) calls this once, on the first set, so that they
+/// solve the same model.
+pub fn adopt_declared_propagation(
+    setup: &NavSetup,
+    pipe: &mut Pipeline,
+    set: &SourceSet,
+    out: &mut Vec<Output>,
+) -> Result<Resolved, String> {
+    let info = source_set_info(set).map_err(|e| e.to_string())?;
+    let (cfg, r) = setup
+        .pipeline_config_for(&info)
+        .map_err(|e| e.to_string())?;
+    let mut next = pipe.reconfigured(cfg).map_err(|e| e.to_string())?;
+    next.take_held_from(pipe, out);
+    *pipe = next;
+    Ok(r)
 }
 
 /// Typed access to a checked map, with the table's defaults.
@@ -262,8 +311,18 @@ pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
             "relative_frame_id equals frame_id: relative fixes (origin at the first reception) must not be published in the absolute frame; give them different names".into(),
         ));
     }
+    let forced = match g.choice("propagation.model")?.as_str() {
+        "declared" => None,
+        m => Some(
+            m.parse::<PropagationModel>()
+                .map_err(|e| invalid("propagation.model", format!("{m:?}"), e.to_string()))?,
+        ),
+    };
+    let propagation =
+        PropagationSetup::new(forced, g.strings("ephemeris.files").unwrap_or_default())?;
     Ok(NavSetup {
-        sources: sources(&g)?,
+        sources: sources(&g, &propagation)?,
+        propagation,
         cfg,
         default_sigma_s: g.double("solver.default_sigma_s")?,
         min_sources: g.integer("solver.min_sources")? as usize,
@@ -291,7 +350,7 @@ fn check_len<T>(name: &str, v: &[T], n: usize, what: &str) -> Result<(), ParamEr
     Ok(())
 }
 
-fn sources(g: &Get) -> Result<Vec<Source>, ParamError> {
+fn sources(g: &Get, prop: &PropagationSetup) -> Result<Vec<Source>, ParamError> {
     let given: Vec<&str> = g
         .map
         .keys()
@@ -310,7 +369,7 @@ fn sources(g: &Get) -> Result<Vec<Source>, ParamError> {
                 "{other} cannot be combined with sources.par_files (the .par files define the sources)"
             )));
         }
-        let list = par_sources(&files)?;
+        let list = par_sources(&files, prop)?;
         if let Some(names) = g.strings("sources.names") {
             check_len("sources.names", &names, list.len(), "sources.par_files")?;
             for (k, (n, s)) in names.iter().zip(&list).enumerate() {
@@ -463,13 +522,17 @@ fn directions(g: &Get, n: usize) -> Result<Vec<Direction>, ParamError> {
         .collect()
 }
 
-fn par_sources(files: &[String]) -> Result<Vec<Source>, ParamError> {
+fn par_sources(files: &[String], prop: &PropagationSetup) -> Result<Vec<Source>, ParamError> {
     files
         .iter()
         .enumerate()
         .map(|(k, f)| {
             let par = crate::timing::load_par(Path::new(f))
                 .map_err(|e| ParamError::Source(format!("sources.par_files[{k}]: {e}")))?;
+            if let Some(eph) = &par.ephem {
+                prop.check_ephem(eph, f)
+                    .map_err(|e| ParamError::Source(format!("sources.par_files[{k}]: {e}")))?;
+            }
             par.to_source()
                 .map_err(|e| ParamError::Source(format!("sources.par_files[{k}]: {e}")))
         })
