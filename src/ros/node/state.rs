@@ -8,9 +8,11 @@ use std::time::{Duration, Instant};
 
 use ros2_client::ParameterValue as RclValue;
 
-use crate::msg::convert::{fix_messages, ros_stamp_at, sources_from_set, FixMessages};
+use crate::msg::convert::{
+    fix_messages, ros_stamp_at, source_set_info, sources_from_set, FixMessages, SourceSetInfo,
+};
 use crate::msg::{DiagnosticArray, Header, PulseArrival, SourceSet, Time};
-use crate::params::{nav_setup, NavSetup, ParamMap};
+use crate::params::{adopt_declared_propagation, nav_setup, NavSetup, ParamMap, Resolved};
 use crate::pipeline::{
     Admitted, ArrivalIn, Counters, FrameOffer, Output, Pipeline, Refusal, Tally,
 };
@@ -94,6 +96,9 @@ pub struct NodeState {
     last_change: String,
     last_rejected: String,
     clock_zero_ns: Option<i64>,
+    /// The first SourceSet's declarations (time origin, propagation model)
+    /// and what they resolved to; `None` until one came.
+    declared: Option<(SourceSetInfo, Resolved)>,
     counters_at_diag: Counters,
     accepted_at_diag: HashMap<String, u64>,
     arrivals_total: u64,
@@ -121,6 +126,7 @@ impl NodeState {
         let log = Log::new(&names.node);
         Ok(NodeState {
             clock_zero_ns: setup.node.clock_zero_ns,
+            declared: None,
             names,
             store,
             setup,
@@ -186,6 +192,25 @@ impl NodeState {
                 return;
             }
         };
+        if self.declared.is_none() {
+            // The first SourceSet declares the propagation model, as in
+            // `solve`: the pipeline is rebuilt for it before the frame.
+            let declared = source_set_info(&m)
+                .map_err(|e| e.to_string())
+                .and_then(|info| {
+                    adopt_declared_propagation(&self.setup, &mut self.pipe, &m, &mut self.outputs)
+                        .map(|r| (info, r))
+                });
+            match declared {
+                Ok(d) => self.declared = Some(d),
+                Err(e) => {
+                    self.last_rejected =
+                        format!("SourceSet on {}: {e}", self.names.source_set_topic);
+                    self.log.warn(&format!("SourceSet refused: {e}"));
+                    return;
+                }
+            }
+        }
         match self.pipe.offer_sources(sources, &mut self.outputs) {
             Ok(FrameOffer::Adopted) => {
                 self.generation += 1;
@@ -410,10 +435,14 @@ impl NodeState {
     fn try_apply(&mut self, changes: &[(String, RclValue)]) -> Result<(), String> {
         let m = self.store.candidate(changes)?;
         let setup = nav_setup(&m).map_err(|e| e.to_string())?;
-        let mut pipe = self
-            .pipe
-            .reconfigured(setup.pipeline_config())
-            .map_err(|e| e.to_string())?;
+        let (cfg, resolved) = match &self.declared {
+            Some((info, _)) => {
+                let (cfg, r) = setup.pipeline_config_for(info).map_err(|e| e.to_string())?;
+                (cfg, Some((info.clone(), r)))
+            }
+            None => (setup.pipeline_config(), None),
+        };
+        let mut pipe = self.pipe.reconfigured(cfg).map_err(|e| e.to_string())?;
         if self.pipe.frame().is_some() && pipe.frame().is_none() {
             return Err(
                 "the change leaves no null frame (no sources.* and no SourceSet received)".into(),
@@ -428,6 +457,9 @@ impl NodeState {
         }
         pipe.take_held_from(&mut self.pipe, &mut self.outputs);
         self.pipe = pipe;
+        if resolved.is_some() {
+            self.declared = resolved;
+        }
         self.setup = setup;
         self.store.commit(m);
         self.generation += 1;
