@@ -12,6 +12,7 @@ use crate::frame::{NullFrame, MIN_SOURCES};
 use crate::gravity::Propagation;
 use crate::solver::octet::OctetSolver;
 use crate::solver::octet_grid::GridOctetSolver;
+use crate::solver::running::RunningWindowSolver;
 use crate::solver::window::WindowSolver;
 use crate::solver::{Alignment, CombineConfig, EventEpoch, Fix, Origin, Prior, SolveError, Solver};
 use crate::time::{ClockDuration, ClockTime};
@@ -181,11 +182,11 @@ impl NavConfig {
                 width_s,
                 degree,
                 alignment,
-            } => Box::new(WindowSolver {
+            } => Box::new(RunningWindowSolver::new(WindowSolver {
                 width: ClockDuration::from_seconds_f64(width_s).unwrap_or(ClockDuration::ZERO),
                 degree,
                 alignment,
-            }),
+            })),
         }
     }
 }

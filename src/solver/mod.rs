@@ -15,7 +15,8 @@
 //! receptions one reference period apart); [`octet_grid::GridOctetSolver`]
 //! interpolates every source between its bracketing receptions at grid
 //! epochs; [`window::WindowSolver`] fits a polynomial over a sliding window
-//! and reaches the Cramér–Rao bound.
+//! and reaches the Cramér–Rao bound; [`running::RunningWindowSolver`] is the
+//! same fit kept up to date by running sums (what the navigator runs).
 
 pub mod chi2;
 pub mod combine;
@@ -23,6 +24,7 @@ pub mod fix;
 pub mod octet;
 pub mod octet_grid;
 pub mod polyfit;
+pub mod running;
 pub mod window;
 
 use std::collections::VecDeque;

@@ -59,8 +59,6 @@ impl PolyFit {
                 degree,
             });
         }
-        let mut ata = DMatrix::<f64>::zeros(m, m);
-        let mut atb = DVector::<f64>::zeros(m);
         let mut pw = vec![0.0; 2 * m - 1];
         // Accumulate power sums sum w u^k (Hankel normal matrix).
         let mut rhs = vec![0.0; m];
@@ -74,6 +72,42 @@ impl PolyFit {
                 p *= u;
             }
         }
+        PolyFit::from_normal_equations(&pw, &rhs, points.len(), degree, |coeffs| {
+            points
+                .iter()
+                .map(|&(u, z, w)| {
+                    let r = z - eval(coeffs, u);
+                    w * r * r
+                })
+                .sum()
+        })
+    }
+
+    /// Solves the normal equations given as the power sums `pw[k]` = Σ w u^k
+    /// (k < 2·degree + 1) and `rhs[j]` = Σ w u^j z of `n_points` points;
+    /// `chi2` gives Σ w r² for the solved coefficients. Shared by the
+    /// point-by-point fit and the running sums of the sliding window, so
+    /// both solve exactly the same way.
+    pub fn from_normal_equations(
+        pw: &[f64],
+        rhs: &[f64],
+        n_points: usize,
+        degree: usize,
+        chi2: impl FnOnce(&DVector<f64>) -> f64,
+    ) -> Result<PolyFit, FitError> {
+        if degree > MAX_DEGREE {
+            return Err(FitError::DegreeTooHigh(degree));
+        }
+        let m = degree + 1;
+        if n_points < m + 1 {
+            return Err(FitError::TooFewPoints {
+                have: n_points,
+                need: m + 1,
+                degree,
+            });
+        }
+        let mut ata = DMatrix::<f64>::zeros(m, m);
+        let mut atb = DVector::<f64>::zeros(m);
         for i in 0..m {
             atb[i] = rhs[i];
             for j in 0..m {
@@ -83,18 +117,12 @@ impl PolyFit {
         let chol = ata.cholesky().ok_or(FitError::Singular(degree))?;
         let coeffs = chol.solve(&atb);
         let cov = chol.inverse();
-        let chi2 = points
-            .iter()
-            .map(|&(u, z, w)| {
-                let r = z - eval(&coeffs, u);
-                w * r * r
-            })
-            .sum();
+        let chi2 = chi2(&coeffs);
         Ok(PolyFit {
             coeffs,
             cov,
             chi2,
-            dof: points.len() - m,
+            dof: n_points - m,
         })
     }
 

@@ -2,6 +2,11 @@
 //! versus receiver clock over a sliding window, evaluated at the fix epoch.
 //! With white timing noise this is the minimum-variance unbiased estimator of
 //! the polynomial motion model, so its covariance is the Cramér–Rao bound.
+//!
+//! This refits every pulse of the window at each fix (O(window)); the
+//! navigator runs [`super::running::RunningWindowSolver`], the same fit from
+//! running sums, and this one stays as the reference it is tested against
+//! (and for one-off estimates such as the relative origin).
 
 use std::collections::VecDeque;
 

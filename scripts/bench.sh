@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# Offline throughput benchmark (issue 10): the solve of a simulated bag by
+# each solver against the raw read of the same bag, in one run, so that the
+# ratios hold however loaded the machine is. Bags are cached in
+# target/bench/ (not committed). Prints arrivals/s, the ratio to the raw
+# read, and the peak RssAnon of each process (sampled every 5 ms from
+# /proc/PID/status).
+#
+# Usage: scripts/bench.sh [DURATION_S] [SAMPLE_S]
+#   default: 7200 s of Parkes with six MSPs, one pulse per source every
+#   0.01 s (4.3 M arrivals, so that a 3600 s window slides over the bag);
+#   SAMPLE_S=0 keeps every pulse (the issue's 600 s bag: `bench.sh 600 0`).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+DUR=${1:-7200}
+SAMPLE=${2:-0.01}
+cargo build --release --quiet --bin pulsar-nav --example raw_read
+BIN=target/release/pulsar-nav
+RAW=target/release/examples/raw_read
+mkdir -p target/bench
+BAG=target/bench/parkes6_${DUR}s_${SAMPLE}.mcap
+if [[ ! -s $BAG ]]; then
+  if [[ $SAMPLE == 0 ]]; then keep=(--every-pulse); else keep=(--sample-s "$SAMPLE"); fi
+  $BIN simulate --scenario parkes --params launch_params/six_msp.yaml \
+    --duration-s "$DUR" "${keep[@]}" --seed 1 -o "$BAG.tmp.mcap" >/dev/null
+  mv "$BAG.tmp.mcap" "$BAG"
+fi
+ARRIVALS=""
+
+# Runs "$@", sets SECS (wall) and PEAK_KB (max RssAnon seen).
+measure() {
+  local t0 t1 pid kb
+  PEAK_KB=0
+  t0=$(date +%s.%N)
+  "$@" >/dev/null 2>target/bench/last.err &
+  pid=$!
+  while kill -0 "$pid" 2>/dev/null; do
+    kb=$(awk '/^RssAnon:/ {print $2}' "/proc/$pid/status" 2>/dev/null || echo 0)
+    [[ -n $kb && $kb -gt $PEAK_KB ]] && PEAK_KB=$kb
+    sleep 0.005
+  done
+  wait "$pid" || { cat target/bench/last.err >&2; exit 1; }
+  t1=$(date +%s.%N)
+  SECS=$(echo "$t1 - $t0" | bc -l)
+}
+
+echo "bag: $BAG ($(du -h "$BAG" | cut -f1), ${ARRIVALS:-?} arrivals); load average: $(cut -d' ' -f1-3 /proc/loadavg)"
+measure $RAW "$BAG"
+RAW_S=$SECS
+N=$($RAW "$BAG" | awk '{print $1}')
+printf "%-34s %8s %12s %8s %10s\n" "what" "time s" "msgs/s" "ratio" "RssAnon MB"
+printf "%-34s %8.2f %12.0f %8.2f %10.1f\n" "raw read (mcap MessageStream)" "$RAW_S" "$(echo "$N / $RAW_S" | bc -l)" 1 "$(echo "$PEAK_KB / 1024" | bc -l)"
+declare -A T
+run() {
+  local name=$1; shift
+  measure $BIN solve "$BAG" -o target/bench/out.mcap --fix-interval-s 1 "$@"
+  T[$name]=$SECS
+  printf "%-34s %8.2f %12.0f %8.2f %10.1f\n" "$name" "$SECS" "$(echo "$N / $SECS" | bc -l)" "$(echo "$RAW_S / $SECS" | bc -l)" "$(echo "$PEAK_KB / 1024" | bc -l)"
+}
+run "solve octet" --method octet
+run "solve window 10 s deg 2" --method window --window-s 10 --degree 2
+run "solve window 600 s deg 2" --method window --window-s 600 --degree 2
+run "solve window 3600 s deg 2" --method window --window-s 3600 --degree 2
+printf "window 3600 s / window 10 s time: %.2f\n" "$(echo "${T[solve window 3600 s deg 2]} / ${T[solve window 10 s deg 2]}" | bc -l)"
+echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
