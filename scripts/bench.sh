@@ -25,7 +25,7 @@ if [[ ! -s $BAG ]]; then
     --duration-s "$DUR" "${keep[@]}" --seed 1 -o "$BAG.tmp.mcap" >/dev/null
   mv "$BAG.tmp.mcap" "$BAG"
 fi
-ARRIVALS=""
+
 
 # Runs "$@", sets SECS (wall) and PEAK_KB (max RssAnon seen).
 measure() {
@@ -44,7 +44,7 @@ measure() {
   SECS=$(echo "$t1 - $t0" | bc -l)
 }
 
-echo "bag: $BAG ($(du -h "$BAG" | cut -f1), ${ARRIVALS:-?} arrivals); load average: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "bag: $BAG ($(du -h "$BAG" | cut -f1)); load average: $(cut -d' ' -f1-3 /proc/loadavg)"
 measure $RAW "$BAG"
 RAW_S=$SECS
 N=$($RAW "$BAG" | awk '{print $1}')

@@ -312,8 +312,11 @@ impl SourceTracker {
                 missing: 0,
             };
         }
-        // Find the insertion point by count (usually the end).
-        let pos = self.history.partition_point(|p| p.count < k);
+        // Find the insertion point by count (usually the end: no search).
+        let pos = match self.history.back() {
+            Some(last) if last.count < k => self.history.len(),
+            _ => self.history.partition_point(|p| p.count < k),
+        };
         if self.history.get(pos).is_some_and(|p| p.count == k) {
             return TrackOutcome::Rejected(RejectReason::Duplicate(k));
         }

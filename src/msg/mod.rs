@@ -16,6 +16,7 @@ pub mod hash;
 pub mod msgdef;
 pub mod nav;
 pub mod std_types;
+pub mod view;
 
 #[cfg(test)]
 mod reflect;

@@ -35,7 +35,8 @@ use crate::bag::{
 };
 use crate::engine::Method;
 use crate::msg::convert::{fix_messages, header_at, source_set, sources_from_set, SourceSetInfo};
-use crate::msg::{NavFix, PoseWithCovarianceStamped, PulseArrival, SourceSet, Truth};
+use crate::msg::view::PulseArrivalView;
+use crate::msg::{NavFix, PoseWithCovarianceStamped, PulseArrival, RosMessage, SourceSet, Truth};
 use crate::params::NavSetup;
 use crate::pipeline::{
     Admitted, ArrivalIn, Counters, FrameOffer, Output, Pipeline, Refusal, Tally,
@@ -173,6 +174,21 @@ pub fn solve_bag(
             progress(read, total);
         }
         last_ns = last_ns.max(m.log_time_ns);
+        if m.channel.message_encoding == "cdr" && m.channel.schema_name == PulseArrival::TYPE_NAME {
+            // The bulk of a bag: read in place, no allocation per message.
+            let p = PulseArrivalView::decode(&m.data).map_err(|source| BagError::Decode {
+                topic: m.channel.topic.clone(),
+                log_time_ns: m.log_time_ns,
+                source,
+            })?;
+            sum.arrivals += 1;
+            on_arrival(input, &m, &p, &mut pipe, &mut sum, &mut outputs)?;
+            if pipe.frame().is_some() {
+                sink.write_set(m.log_time_ns)?;
+            }
+            sink.emit(&pipe, &mut outputs, m.log_time_ns)?;
+            continue;
+        }
         let decoded = match m.decode_known() {
             Ok(d) => d,
             Err(BagError::UnknownSchema { topic, .. }) if opts.skip_unknown => {
@@ -195,13 +211,6 @@ pub fn solve_bag(
             KnownMessage::Truth(t) => {
                 sink.w
                     .write(&t_truth, m.log_time_ns, m.publish_time_ns, &t)?;
-            }
-            KnownMessage::PulseArrival(p) => {
-                sum.arrivals += 1;
-                on_arrival(input, &m, &p, &mut pipe, &mut sum, &mut outputs)?;
-                if pipe.frame().is_some() {
-                    sink.write_set(m.log_time_ns)?;
-                }
             }
             _ => {}
         }
@@ -287,7 +296,7 @@ fn on_source_set(
 fn on_arrival(
     input: &Path,
     m: &BagMessage,
-    p: &PulseArrival,
+    p: &PulseArrivalView,
     pipe: &mut Pipeline,
     sum: &mut SolveSummary,
     outputs: &mut Vec<Output>,
@@ -305,7 +314,7 @@ fn on_arrival(
     let a = ArrivalIn {
         source: &p.source_id,
         clock,
-        pulse: p.pulse(),
+        pulse: p.pulse,
         sigma_s: p.sigma_s,
     };
     match pipe.push(a, outputs) {

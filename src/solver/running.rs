@@ -123,7 +123,7 @@ impl WindowSums {
     }
 
     fn seconds_dd(&self, d: ClockDuration) -> Dd {
-        Dd::from_i128(d.attos()) * self.s_per_as
+        dd_from_attos(d.attos()) * self.s_per_as
     }
 
     /// The phase estimate of `solver`'s window at `epoch` from history `h`
@@ -256,7 +256,7 @@ impl WindowSums {
     /// Adds (`sign` = 1) or removes (-1) one pulse's terms.
     #[inline]
     fn accumulate(&mut self, p: &TrackedPulse, sign: f64) {
-        let t = (p.clock - self.t_ref).attos() as f64 / AS_PER_S;
+        let t = f64_from_attos((p.clock - self.t_ref).attos()) / AS_PER_S;
         let since_line = self.seconds_dd(p.clock - self.line.clock);
         let y = (Dd::from_i128(i128::from(p.count) - i128::from(self.line.count))
             - since_line.mul_f64(self.line.rate))
@@ -362,6 +362,28 @@ impl WindowSums {
             }
             (q.to_f64() / nu2).max(0.0)
         })
+    }
+}
+
+/// `x as f64`, without the software i128 conversion when x fits an i64
+/// (intervals under 9.2 s: the pulses entering a window).
+#[inline]
+fn f64_from_attos(x: i128) -> f64 {
+    match i64::try_from(x) {
+        Ok(v) => v as f64,
+        Err(_) => x as f64,
+    }
+}
+
+/// [`Dd::from_i128`], with the same fast path.
+#[inline]
+fn dd_from_attos(x: i128) -> Dd {
+    match i64::try_from(x) {
+        Ok(v) if v.unsigned_abs() < 1 << 62 => {
+            let hi = v as f64;
+            Dd::sum(hi, (v - hi as i64) as f64)
+        }
+        _ => Dd::from_i128(x),
     }
 }
 

@@ -1,0 +1,190 @@
+//! A `PulseArrival` read in place from its CDR bytes, without allocating:
+//! the strings borrow the payload. The offline solve decodes every arrival
+//! this way (two `String`s per message were a visible share of its time);
+//! anything this reader does not take as well-formed goes to the serde
+//! decoder ([`super::from_cdr`]), which gives the canonical error.
+
+use std::borrow::Cow;
+
+use super::{from_cdr, ClockReading, MsgError, PulseArrival};
+
+/// The fields of a `PulseArrival` the navigator reads, borrowed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PulseArrivalView<'a> {
+    /// `header.frame_id`.
+    pub frame_id: Cow<'a, str>,
+    /// `SourceDef.name` of the sending source.
+    pub source_id: Cow<'a, str>,
+    /// Reception time on the receiver clock.
+    pub clock: ClockReading,
+    /// The pulse number, if known.
+    pub pulse: Option<i64>,
+    /// One-sigma timing uncertainty, s.
+    pub sigma_s: f64,
+}
+
+impl<'a> PulseArrivalView<'a> {
+    /// Reads a CDR payload (encapsulation header included): the same
+    /// values, and the same errors, as [`from_cdr`]`::<PulseArrival>`.
+    pub fn decode(bytes: &'a [u8]) -> Result<PulseArrivalView<'a>, MsgError> {
+        if let Some(v) = Self::read(bytes) {
+            return Ok(v);
+        }
+        // Not taken in place (damaged, or an unusual but valid encoding
+        // such as a boolean byte above 1): serde decides, owning the text.
+        let m = from_cdr::<PulseArrival>(bytes)?;
+        Ok(PulseArrivalView {
+            pulse: m.pulse(),
+            frame_id: Cow::Owned(m.header.frame_id),
+            source_id: Cow::Owned(m.source_id),
+            clock: m.clock,
+            sigma_s: m.sigma_s,
+        })
+    }
+
+    /// The in-place reader: `None` for anything unusual.
+    fn read(bytes: &'a [u8]) -> Option<PulseArrivalView<'a>> {
+        let little = match bytes.get(..2)? {
+            [0x00, 0x01] => true,
+            [0x00, 0x00] => false,
+            _ => return None,
+        };
+        let mut r = Reader {
+            body: bytes.get(4..)?,
+            pos: 0,
+            little,
+        };
+        let _stamp_sec = r.u32()?;
+        let _stamp_nanosec = r.u32()?;
+        let frame_id = r.string()?;
+        let source_id = r.string()?;
+        let sec = r.u64()? as i64;
+        let attos = r.u64()?;
+        let has_pulse = match r.u8()? {
+            0 => false,
+            1 => true,
+            _ => return None,
+        };
+        let pulse_number = r.u64()? as i64;
+        let sigma_s = f64::from_bits(r.u64()?);
+        Some(PulseArrivalView {
+            frame_id: Cow::Borrowed(frame_id),
+            source_id: Cow::Borrowed(source_id),
+            clock: ClockReading { sec, attos },
+            pulse: has_pulse.then_some(pulse_number),
+            sigma_s,
+        })
+    }
+}
+
+/// XCDR1 primitives, aligned relative to the body start.
+struct Reader<'a> {
+    body: &'a [u8],
+    pos: usize,
+    little: bool,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        let pos = self.pos.checked_add(n - 1)? & !(n - 1);
+        let out = self.body.get(pos..pos.checked_add(n)?)?;
+        self.pos = pos + n;
+        Some(out)
+    }
+
+    fn u8(&mut self) -> Option<u8> {
+        self.take(1).map(|b| b[0])
+    }
+
+    fn u32(&mut self) -> Option<u32> {
+        let b: [u8; 4] = self.take(4)?.try_into().ok()?;
+        Some(if self.little {
+            u32::from_le_bytes(b)
+        } else {
+            u32::from_be_bytes(b)
+        })
+    }
+
+    fn u64(&mut self) -> Option<u64> {
+        let b: [u8; 8] = self.take(8)?.try_into().ok()?;
+        Some(if self.little {
+            u64::from_le_bytes(b)
+        } else {
+            u64::from_be_bytes(b)
+        })
+    }
+
+    /// A CDR string: u32 length including the NUL, the bytes, the NUL.
+    fn string(&mut self) -> Option<&'a str> {
+        let len = self.u32()? as usize;
+        let bytes = self.body.get(self.pos..self.pos.checked_add(len)?)?;
+        let (nul, text) = bytes.split_last()?;
+        if *nul != 0 {
+            return None;
+        }
+        self.pos += len;
+        std::str::from_utf8(text).ok()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msg::{to_cdr, Header, Time};
+    use proptest::prelude::*;
+
+    fn arrival(
+        frame: String,
+        source: String,
+        sec: i64,
+        attos: u64,
+        pulse: Option<i64>,
+        sigma: f64,
+    ) -> PulseArrival {
+        PulseArrival {
+            header: Header {
+                stamp: Time { sec: 7, nanosec: 9 },
+                frame_id: frame,
+            },
+            source_id: source,
+            clock: ClockReading { sec, attos },
+            has_pulse_number: pulse.is_some(),
+            pulse_number: pulse.unwrap_or(0),
+            sigma_s: sigma,
+        }
+    }
+
+    proptest! {
+        /// Whatever the strings' lengths (every alignment), the view reads
+        /// what serde reads.
+        #[test]
+        fn view_equals_serde(frame in "[a-z_/]{0,9}", source in "[A-Z0-9+-]{0,13}",
+                             sec in any::<i64>(), attos in any::<u64>(),
+                             pulse in proptest::option::of(any::<i64>()), sigma in 0.0f64..1.0) {
+            let m = arrival(frame.clone(), source.clone(), sec, attos, pulse, sigma);
+            let bytes = to_cdr(&m).unwrap();
+            let v = PulseArrivalView::decode(&bytes).unwrap();
+            prop_assert!(matches!(v.frame_id, Cow::Borrowed(_)));
+            prop_assert_eq!(&*v.frame_id, frame.as_str());
+            prop_assert_eq!(&*v.source_id, source.as_str());
+            prop_assert_eq!(v.clock, m.clock);
+            prop_assert_eq!(v.pulse, pulse);
+            prop_assert_eq!(v.sigma_s.to_bits(), sigma.to_bits());
+        }
+    }
+
+    #[test]
+    fn truncated_payloads_fail_like_serde() {
+        let m = arrival("rx".into(), "J0437-4715".into(), 12, 34, Some(5), 1e-6);
+        let bytes = to_cdr(&m).unwrap();
+        for n in 0..bytes.len() {
+            let cut = &bytes[..n];
+            let serde = from_cdr::<PulseArrival>(cut);
+            let view = PulseArrivalView::decode(cut);
+            assert_eq!(view.is_ok(), serde.is_ok(), "cut at {n}");
+        }
+        let mut bad = bytes.clone();
+        bad[1] = 7;
+        assert!(PulseArrivalView::decode(&bad).is_err());
+    }
+}
