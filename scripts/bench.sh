@@ -27,39 +27,43 @@ if [[ ! -s $BAG ]]; then
 fi
 
 
-# Runs "$@", sets SECS (wall) and PEAK_KB (max RssAnon seen).
+# Runs "$@"; sets WALL (s), SECS (CPU s, user + sys: the ratios use it,
+# as wall time on a shared machine measures the other jobs) and PEAK_KB
+# (max RssAnon seen).
 measure() {
-  local t0 t1 pid kb
+  local pid child="" kb
   PEAK_KB=0
-  t0=$(date +%s.%N)
-  "$@" >/dev/null 2>target/bench/last.err &
+  /usr/bin/time -f "%e %U %S" -o target/bench/time.txt "$@" >/dev/null 2>target/bench/last.err &
   pid=$!
   while kill -0 "$pid" 2>/dev/null; do
-    kb=$(awk '/^RssAnon:/ {print $2}' "/proc/$pid/status" 2>/dev/null || echo 0)
-    [[ -n $kb && $kb -gt $PEAK_KB ]] && PEAK_KB=$kb
+    [[ -z $child ]] && child=$(cat "/proc/$pid/task/$pid/children" 2>/dev/null | awk '{print $1}')
+    if [[ -n $child ]]; then
+      kb=$(awk '/^RssAnon:/ {print $2}' "/proc/$child/status" 2>/dev/null || true)
+      [[ -n $kb && $kb -gt $PEAK_KB ]] && PEAK_KB=$kb
+    fi
     sleep 0.005
   done
   wait "$pid" || { cat target/bench/last.err >&2; exit 1; }
-  t1=$(date +%s.%N)
-  SECS=$(echo "$t1 - $t0" | bc -l)
+  read -r WALL user sys < <(tail -1 target/bench/time.txt)
+  SECS=$(echo "$user + $sys" | bc -l)
 }
 
 echo "bag: $BAG ($(du -h "$BAG" | cut -f1)); load average: $(cut -d' ' -f1-3 /proc/loadavg)"
 measure $RAW "$BAG"
 RAW_S=$SECS
 N=$($RAW "$BAG" | awk '{print $1}')
-printf "%-34s %8s %12s %8s %10s\n" "what" "time s" "msgs/s" "ratio" "RssAnon MB"
-printf "%-34s %8.2f %12.0f %8.2f %10.1f\n" "raw read (mcap MessageStream)" "$RAW_S" "$(echo "$N / $RAW_S" | bc -l)" 1 "$(echo "$PEAK_KB / 1024" | bc -l)"
+printf "%-34s %8s %8s %12s %8s %10s\n" "what" "wall s" "CPU s" "msgs/CPU s" "ratio" "RssAnon MB"
+printf "%-34s %8.2f %8.2f %12.0f %8.2f %10.1f\n" "raw read (mcap MessageStream)" "$WALL" "$RAW_S" "$(echo "$N / $RAW_S" | bc -l)" 1 "$(echo "$PEAK_KB / 1024" | bc -l)"
 declare -A T
 run() {
   local name=$1; shift
   measure $BIN solve "$BAG" -o target/bench/out.mcap --fix-interval-s 1 "$@"
   T[$name]=$SECS
-  printf "%-34s %8.2f %12.0f %8.2f %10.1f\n" "$name" "$SECS" "$(echo "$N / $SECS" | bc -l)" "$(echo "$RAW_S / $SECS" | bc -l)" "$(echo "$PEAK_KB / 1024" | bc -l)"
+  printf "%-34s %8.2f %8.2f %12.0f %8.2f %10.1f\n" "$name" "$WALL" "$SECS" "$(echo "$N / $SECS" | bc -l)" "$(echo "$RAW_S / $SECS" | bc -l)" "$(echo "$PEAK_KB / 1024" | bc -l)"
 }
 run "solve octet" --method octet
 run "solve window 10 s deg 2" --method window --window-s 10 --degree 2
 run "solve window 600 s deg 2" --method window --window-s 600 --degree 2
 run "solve window 3600 s deg 2" --method window --window-s 3600 --degree 2
-printf "window 3600 s / window 10 s time: %.2f\n" "$(echo "${T[solve window 3600 s deg 2]} / ${T[solve window 10 s deg 2]}" | bc -l)"
+printf "window 3600 s / window 10 s CPU time: %.2f\n" "$(echo "${T[solve window 3600 s deg 2]} / ${T[solve window 10 s deg 2]}" | bc -l)"
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
