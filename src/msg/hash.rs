@@ -181,5 +181,10 @@ mod tests {
             super::super::type_hash("std_msgs/msg/Header").unwrap(),
             "RIHS01_f49fb3ae2cf070f793645ff749683ac6b06203e41c891e17701b1cb597ce6a01"
         );
+        // From the ros-geometry-msgs 5.5.1 wheel's share/geometry_msgs/msg/*.json.
+        assert_eq!(
+            super::super::type_hash("geometry_msgs/msg/TransformStamped").unwrap(),
+            "RIHS01_0a241f87d04668d94099cbb5ba11691d5ad32c2f29682e4eb5653424bd275206"
+        );
     }
 }

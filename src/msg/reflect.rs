@@ -314,6 +314,9 @@ mod tests {
             DiagnosticArray,
             DiagnosticStatus,
             KeyValue,
+            Transform,
+            TransformStamped,
+            TFMessage,
             ClockReading,
             CoordinateTime,
             PulseArrival,
@@ -325,7 +328,7 @@ mod tests {
         );
         assert!(errs.is_empty(), "{}", errs.join("\n"));
         // Every definition has a Rust type checked above.
-        assert_eq!(DEFINITIONS.len(), 22);
+        assert_eq!(DEFINITIONS.len(), 25);
     }
 
     #[test]

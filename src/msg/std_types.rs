@@ -248,3 +248,35 @@ ros_type!(DiagnosticArray, "diagnostic_msgs/msg/DiagnosticArray", sample: Diagno
     status: vec![DiagnosticStatus::default()],
     ..Default::default()
 });
+
+/// `geometry_msgs/msg/Transform`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Transform {
+    /// Translation of the child frame in the parent frame.
+    pub translation: Vector3,
+    /// Rotation of the child frame in the parent frame.
+    pub rotation: Quaternion,
+}
+ros_type!(Transform, "geometry_msgs/msg/Transform");
+
+/// `geometry_msgs/msg/TransformStamped`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TransformStamped {
+    /// Header (the parent frame, the time of the transform).
+    pub header: Header,
+    /// The child frame.
+    pub child_frame_id: String,
+    /// The transform.
+    pub transform: Transform,
+}
+ros_type!(TransformStamped, "geometry_msgs/msg/TransformStamped");
+
+/// `tf2_msgs/msg/TFMessage` (what `/tf` carries).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TFMessage {
+    /// The transforms.
+    pub transforms: Vec<TransformStamped>,
+}
+ros_type!(TFMessage, "tf2_msgs/msg/TFMessage", sample: TFMessage {
+    transforms: vec![TransformStamped::default()],
+});

@@ -212,6 +212,10 @@ pub fn describe() -> Vec<ParamDescriptor> {
         node("input.queue_depth", V::Integer(100_000),
             "KEEP_LAST depth of the Reliable pulse_arrivals subscription (bursts of 100k arrivals/s); also the most arrivals held while waiting for a SourceSet. Node only, start-up only.",
             i(1, 10_000_000), true),
+        // ROS integration (node only): TF, lifecycle, QoS overrides.
+        node("publish_tf", V::Bool(false),
+            "Broadcast frame_id -> child_frame_id on /tf (tf2_msgs/msg/TFMessage) with each OK fix, stamped with the fix (relative fixes under relative_frame_id). Node only, start-up only.",
+            None, true),
     ]
 }
 
@@ -293,7 +297,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(t.len(), 28);
+        assert_eq!(t.len(), 29);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(m.constraints(), "one of: octet, octet-grid, window");
     }

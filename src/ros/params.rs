@@ -181,6 +181,11 @@ impl ParamStore {
         Ok(m)
     }
 
+    /// Every declared name, in table order.
+    pub fn names(&self) -> impl Iterator<Item = &'static str> + '_ {
+        self.descriptors.iter().map(|d| d.name)
+    }
+
     /// Installs a validated map of given parameters.
     pub fn commit(&mut self, m: ParamMap) {
         self.given = m;

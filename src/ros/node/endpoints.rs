@@ -3,6 +3,7 @@
 
 use std::time::Duration;
 
+use ros2_client::parameters::raw::ParameterEvent;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::rcl_interfaces::*;
 use ros2_client::service::{Server, ServiceMapping};
@@ -13,6 +14,7 @@ use ros2_client::{
 use super::{create_err, ros_name, type_name, NodeError};
 use crate::msg::{
     DiagnosticArray, NavFix, Odometry, PoseWithCovarianceStamped, PulseArrival, SourceSet,
+    TFMessage,
 };
 
 /// The six `rcl_interfaces` parameter services.
@@ -31,6 +33,10 @@ pub struct Outputs {
     pub(super) odom: Publisher<Odometry>,
     pub(super) detail: Publisher<NavFix>,
     pub(super) diag: Publisher<DiagnosticArray>,
+    /// `/parameter_events` (rclcpp's QoS: Reliable, KEEP_LAST 1000, Volatile).
+    pub(super) param_events: Publisher<ParameterEvent>,
+    /// `/tf`, when `publish_tf` (tf2_ros' broadcaster QoS: Reliable, KEEP_LAST 100).
+    pub(super) tf: Option<Publisher<TFMessage>>,
 }
 
 /// Every endpoint of the node.
@@ -56,12 +62,13 @@ pub struct Topics {
 }
 
 /// Creates the endpoints; `depth` is the arrivals subscription's KEEP_LAST
-/// depth (`input.queue_depth`).
+/// depth (`input.queue_depth`); `publish_tf` adds the `/tf` publisher.
 pub fn create(
     node: &mut Node,
     fqn: &str,
     topics: &Topics,
     depth: usize,
+    publish_tf: bool,
 ) -> Result<Endpoints, NodeError> {
     let in_qos = QosProfile::subscription_default()
         .reliability(Reliability::Reliable {
@@ -108,6 +115,37 @@ pub fn create(
     let t_odom = topic(&topics.odom, type_name::<Odometry>())?;
     let t_detail = topic(&topics.detail, type_name::<NavFix>())?;
     let t_diag = topic("/diagnostics", type_name::<DiagnosticArray>())?;
+    let reliable = |depth| {
+        QosProfile::publisher_default()
+            .reliability(Reliability::Reliable {
+                when_full: WhenFull::Wait(Duration::from_millis(200)),
+            })
+            .history(History::KeepLast { depth })
+            .durability(Durability::Volatile)
+    };
+    let ev_qos = reliable(1000);
+    let t_events = node
+        .create_topic(
+            &ros_name("/parameter_events")?,
+            MessageTypeName::new("rcl_interfaces", "ParameterEvent"),
+            &ev_qos,
+        )
+        .map_err(create_err("topic /parameter_events"))?;
+    let param_events = node
+        .create_publisher(&t_events, Some(ev_qos))
+        .map_err(create_err("publisher /parameter_events"))?;
+    let tf = if publish_tf {
+        let tf_qos = reliable(100);
+        let t_tf = node
+            .create_topic(&ros_name("/tf")?, type_name::<TFMessage>(), &tf_qos)
+            .map_err(create_err("topic /tf"))?;
+        Some(
+            node.create_publisher(&t_tf, Some(tf_qos))
+                .map_err(create_err("publisher /tf"))?,
+        )
+    } else {
+        None
+    };
     let out = Outputs {
         fix: node
             .create_publisher(&t_fix, None)
@@ -121,6 +159,8 @@ pub fn create(
         diag: node
             .create_publisher(&t_diag, None)
             .map_err(create_err("publisher /diagnostics"))?,
+        param_events,
+        tf,
     };
     let params = param_servers(node, fqn)?;
     Ok(Endpoints {

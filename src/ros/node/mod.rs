@@ -19,8 +19,10 @@
 //! SIGTERM end the loop; the node is dropped cleanly.
 
 pub mod endpoints;
+pub mod param_events;
 pub mod services;
 pub mod state;
+pub mod tf;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -175,7 +177,11 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
             why: format!("{e:?}"),
         })?;
     let depth = st.setup().node.queue_depth.max(1);
-    let mut ep = endpoints::create(&mut node, &fqn, &topics, depth)?;
+    let publish_tf = matches!(
+        st.store().value("publish_tf"),
+        Some(crate::params::ParamValue::Bool(true))
+    );
+    let mut ep = endpoints::create(&mut node, &fqn, &topics, depth, publish_tf)?;
 
     let spinner = node.spinner().map_err(create_err("spinner"))?;
     let spin_thread = std::thread::Builder::new()
@@ -214,7 +220,8 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
             )
         }
     ));
-    poll_loop(&mut st, &node, &mut ep, &mut poll, &stop);
+    perform(&mut st, &node, &ep, &fqn);
+    poll_loop(&mut st, &node, &mut ep, &mut poll, &stop, &fqn);
     st.log.info("shutting down (signal received)");
     node.stop_spinner();
     drop(ep);
@@ -262,6 +269,7 @@ fn poll_loop(
     ep: &mut Endpoints,
     poll: &mut Poll,
     stop: &AtomicBool,
+    fqn: &str,
 ) {
     let mut events = Events::with_capacity(64);
     let mut next_diag = Instant::now();
@@ -294,10 +302,10 @@ fn poll_loop(
                     break;
                 }
             }
-            perform(st, node, ep);
+            perform(st, node, ep, fqn);
         }
         services::serve(st, &ep.params);
-        perform(st, node, ep);
+        perform(st, node, ep, fqn);
         if Instant::now() >= next_diag {
             let period = st.setup().node.diagnostics_period_s.clamp(0.05, 60.0);
             let elapsed = last_diag.elapsed().as_secs_f64().max(1e-3);
@@ -313,13 +321,24 @@ fn poll_loop(
     }
 }
 
-/// Carries out what the state asked for.
-fn perform(st: &mut NodeState, node: &Node, ep: &Endpoints) {
+/// Carries out what the state asked for; `fqn` names the node in parameter
+/// events.
+fn perform(st: &mut NodeState, node: &Node, ep: &Endpoints, fqn: &str) {
     for e in st.take_effects() {
         match e {
             Effect::Fix(m) => {
                 let m = *m;
                 let mut failed = Vec::new();
+                let tf_msg = ep
+                    .out
+                    .tf
+                    .as_ref()
+                    .and_then(|p| Some((p, tf::transform_of(&m, &st.setup().child_frame_id)?)));
+                if let Some((pub_tf, t)) = tf_msg {
+                    if let Err(e) = pub_tf.publish(t) {
+                        failed.push(format!("/tf: {e:?}"));
+                    }
+                }
                 if let Some(p) = m.pose {
                     if let Err(e) = ep.out.fix.publish(p) {
                         failed.push(format!("~/fix: {e:?}"));
@@ -337,6 +356,13 @@ fn perform(st: &mut NodeState, node: &Node, ep: &Endpoints) {
                     st.log.limited("pub", || {
                         format!("publishing failed: {}", failed.join("; "))
                     });
+                }
+            }
+            Effect::ParameterEvent(ev) => {
+                let msg = param_events::to_message(&ev, node.time_now().into(), fqn);
+                if let Err(e) = ep.out.param_events.publish(msg) {
+                    st.log
+                        .warn(&format!("publishing /parameter_events failed: {e:?}"));
                 }
             }
             Effect::SetUseSimTime(b) => {

@@ -20,6 +20,7 @@ use crate::tracker::SlipReason;
 
 use super::super::diagnostics::{self, DiagInput};
 use super::super::params::ParamStore;
+use super::param_events::{self, ParamEvent};
 
 /// What the poll loop must do after an event.
 #[derive(Clone, Debug, PartialEq)]
@@ -28,6 +29,8 @@ pub enum Effect {
     Fix(Box<FixMessages>),
     /// Set the node's `use_sim_time` (ros2-client owns the clock).
     SetUseSimTime(bool),
+    /// Publish a `/parameter_events` message ([`super::param_events`]).
+    ParameterEvent(ParamEvent),
 }
 
 /// Rate-limited logging to stderr (one line per key per 5 s, with the
@@ -120,6 +123,7 @@ impl NodeState {
     pub fn new(names: Names, store: ParamStore) -> Result<NodeState, String> {
         let (setup, pipe) = build(store.given())?;
         let log = Log::new(&names.node);
+        let start_event = Effect::ParameterEvent(param_events::on_start(&store));
         Ok(NodeState {
             clock_zero_ns: setup.node.clock_zero_ns,
             names,
@@ -136,7 +140,7 @@ impl NodeState {
             last_attempt: None,
             last_fix: None,
             tally: Tally::default(),
-            effects: Vec::new(),
+            effects: vec![start_event],
             outputs: Vec::new(),
             log,
         })
@@ -439,6 +443,11 @@ impl NodeState {
         self.pipe = pipe;
         self.setup = setup;
         self.store.commit(m);
+        self.effects
+            .push(Effect::ParameterEvent(param_events::on_change(
+                &self.store,
+                changes,
+            )));
         self.generation += 1;
         self.last_change =
             describe_change(changes, &old_names, &self.frame_names(), &self.last_fix);
