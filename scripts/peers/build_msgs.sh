@@ -48,13 +48,18 @@ if grep -l "/opt/python/cp311-cp311" "$V"/share/*/cmake/export_*__rosidl_generat
 fi
 
 mkdir -p "$INSTALL" "$BUILD"
+# tf2_msgs (TFMessage only) from the crate's own definition: no wheel exists.
+TF2=$BUILD/src/tf2_msgs
+mkdir -p "$TF2/msg"
+cp tests/peers/tf2_msgs/CMakeLists.txt tests/peers/tf2_msgs/package.xml "$TF2/"
+cp src/msg/std_defs/tf2_msgs__TFMessage.msg "$TF2/msg/TFMessage.msg"
 export PATH="$V/bin:$PATH"
 export AMENT_PREFIX_PATH="$INSTALL:$V"
 export CMAKE_PREFIX_PATH="$INSTALL;$V"
-echo "== colcon build of msg/ into $INSTALL"
-colcon --log-base "$BUILD/log" build --merge-install --base-paths msg \
+echo "== colcon build of msg/ and tf2_msgs into $INSTALL"
+colcon --log-base "$BUILD/log" build --merge-install --base-paths msg "$BUILD/src" \
   --build-base "$BUILD/build" --install-base "$INSTALL" \
   --cmake-args -DPython3_EXECUTABLE="$V/bin/python" -DBUILD_TESTING=OFF \
   > "$BUILD/colcon.log" 2>&1 || { tail -40 "$BUILD/colcon.log" >&2; echo "FAIL: colcon build (log: $BUILD/colcon.log)" >&2; exit 1; }
-ls "$INSTALL"/share/pulsar_nav_msgs/msg/*.json >/dev/null
-echo "PASS: built pulsar_nav_msgs into $INSTALL"
+ls "$INSTALL"/share/pulsar_nav_msgs/msg/*.json "$INSTALL"/share/tf2_msgs/msg/TFMessage.json >/dev/null
+echo "PASS: built pulsar_nav_msgs and tf2_msgs into $INSTALL"

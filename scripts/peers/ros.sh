@@ -58,8 +58,8 @@ PIDS=()
 cleanup() { for p in "${PIDS[@]}"; do kill -TERM "$p" 2>/dev/null || true; done; }
 trap cleanup EXIT
 
-start_node() { # LOG [PARAMS]
-  "$BIN" node --ros-args --params-file "$FX/${2:-params.yaml}" >"$1" 2>&1 &
+start_node() { # LOG [PARAMS [-p NAME:=VALUE ...]]
+  "$BIN" node --ros-args --params-file "$FX/${2:-params.yaml}" "${@:3}" >"$1" 2>&1 &
   NODE=$!; PIDS+=("$NODE")
 }
 stop_node() { # LOG
@@ -68,20 +68,20 @@ stop_node() { # LOG
 }
 peer() { "$V/bin/python" "$ROOT/tests/peers/ros_peer.py" "$@"; }
 
-echo "== 1. rclpy publisher -> node -> rclpy echo (fix, odom, fix_detail, diagnostics)"
-start_node "$WORK/node1.log"
+echo "== 1. rclpy publisher -> node -> rclpy echo (fix, odom, fix_detail, diagnostics, /tf with publish_tf)"
+start_node "$WORK/node1.log" params.yaml -p publish_tf:=true
 N=$(python3 -c "import json;print(len(json.load(open('$FX/offline.json'))['fixes'])-2)")
-peer echo --fixture "$FX" --out "$WORK/echo1.json" --expect "$N" --timeout 60 > "$WORK/echo1.log" 2>&1 &
+peer echo --fixture "$FX" --out "$WORK/echo1.json" --expect "$N" --timeout 60 --tf > "$WORK/echo1.log" 2>&1 &
 ECHO=$!
 peer publish --fixture "$FX" || RC=1
 wait "$ECHO" || RC=1
 head -30 "$WORK/echo1.log"
 stop_node "$WORK/node1.log"
-peer check --fixture "$FX" --echo "$WORK/echo1.json" --bad || RC=1
+peer check --fixture "$FX" --echo "$WORK/echo1.json" --bad --tf || RC=1
 
-echo "== 2. rclpy parameter client; a source dropped mid-stream"
+echo "== 2. rclpy parameter client; a source dropped mid-stream; /parameter_events"
 start_node "$WORK/node2.log"
-peer echo --fixture "$FX" --out "$WORK/echo2.json" --timeout 40 --expect 40 > "$WORK/echo2.log" 2>&1 &
+peer echo --fixture "$FX" --out "$WORK/echo2.json" --timeout 40 --expect 40 --events > "$WORK/echo2.log" 2>&1 &
 ECHO=$!
 peer params --fixture "$FX" --out "$WORK/params.json" --after 8 --drop J0437-4715 > "$WORK/params.log" 2>&1 &
 PAR=$!
@@ -89,17 +89,17 @@ peer publish --fixture "$FX" --rate 3 || RC=1
 wait "$PAR" || { RC=1; cat "$WORK/params.log"; }
 wait "$ECHO" || RC=1
 stop_node "$WORK/node2.log"
-peer check --fixture "$FX" --echo "$WORK/echo2.json" --params "$WORK/params.json" --dropped J0437-4715 || RC=1
+peer check --fixture "$FX" --echo "$WORK/echo2.json" --params "$WORK/params.json" --dropped J0437-4715 --events || RC=1
 
-echo "== 3. relative origin (solver.origin: first_reception): fixes under relative_frame_id"
-start_node "$WORK/node4.log" params_relative.yaml
+echo "== 3. relative origin (solver.origin: first_reception): fixes and /tf under relative_frame_id"
+start_node "$WORK/node4.log" params_relative.yaml -p publish_tf:=true
 NR=$(python3 -c "import json;print(len(json.load(open('$FX/offline_relative.json'))['fixes'])-2)")
-peer echo --fixture "$FX" --out "$WORK/echo4.json" --expect "$NR" --timeout 60 > "$WORK/echo4.log" 2>&1 &
+peer echo --fixture "$FX" --out "$WORK/echo4.json" --expect "$NR" --timeout 60 --tf > "$WORK/echo4.log" 2>&1 &
 ECHO=$!
 peer publish --fixture "$FX" || RC=1
 wait "$ECHO" || RC=1
 stop_node "$WORK/node4.log"
-peer check --fixture "$FX" --echo "$WORK/echo4.json" --relative || RC=1
+peer check --fixture "$FX" --echo "$WORK/echo4.json" --relative --tf || RC=1
 
 if [ "${SKIP_CYCLONE:-0}" != 1 ]; then
   echo "== 4. Cyclone DDS publisher -> node -> rclpy echo"

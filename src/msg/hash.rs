@@ -186,5 +186,11 @@ mod tests {
             super::super::type_hash("geometry_msgs/msg/TransformStamped").unwrap(),
             "RIHS01_0a241f87d04668d94099cbb5ba11691d5ad32c2f29682e4eb5653424bd275206"
         );
+        // rosidl's own value (share/tf2_msgs/msg/TFMessage.json of the colcon
+        // build by scripts/peers/build_msgs.sh, Kilted generators).
+        assert_eq!(
+            super::super::type_hash("tf2_msgs/msg/TFMessage").unwrap(),
+            "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
+        );
     }
 }

@@ -5,6 +5,8 @@ runs every DDS process inside a private network namespace with only lo).
       subscribes ~/fix, ~/odom, ~/fix_detail and /diagnostics of /pulsar_nav,
       prints the first message of each as YAML (like `ros2 topic echo`), and
       writes everything received to OUT.json.
+      --events also records /parameter_events of /pulsar_nav (asking for
+      TransientLocal, so the start-up event is received), --tf also /tf.
   ros_peer.py publish --fixture DIR [--rate R]
       publishes the fixture's arrivals as pulsar_nav_msgs/PulseArrival
       (Reliable), as fast as possible or R times the recorded pace.
@@ -14,8 +16,11 @@ runs every DDS process inside a private network namespace with only lo).
       fixes, drops a source with `sources.exclude`
       (set_parameters_atomically).
   ros_peer.py check  --fixture DIR --echo ECHO.json [--params PARAMS.json]
-                     [--dropped NAME]
-      compares what echo received with the offline solve (offline.json).
+                     [--dropped NAME] [--tf] [--events]
+      compares what echo received with the offline solve (offline.json);
+      --tf: one transform per OK fix, equal to it; --events (with --params):
+      one start-up event declaring every parameter, then one event per
+      accepted change and none for a refused one.
 """
 
 import argparse
@@ -75,7 +80,7 @@ def cmd_echo(a):
 
     rclpy.init()
     node = rclpy.create_node("echo_peer")
-    got = {"fix": [], "odom": [], "fix_detail": [], "diagnostics": []}
+    got = {"fix": [], "odom": [], "fix_detail": [], "diagnostics": [], "tf": [], "events": []}
     printed = set()
 
     def cb(key):
@@ -102,6 +107,18 @@ def cmd_echo(a):
                                  "frame_id": m.header.frame_id, "origin": int(m.origin),
                                  "origin_clock": [m.origin_clock.sec, m.origin_clock.attos],
                                  "cov": list(m.covariance)})
+            elif key == "tf":
+                got[key].append([{"stamp": [t.header.stamp.sec, t.header.stamp.nanosec],
+                                  "frame_id": t.header.frame_id, "child": t.child_frame_id,
+                                  "x": t.transform.translation.x, "y": t.transform.translation.y,
+                                  "z": t.transform.translation.z, "qw": t.transform.rotation.w}
+                                 for t in m.transforms])
+            elif key == "events":
+                if m.node == "/pulsar_nav":
+                    got[key].append({"new": [p.name for p in m.new_parameters],
+                                     "changed": [[p.name, p.value.type] for p in m.changed_parameters],
+                                     "deleted": [p.name for p in m.deleted_parameters],
+                                     "t": time.time()})
             else:
                 got[key].append([{"name": s.name, "level": int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level),
                                   "message": s.message,
@@ -112,6 +129,17 @@ def cmd_echo(a):
     node.create_subscription(Odometry, "/pulsar_nav/odom", cb("odom"), qos())
     node.create_subscription(NavFix, "/pulsar_nav/fix_detail", cb("fix_detail"), qos())
     node.create_subscription(DiagnosticArray, "/diagnostics", cb("diagnostics"), qos(100))
+    if a.tf:
+        from tf2_msgs.msg import TFMessage
+
+        node.create_subscription(TFMessage, "/tf", cb("tf"), qos(100))
+    if a.events:
+        from rcl_interfaces.msg import ParameterEvent
+        from rclpy.qos import DurabilityPolicy
+
+        q = qos(1000)
+        q.durability = DurabilityPolicy.TRANSIENT_LOCAL
+        node.create_subscription(ParameterEvent, "/parameter_events", cb("events"), q)
     deadline = time.time() + a.timeout
     done_at = None
     while time.time() < deadline:
@@ -123,7 +151,8 @@ def cmd_echo(a):
     with open(a.out, "w") as f:
         json.dump(got, f)
     print(f"echo: {len(got['fix_detail'])} fix_detail, {len(got['fix'])} fix, "
-          f"{len(got['odom'])} odom, {len(got['diagnostics'])} diagnostics", flush=True)
+          f"{len(got['odom'])} odom, {len(got['diagnostics'])} diagnostics, "
+          f"{len(got['tf'])} tf, {len(got['events'])} parameter events", flush=True)
     node.destroy_node()
     rclpy.shutdown()
 
@@ -344,6 +373,27 @@ def cmd_check(a):
         ok(p["after_set"] == [10.0, "rx-1"], f"values after the sets: {p['after_set']}")
         ok(p["too_few"][0] is False and "at least" in p["too_few"][1], f"a frame of too few sources is refused: {p['too_few'][1]!r}")
         ok(p["drop"][0] is True, "dropping a source is accepted")
+        if a.events:
+            ev = echo["events"]
+            starts = [e for e in ev if e["new"]]
+            ok(len(starts) == 1 and set(starts[0]["new"]) == set(p["list"]) and not ev[0]["changed"],
+               f"one start-up /parameter_events declaring all {len(p['list'])} parameters "
+               f"(got {[len(e['new']) for e in starts]})")
+            changes = [e["changed"] for e in ev if not e["new"]]
+            # PARAMETER_STRING = 4, PARAMETER_STRING_ARRAY = 9.
+            want = [[["diagnostics.hardware_id", 4]], [["sources.exclude", 9]]]
+            ok(changes == want,
+               f"one event per accepted change, none for the three refused ones: {changes}")
+    if a.tf:
+        tf = [t for arr in echo["tf"] for t in arr]
+        okfix = [d for d in det if d["status"] == 0]
+        ok(len(echo["tf"]) == len(okfix) and all(len(arr) == 1 for arr in echo["tf"]),
+           f"/tf: {len(echo['tf'])} messages of one transform for {len(okfix)} OK fixes")
+        by_stamp = {tuple(f["stamp"]): f for f in fix}
+        bad = [t for t in tf if (f := by_stamp.get(tuple(t["stamp"]))) is None
+               or (t["x"], t["y"], t["z"], t["qw"], t["frame_id"]) != (f["x"], f["y"], f["z"], f["qw"], f["frame_id"])
+               or t["child"] != "receiver"]
+        ok(tf and not bad, f"every transform equals its fix ({want[0]} -> receiver, stamp, position): {len(bad)} differ")
     if fails:
         sys.exit(1)
 
@@ -363,6 +413,8 @@ def main():
     ap.add_argument("--drop", default="J0437-4715")
     ap.add_argument("--dropped")
     ap.add_argument("--bad", action="store_true")
+    ap.add_argument("--tf", action="store_true", help="echo: record /tf; check: one transform per OK fix")
+    ap.add_argument("--events", action="store_true", help="echo: record /parameter_events; check: one per accepted change")
     ap.add_argument("--relative", action="store_true", help="check: the fixture's relative-origin solve")
     a = ap.parse_args()
     {"echo": cmd_echo, "publish": cmd_publish, "params": cmd_params, "check": cmd_check}[a.cmd](a)

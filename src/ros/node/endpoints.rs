@@ -33,7 +33,9 @@ pub struct Outputs {
     pub(super) odom: Publisher<Odometry>,
     pub(super) detail: Publisher<NavFix>,
     pub(super) diag: Publisher<DiagnosticArray>,
-    /// `/parameter_events` (rclcpp's QoS: Reliable, KEEP_LAST 1000, Volatile).
+    /// `/parameter_events`: rclcpp's QoS (Reliable, KEEP_LAST 1000) but
+    /// offered TransientLocal, so a late subscriber that asks for it still
+    /// gets the start-up event (Volatile subscribers match as with rclcpp).
     pub(super) param_events: Publisher<ParameterEvent>,
     /// `/tf`, when `publish_tf` (tf2_ros' broadcaster QoS: Reliable, KEEP_LAST 100).
     pub(super) tf: Option<Publisher<TFMessage>>,
@@ -123,7 +125,7 @@ pub fn create(
             .history(History::KeepLast { depth })
             .durability(Durability::Volatile)
     };
-    let ev_qos = reliable(1000);
+    let ev_qos = reliable(1000).durability(Durability::TransientLocal);
     let t_events = node
         .create_topic(
             &ros_name("/parameter_events")?,
