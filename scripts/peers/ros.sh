@@ -68,16 +68,20 @@ stop_node() { # LOG
 }
 peer() { "$V/bin/python" "$ROOT/tests/peers/ros_peer.py" "$@"; }
 
-echo "== 1. rclpy publisher -> node -> rclpy echo (fix, odom, fix_detail, diagnostics, /tf with publish_tf)"
+echo "== 1. rclpy publisher -> node -> rclpy echo (fix, odom, fix_detail, diagnostics, /tf with publish_tf) and pulsar-nav echo --once"
 start_node "$WORK/node1.log" params.yaml -p publish_tf:=true
 N=$(python3 -c "import json;print(len(json.load(open('$FX/offline.json'))['fixes'])-2)")
 peer echo --fixture "$FX" --out "$WORK/echo1.json" --expect "$N" --timeout 60 --tf > "$WORK/echo1.log" 2>&1 &
 ECHO=$!
+"$BIN" echo /pulsar_nav/fix --once > "$WORK/cli_echo.yaml" 2> "$WORK/cli_echo.log" &
+CLI=$!
 peer publish --fixture "$FX" || RC=1
 wait "$ECHO" || RC=1
+wait "$CLI" || { RC=1; cat "$WORK/cli_echo.log"; }
 head -30 "$WORK/echo1.log"
 stop_node "$WORK/node1.log"
 peer check --fixture "$FX" --echo "$WORK/echo1.json" --bad --tf || RC=1
+peer cli_echo_check --fixture "$FX" --out "$WORK/cli_echo.yaml" --echo "$WORK/echo1.json" || RC=1
 
 echo "== 2. rclpy parameter client; a source dropped mid-stream; /parameter_events"
 start_node "$WORK/node2.log"
@@ -101,8 +105,17 @@ wait "$ECHO" || RC=1
 stop_node "$WORK/node4.log"
 peer check --fixture "$FX" --echo "$WORK/echo4.json" --relative --tf || RC=1
 
+echo "== 4. a best-effort QoS override on ~/fix (rclcpp's qos_overrides parameters)"
+start_node "$WORK/node5.log" params.yaml -p qos_overrides./pulsar_nav/fix.publisher.reliability:=best_effort
+peer qos --fixture "$FX" --out "$WORK/qos.json" --expect "$N" --timeout 60 > "$WORK/qos.log" 2>&1 &
+QOS=$!
+peer publish --fixture "$FX" --rate 3 || RC=1
+wait "$QOS" || RC=1
+stop_node "$WORK/node5.log"
+peer qos_check --fixture "$FX" --echo "$WORK/qos.json" || { RC=1; cat "$WORK/qos.log"; }
+
 if [ "${SKIP_CYCLONE:-0}" != 1 ]; then
-  echo "== 4. Cyclone DDS publisher -> node -> rclpy echo"
+  echo "== 5. Cyclone DDS publisher -> node -> rclpy echo"
   export CYCLONEDDS_URI="<CycloneDDS><Domain><General><Interfaces><NetworkInterface address=\"127.0.0.1\"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>"
   start_node "$WORK/node3.log"
   peer echo --fixture "$FX" --out "$WORK/echo3.json" --expect "$N" --timeout 60 > "$WORK/echo3.log" 2>&1 &

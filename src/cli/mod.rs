@@ -2,6 +2,7 @@
 //! library ([`crate::offline`] for the offline pipeline).
 
 pub mod demo;
+pub mod echo;
 pub mod export;
 pub mod import_tim;
 pub mod node;
@@ -33,6 +34,9 @@ pub enum Command {
     /// Run the ROS 2 navigator node (pulse_arrivals in; ~/fix, ~/odom,
     /// ~/fix_detail, /diagnostics out); see docs/ros2.md.
     Node(node::NodeArgs),
+    /// Print a topic's messages as `ros2 topic echo` does (YAML, --once,
+    /// --csv), for the types pulsar-nav knows.
+    Echo(echo::EchoArgs),
     /// Record topics over DDS into a rosbag2-compatible .mcap.
     Record(record::RecordArgs),
     /// Publish a bag's messages over DDS (paced, or as fast as subscribers take them).
@@ -56,6 +60,7 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     match cli.command {
         Command::Demo(a) => demo::run(&a),
         Command::Node(a) => node::run(&a),
+        Command::Echo(a) => echo::run(&a),
         Command::Record(a) => record::run(&a),
         Command::Replay(a) => replay::run(&a),
         Command::Simulate(a) => simulate::run(&a),

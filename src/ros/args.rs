@@ -241,6 +241,21 @@ fn assignment<'a>(
 }
 
 fn check_param_name(name: &str) -> Result<(), ArgsError> {
+    // rclcpp's QoS overrides name a resolved topic:
+    // qos_overrides./pulsar_nav/fix.publisher.depth.
+    if let Some(rest) = name.strip_prefix(super::qos_overrides::PREFIX) {
+        let ok = rest.starts_with('/')
+            && !rest.contains("..")
+            && !rest.contains("//")
+            && rest
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '/' | '.'));
+        return if ok {
+            Ok(())
+        } else {
+            Err(ArgsError::BadParamName(name.into()))
+        };
+    }
     let ok = !name.is_empty()
         && name.split('.').all(|t| {
             !t.is_empty()

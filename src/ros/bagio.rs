@@ -88,7 +88,9 @@ pub enum BagIoError {
     },
 }
 
-fn create_err(what: impl Into<String>) -> impl FnOnce(ros2_client::CreateError) -> BagIoError {
+pub(crate) fn create_err(
+    what: impl Into<String>,
+) -> impl FnOnce(ros2_client::CreateError) -> BagIoError {
     let what = what.into();
     move |e| BagIoError::Create {
         what,
@@ -96,14 +98,14 @@ fn create_err(what: impl Into<String>) -> impl FnOnce(ros2_client::CreateError) 
     }
 }
 
-fn mtn(type_name: &str) -> MessageTypeName {
+pub(crate) fn mtn(type_name: &str) -> MessageTypeName {
     let mut it = type_name.split('/');
     let pkg = it.next().unwrap_or("");
     let ty = it.next_back().unwrap_or("");
     MessageTypeName::new(pkg, ty)
 }
 
-fn absolute(topic: &str) -> String {
+pub(crate) fn absolute(topic: &str) -> String {
     if topic.starts_with('/') {
         topic.to_string()
     } else {
@@ -111,11 +113,11 @@ fn absolute(topic: &str) -> String {
     }
 }
 
-fn ros_name(t: &str) -> Result<Name, BagIoError> {
+pub(crate) fn ros_name(t: &str) -> Result<Name, BagIoError> {
     Name::parse(t).map_err(|_| BagIoError::BadName(t.into()))
 }
 
-fn new_node(dds: DdsOptions, name: &str) -> Result<(Context, Node), BagIoError> {
+pub(crate) fn new_node(dds: DdsOptions, name: &str) -> Result<(Context, Node), BagIoError> {
     let ctx = create_context(dds)?;
     let node = ctx
         .new_node(
@@ -131,7 +133,7 @@ fn new_node(dds: DdsOptions, name: &str) -> Result<(Context, Node), BagIoError> 
     Ok((ctx, node))
 }
 
-fn stop_flag() -> Result<Arc<AtomicBool>, BagIoError> {
+pub(crate) fn stop_flag() -> Result<Arc<AtomicBool>, BagIoError> {
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|source| BagIoError::Io {
@@ -142,7 +144,7 @@ fn stop_flag() -> Result<Arc<AtomicBool>, BagIoError> {
     Ok(stop)
 }
 
-fn spawn_spinner(node: &mut Node) -> Result<std::thread::JoinHandle<()>, BagIoError> {
+pub(crate) fn spawn_spinner(node: &mut Node) -> Result<std::thread::JoinHandle<()>, BagIoError> {
     let spinner = node.spinner().map_err(create_err("spinner"))?;
     std::thread::Builder::new()
         .name("ros-spinner".into())
@@ -236,37 +238,7 @@ pub fn record(o: &RecordOptions) -> Result<bag::BagSummary, BagIoError> {
             None => wanted.insert(absolute(t), None),
         };
     }
-    let deadline = Instant::now() + Duration::from_secs_f64(o.discovery_timeout_s.max(0.0));
-    loop {
-        let found = ctx.discovered_topics();
-        for (name, ty) in wanted.iter_mut() {
-            if ty.is_none() {
-                if let Some(d) = found
-                    .iter()
-                    .find(|d| absolute(&d.name) == *name || d.name == format!("rt{name}"))
-                {
-                    *ty = Some(
-                        d.type_name
-                            .replace("::msg::dds_::", "/msg/")
-                            .trim_end_matches('_')
-                            .to_string(),
-                    );
-                }
-            }
-        }
-        if wanted.values().all(|t| t.is_some()) {
-            break;
-        }
-        if Instant::now() > deadline || stop.load(Ordering::Relaxed) {
-            let missing = wanted
-                .iter()
-                .find(|(_, t)| t.is_none())
-                .map(|(n, _)| n.clone())
-                .unwrap_or_default();
-            return Err(BagIoError::NotDiscovered(missing, o.discovery_timeout_s));
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    discover_types(&ctx, &mut wanted, o.discovery_timeout_s, &stop)?;
     let mut w = BagWriter::create(&o.output)?;
     let qos = QosProfile::subscription_default()
         .reliability(Reliability::Reliable {
@@ -347,6 +319,48 @@ pub fn record(o: &RecordOptions) -> Result<bag::BagSummary, BagIoError> {
     drop(node);
     drop(ctx);
     Ok(summary)
+}
+
+/// Fills in the types of `wanted` topics (absolute names) that have none
+/// from DDS discovery, waiting at most `timeout_s`.
+pub(crate) fn discover_types(
+    ctx: &Context,
+    wanted: &mut BTreeMap<String, Option<String>>,
+    timeout_s: f64,
+    stop: &AtomicBool,
+) -> Result<(), BagIoError> {
+    let deadline = Instant::now() + Duration::from_secs_f64(timeout_s.max(0.0));
+    loop {
+        let found = ctx.discovered_topics();
+        for (name, ty) in wanted.iter_mut() {
+            if ty.is_none() {
+                if let Some(d) = found
+                    .iter()
+                    .find(|d| absolute(&d.name) == *name || d.name == format!("rt{name}"))
+                {
+                    *ty = Some(
+                        d.type_name
+                            .replace("::msg::dds_::", "/msg/")
+                            .trim_end_matches('_')
+                            .to_string(),
+                    );
+                }
+            }
+        }
+        if wanted.values().all(|t| t.is_some()) {
+            break;
+        }
+        if Instant::now() > deadline || stop.load(Ordering::Relaxed) {
+            let missing = wanted
+                .iter()
+                .find(|(_, t)| t.is_none())
+                .map(|(n, _)| n.clone())
+                .unwrap_or_default();
+            return Err(BagIoError::NotDiscovered(missing, timeout_s));
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    Ok(())
 }
 
 // ---------------------------------------------------------------- replay

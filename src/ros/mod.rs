@@ -10,5 +10,7 @@ pub mod args;
 pub mod bagio;
 pub mod context;
 pub mod diagnostics;
+pub mod echo;
 pub mod node;
 pub mod params;
+pub mod qos_overrides;

@@ -82,14 +82,45 @@ pub struct ParamStore {
     descriptors: Vec<ParamDescriptor>,
     /// Only the parameters given; the others are at their defaults.
     given: ParamMap,
+    /// The read-only parameters of the `extra` family (QoS overrides)
+    /// given at start-up: kept apart, since the navigator's setup does not
+    /// read them.
+    fixed: ParamMap,
 }
 
 impl ParamStore {
     /// All parameters declared, `initial` given (unknown names and wrong
     /// types are errors naming the parameter).
     pub fn new(initial: &ParamMap) -> Result<ParamStore, String> {
-        check_known(initial).map_err(|e| e.to_string())?;
-        let descriptors = describe();
+        ParamStore::with_overrides(initial, Vec::new())
+    }
+
+    /// As [`ParamStore::new`], also declaring the QoS override family
+    /// `extra` ([`super::qos_overrides`]); a given `qos_overrides.*` name
+    /// must be one of them, with an allowed value.
+    pub fn with_overrides(
+        initial: &ParamMap,
+        extra: Vec<ParamDescriptor>,
+    ) -> Result<ParamStore, String> {
+        let (qos, initial): (ParamMap, ParamMap) = initial
+            .clone()
+            .into_iter()
+            .partition(|(k, _)| super::qos_overrides::is_override(k));
+        let mut fixed = ParamMap::new();
+        for (k, v) in qos {
+            let Some(d) = extra.iter().find(|d| d.name == k) else {
+                let known: Vec<&str> = extra.iter().map(|d| d.name).collect();
+                return Err(format!(
+                    "{k} is not a QoS override of this node's publishers (known: {})",
+                    known.join(", ")
+                ));
+            };
+            super::qos_overrides::check(d, &v)?;
+            fixed.insert(k, v);
+        }
+        check_known(&initial).map_err(|e| e.to_string())?;
+        let mut descriptors = describe();
+        descriptors.extend(extra);
         let given = initial
             .iter()
             .map(|(k, v)| {
@@ -100,7 +131,11 @@ impl ParamStore {
                 )
             })
             .collect();
-        Ok(ParamStore { descriptors, given })
+        Ok(ParamStore {
+            descriptors,
+            given,
+            fixed,
+        })
     }
 
     /// The parameters given (what [`crate::params::nav_setup`] takes).
@@ -110,7 +145,8 @@ impl ParamStore {
 
     /// The current value: given, else the default (`None`: NOT_SET).
     pub fn value(&self, name: &str) -> Option<ParamValue> {
-        self.given.get(name).cloned().or_else(|| {
+        let given = self.given.get(name).or_else(|| self.fixed.get(name));
+        given.cloned().or_else(|| {
             self.descriptors
                 .iter()
                 .find(|d| d.name == name)

@@ -15,6 +15,14 @@ runs every DDS process inside a private network namespace with only lo).
       must be rejected with its reason), then, once it has received N
       fixes, drops a source with `sources.exclude`
       (set_parameters_atomically).
+  ros_peer.py qos --out OUT.json [--timeout S]
+      with a best-effort override on ~/fix: one best-effort and one reliable
+      subscriber of ~/fix (and a reliable ~/fix_detail for the count); the
+      best-effort one must receive every fix, the reliable one none, with
+      rclpy's incompatible-QoS event naming RELIABILITY.
+  ros_peer.py cli_echo_check --fixture DIR --out CLI.yaml --echo ECHO.json
+      `pulsar-nav echo /pulsar_nav/fix --once` printed one fix that rclpy
+      also received.
   ros_peer.py check  --fixture DIR --echo ECHO.json [--params PARAMS.json]
                      [--dropped NAME] [--tf] [--events]
       compares what echo received with the offline solve (offline.json);
@@ -287,6 +295,96 @@ def cmd_params(a):
     rclpy.shutdown()
 
 
+def cmd_qos(a):
+    import rclpy
+    from rclpy.event_handler import SubscriptionEventCallbacks
+    from rclpy.qos import ReliabilityPolicy
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    from pulsar_nav_msgs.msg import NavFix
+
+    rclpy.init()
+    node = rclpy.create_node("qos_peer")
+    got = {"best_effort": 0, "reliable": 0, "detail": 0, "incompatible": []}
+
+    def count(k):
+        def f(_m):
+            got[k] += 1
+        return f
+
+    be = qos()
+    be.reliability = ReliabilityPolicy.BEST_EFFORT
+    node.create_subscription(PoseWithCovarianceStamped, "/pulsar_nav/fix", count("best_effort"), be)
+    ev = SubscriptionEventCallbacks(
+        incompatible_qos=lambda e: got["incompatible"].append(int(e.last_policy_kind)))
+    node.create_subscription(PoseWithCovarianceStamped, "/pulsar_nav/fix", count("reliable"), qos(),
+                             event_callbacks=ev)
+    node.create_subscription(NavFix, "/pulsar_nav/fix_detail", count("detail"), qos())
+    deadline = time.time() + a.timeout
+    done_at = None
+    while time.time() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+        if a.expect and got["detail"] >= a.expect and done_at is None:
+            done_at = time.time()
+        if done_at is not None and time.time() > done_at + a.settle:
+            break
+    with open(a.out, "w") as f:
+        json.dump(got, f)
+    print(f"qos: {got}", flush=True)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def cmd_qos_check(a):
+    from rclpy.qos import QoSPolicyKind
+
+    g = json.load(open(a.echo))
+    fails = []
+
+    def ok(cond, what):
+        print(("PASS: " if cond else "FAIL: ") + what, flush=True)
+        if not cond:
+            fails.append(what)
+
+    ok(g["detail"] > 0 and g["best_effort"] == g["detail"],
+       f"best-effort ~/fix subscriber received {g['best_effort']} of {g['detail']} fixes")
+    ok(g["reliable"] == 0, f"reliable ~/fix subscriber received {g['reliable']} (must not match)")
+    ok(int(QoSPolicyKind.RELIABILITY) in g["incompatible"],
+       f"rclpy reports the reliable subscriber's requested QoS incompatible (policies {g['incompatible']})")
+    if fails:
+        sys.exit(1)
+
+
+def cmd_cli_echo_check(a):
+    """`pulsar-nav echo /pulsar_nav/fix --once` printed one fix, in
+    `ros2 topic echo`'s YAML, equal to one the rclpy echo received."""
+    text = open(a.out).read()
+    fixes = json.load(open(a.echo))["fix"]
+    lines = text.splitlines()
+    docs = [l for l in lines if l == "---"]
+    vals = {}
+    path = []
+    for l in lines:
+        if l == "---" or l.lstrip().startswith("- "):
+            continue
+        depth = (len(l) - len(l.lstrip())) // 2
+        k, _, v = l.strip().partition(":")
+        path = path[:depth] + [k]
+        if v.strip():
+            vals[".".join(path)] = v.strip()
+    ok_ = (len(docs) == 1 and lines[-1] == "---" and vals.get("header.frame_id") == "icrs"
+           and any(float(vals.get("pose.pose.position.x", "nan")) == f["x"]
+                   and float(vals.get("pose.pose.position.z", "nan")) == f["z"]
+                   and [int(vals["header.stamp.sec"]), int(vals["header.stamp.nanosec"])] == f["stamp"]
+                   for f in fixes)
+           and sum(1 for l in lines if l.startswith("  - ")) == 36)
+    print(("PASS: " if ok_ else "FAIL: ") + "pulsar-nav echo /pulsar_nav/fix --once printed one fix "
+          f"(stamp {vals.get('header.stamp.sec')}.{vals.get('header.stamp.nanosec')}, "
+          f"x {vals.get('pose.pose.position.x')}) equal to one rclpy received", flush=True)
+    if not ok_:
+        print(text)
+        sys.exit(1)
+
+
 def cmd_check(a):
     off = json.load(open(f"{a.fixture}/{'offline_relative' if a.relative else 'offline'}.json"))
     echo = json.load(open(a.echo))
@@ -400,7 +498,7 @@ def cmd_check(a):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("cmd", choices=["echo", "publish", "params", "check"])
+    ap.add_argument("cmd", choices=["echo", "publish", "params", "check", "qos", "qos_check", "cli_echo_check"])
     ap.add_argument("--fixture", required=True)
     ap.add_argument("--out")
     ap.add_argument("--echo")
@@ -417,7 +515,8 @@ def main():
     ap.add_argument("--events", action="store_true", help="echo: record /parameter_events; check: one per accepted change")
     ap.add_argument("--relative", action="store_true", help="check: the fixture's relative-origin solve")
     a = ap.parse_args()
-    {"echo": cmd_echo, "publish": cmd_publish, "params": cmd_params, "check": cmd_check}[a.cmd](a)
+    {"echo": cmd_echo, "publish": cmd_publish, "params": cmd_params, "check": cmd_check,
+     "qos": cmd_qos, "qos_check": cmd_qos_check, "cli_echo_check": cmd_cli_echo_check}[a.cmd](a)
 
 
 if __name__ == "__main__":

@@ -11,6 +11,8 @@ use ros2_client::{
     MessageTypeName, Name, Node, Publisher, QosProfile, ServiceTypeName, Subscription,
 };
 
+use super::super::params::ParamStore;
+use super::super::qos_overrides;
 use super::{create_err, ros_name, type_name, NodeError};
 use crate::msg::{
     DiagnosticArray, NavFix, Odometry, PoseWithCovarianceStamped, PulseArrival, SourceSet,
@@ -63,15 +65,34 @@ pub struct Topics {
     pub detail: String,
 }
 
+impl Topics {
+    /// The output topics with QoS overrides, and their KEEP_LAST depth in
+    /// code: `~/fix`, `~/odom`, `~/fix_detail`, `/diagnostics` (1000) and
+    /// `/tf` (100).
+    pub fn outputs(&self) -> Vec<(String, i64)> {
+        vec![
+            (self.fix.clone(), 1000),
+            (self.odom.clone(), 1000),
+            (self.detail.clone(), 1000),
+            ("/diagnostics".to_string(), 1000),
+            ("/tf".to_string(), 100),
+        ]
+    }
+}
+
 /// Creates the endpoints; `depth` is the arrivals subscription's KEEP_LAST
-/// depth (`input.queue_depth`); `publish_tf` adds the `/tf` publisher.
+/// depth (`input.queue_depth`); `publish_tf` adds the `/tf` publisher; the
+/// publishers' QoS is the code's unless `store` overrides it
+/// ([`qos_overrides`]).
 pub fn create(
     node: &mut Node,
     fqn: &str,
     topics: &Topics,
     depth: usize,
     publish_tf: bool,
+    store: &ParamStore,
 ) -> Result<Endpoints, NodeError> {
+    let qos_of = |topic: &str| qos_overrides::publisher_qos(topic, |n| store.value(n));
     let in_qos = QosProfile::subscription_default()
         .reliability(Reliability::Reliable {
             when_full: WhenFull::DEFAULT,
@@ -137,7 +158,7 @@ pub fn create(
         .create_publisher(&t_events, Some(ev_qos))
         .map_err(create_err("publisher /parameter_events"))?;
     let tf = if publish_tf {
-        let tf_qos = reliable(100);
+        let tf_qos = qos_of("/tf");
         let t_tf = node
             .create_topic(&ros_name("/tf")?, type_name::<TFMessage>(), &tf_qos)
             .map_err(create_err("topic /tf"))?;
@@ -150,16 +171,16 @@ pub fn create(
     };
     let out = Outputs {
         fix: node
-            .create_publisher(&t_fix, None)
+            .create_publisher(&t_fix, Some(qos_of(&topics.fix)))
             .map_err(create_err("publisher ~/fix"))?,
         odom: node
-            .create_publisher(&t_odom, None)
+            .create_publisher(&t_odom, Some(qos_of(&topics.odom)))
             .map_err(create_err("publisher ~/odom"))?,
         detail: node
-            .create_publisher(&t_detail, None)
+            .create_publisher(&t_detail, Some(qos_of(&topics.detail)))
             .map_err(create_err("publisher ~/fix_detail"))?,
         diag: node
-            .create_publisher(&t_diag, None)
+            .create_publisher(&t_diag, Some(qos_of("/diagnostics")))
             .map_err(create_err("publisher /diagnostics"))?,
         param_events,
         tf,

@@ -39,6 +39,7 @@ use crate::msg::{RosMessage, Time};
 use super::args::{fully_qualified, ArgsError, RosArgs};
 use super::context::{create_context, ContextError, DdsOptions};
 use super::params::ParamStore;
+use super::qos_overrides;
 use endpoints::{Endpoints, Topics};
 use state::{Effect, Names, NodeState};
 
@@ -138,7 +139,6 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
     let ns = cfg.ros.namespace.clone().unwrap_or_else(|| "/".to_string());
     let fqn = fully_qualified(&ns, &node_name);
     let initial = cfg.ros.parameters_for(&fqn)?;
-    let store = ParamStore::new(&initial).map_err(NodeError::Params)?;
     let remap = |n: &str| resolve_topic(&cfg.ros.remap(n, &node_name), &ns, &node_name);
     let topics = Topics {
         input: remap("pulse_arrivals"),
@@ -147,6 +147,12 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
         odom: remap("~/odom"),
         detail: remap("~/fix_detail"),
     };
+    let overrides = topics
+        .outputs()
+        .iter()
+        .flat_map(|(t, depth)| qos_overrides::descriptors(t, *depth))
+        .collect();
+    let store = ParamStore::with_overrides(&initial, overrides).map_err(NodeError::Params)?;
     let names = Names {
         node: node_name.clone(),
         input_topic: topics.input.clone(),
@@ -181,7 +187,7 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
         st.store().value("publish_tf"),
         Some(crate::params::ParamValue::Bool(true))
     );
-    let mut ep = endpoints::create(&mut node, &fqn, &topics, depth, publish_tf)?;
+    let mut ep = endpoints::create(&mut node, &fqn, &topics, depth, publish_tf, st.store())?;
 
     let spinner = node.spinner().map_err(create_err("spinner"))?;
     let spin_thread = std::thread::Builder::new()
