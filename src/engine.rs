@@ -13,7 +13,10 @@ use crate::gravity::Propagation;
 use crate::solver::octet::OctetSolver;
 use crate::solver::octet_grid::GridOctetSolver;
 use crate::solver::window::WindowSolver;
-use crate::solver::{Alignment, CombineConfig, EventEpoch, Fix, Origin, Prior, SolveError, Solver};
+use crate::solver::{
+    Alignment, CombineConfig, EventEpoch, Fix, Origin, Prior, SolveError, Solver, SolverKind,
+    SourceNote,
+};
 use crate::time::{ClockDuration, ClockTime};
 use crate::tracker::{SourceTracker, TrackOutcome, TrackerConfig};
 
@@ -37,6 +40,31 @@ pub enum Method {
     },
 }
 
+impl Method {
+    /// Which solver, without its settings.
+    pub fn kind(&self) -> SolverKind {
+        match self {
+            Method::Octet => SolverKind::Octet,
+            Method::OctetGrid => SolverKind::OctetGrid,
+            Method::Window { .. } => SolverKind::Window,
+        }
+    }
+}
+
+/// `octet`, `octet-grid` or `window 10 s, degree 2, trailing`.
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Method::Window {
+                width_s,
+                degree,
+                alignment,
+            } => write!(f, "window {width_s} s, degree {degree}, {alignment}"),
+            other => write!(f, "{}", other.kind()),
+        }
+    }
+}
+
 /// Where the event coordinates have their origin.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum OriginMode {
@@ -48,6 +76,11 @@ pub enum OriginMode {
     /// Self-positioning: the origin is the first reception event (the paper).
     FirstReception,
 }
+crate::named_enum!(OriginMode, "origin mode", [
+    OriginMode::Auto => "auto",
+    OriginMode::Absolute => "absolute",
+    OriginMode::FirstReception => "first_reception",
+]);
 
 /// Everything the navigator needs to know, validated in one place.
 #[derive(Clone, Debug, PartialEq)]
@@ -511,11 +544,7 @@ impl Navigator {
     /// Phase of each source at the first reception (relative origin).
     fn determine_origin(&mut self) -> Result<(), SolveError> {
         let Some(t0) = self.first_reception else {
-            return Err(SolveError::TooFewSources {
-                usable: 0,
-                total: self.frame.len(),
-                why: "no arrivals yet".into(),
-            });
+            return Err(SolveError::NoArrivals);
         };
         // The origin estimate looks forward from the first reception: both
         // octets extrapolate each source linearly from its first two
@@ -534,25 +563,21 @@ impl Navigator {
             }),
         };
         let mut off = Vec::with_capacity(self.frame.len());
-        let mut why = Vec::new();
+        let mut missing = Vec::new();
         for (i, t) in self.trackers.iter().enumerate() {
             match est.estimate(t.history(), t0) {
                 Ok(e) => off.push((e.phase.to_f64(), e.var)),
                 Err(err) => {
-                    why.push(format!("{}: {err}", self.frame.sources()[i].name));
+                    missing.push((
+                        self.frame.sources()[i].name.clone(),
+                        SourceNote::NoPhase(err),
+                    ));
                     off.push((f64::NAN, 0.0));
                 }
             }
         }
-        if !why.is_empty() {
-            return Err(SolveError::TooFewSources {
-                usable: off.iter().filter(|x| x.0.is_finite()).count(),
-                total: self.frame.len(),
-                why: format!(
-                    "origin at the first reception not yet determined: {}",
-                    why.join("; ")
-                ),
-            });
+        if !missing.is_empty() {
+            return Err(SolveError::OriginUndetermined { missing });
         }
         self.origin = Some(off);
         Ok(())

@@ -12,6 +12,7 @@ pub mod replay;
 pub mod report;
 pub mod simulate;
 pub mod solve;
+pub mod values;
 
 use clap::{Parser, Subcommand};
 
