@@ -1,35 +1,36 @@
 #!/usr/bin/env bash
-# The pulsar-nav ROS 2 node against real peers: rclpy (ROS 2 Kilted wheels,
-# with our pulsar_nav_msgs built by scripts/peers/build_msgs.sh) and Cyclone
-# DDS (Python). Prints PASS/FAIL lines; exits non-zero on any failure.
+# The pulsar-nav ROS 2 node against real peers: rclpy from the ROS 2 Kilted
+# wheels and from the Jazzy wheels (each with our pulsar_nav_msgs and tf2_msgs
+# built by scripts/peers/build_msgs.sh with that distribution's rosidl
+# generators, in its own venv), and Cyclone DDS (Python). Prints PASS/FAIL
+# lines; exits non-zero on any failure.
 #
-#   scripts/peers/ros.sh            (~1.5 min warm; the first run also creates
-#                                    .venv-ros and .venv-cyclone, ~1 min)
+#   scripts/peers/ros.sh                      (both distributions, ~2 x 1.5 min
+#                                              warm; a cold run also creates
+#                                              .venv-ros, .venv-ros-jazzy and
+#                                              .venv-cyclone)
+#   ROS_PEER_DISTROS=jazzy scripts/peers/ros.sh
 #   SKIP_CYCLONE=1 scripts/peers/ros.sh
 #
 # NETWORK SAFETY: every process that opens a DDS socket runs inside a private
 # network namespace with only `lo` (this script re-executes itself under
-# `unshare -n`, which needs root) and in loopback-only mode
-# (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, loopback-only CYCLONEDDS_URI).
-# It refuses to run the DDS part anywhere else.
+# `unshare -n`, which needs root, once per distribution) and in loopback-only
+# mode (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, loopback-only
+# CYCLONEDDS_URI). It refuses to run the DDS part anywhere else.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 ROOT=$PWD
-V=$ROOT/.venv-ros
 VC=$ROOT/.venv-cyclone
-INSTALL=$ROOT/target/ros_msgs_install
-WORK=$ROOT/target/peers-ros
+BASE=$ROOT/target/peers-ros
 BIN=$ROOT/target/release/pulsar-nav
 PY=${PYTHON311:-python3.11}
+DISTROS=${ROS_PEER_DISTROS:-kilted jazzy}
 
 only_lo() { [ "$(tail -n +3 /proc/self/net/dev | cut -d: -f1 | tr -d ' ' | sort | tr '\n' ' ')" = "lo " ]; }
 
 if [ "${PULSAR_NAV_IN_NETNS:-0}" != 1 ]; then
   # ---- set-up, outside the namespace: pip and cargo only, no DDS.
-  scripts/peers/build_msgs.sh "$INSTALL"
-  if ! "$V/bin/python" -c 'import nav_msgs, diagnostic_msgs' 2>/dev/null; then
-    "$V/bin/pip" install -q ros-nav-msgs==5.5.1 ros-diagnostic-msgs==5.5.1
-  fi
+  for d in $DISTROS; do ROS_PEER_DISTRO=$d scripts/peers/build_msgs.sh; done
   if [ "${SKIP_CYCLONE:-0}" != 1 ] && ! "$VC/bin/python" -c 'import cyclonedds' 2>/dev/null; then
     echo "== creating $VC"
     "$PY" -m venv "$VC"
@@ -37,10 +38,16 @@ if [ "${PULSAR_NAV_IN_NETNS:-0}" != 1 ]; then
   fi
   echo "== building pulsar-nav and the fixture"
   cargo build --release --quiet --bin pulsar-nav --example ros_fixture
-  rm -rf "$WORK"; mkdir -p "$WORK"
-  "$ROOT/target/release/examples/ros_fixture" "$WORK/fixture" 60
-  echo "== entering a private network namespace (only lo)"
-  exec unshare -n env PULSAR_NAV_IN_NETNS=1 bash -c 'ip link set lo up && exec bash "$0"' "$ROOT/scripts/peers/ros.sh"
+  rm -rf "$BASE"; mkdir -p "$BASE"
+  "$ROOT/target/release/examples/ros_fixture" "$BASE/fixture" 60
+  ALL=0
+  for d in $DISTROS; do
+    echo "== ROS 2 $d peers: entering a private network namespace (only lo)"
+    unshare -n env PULSAR_NAV_IN_NETNS=1 ROS_PEER_DISTRO="$d" \
+      bash -c 'ip link set lo up && exec bash "$0"' "$ROOT/scripts/peers/ros.sh" || ALL=1
+  done
+  if [ "$ALL" = 0 ]; then echo "PASS: ROS peers ($DISTROS)"; else echo "FAIL: ROS peers (logs in $BASE)"; fi
+  exit "$ALL"
 fi
 
 # ---- inside the namespace.
@@ -48,10 +55,19 @@ if ! only_lo; then
   echo "FAIL: refusing to open DDS sockets: this network namespace has $(tail -n +3 /proc/self/net/dev | cut -d: -f1 | tr -d ' ' | tr '\n' ' ')" >&2
   exit 1
 fi
+DISTRO=${ROS_PEER_DISTRO:-kilted}
+case "$DISTRO" in
+  kilted) V=$ROOT/.venv-ros; INSTALL=$ROOT/target/ros_msgs_install ;;
+  jazzy) V=$ROOT/.venv-ros-jazzy; INSTALL=$ROOT/target/ros_msgs_install_jazzy; SKIP_CYCLONE=1 ;;
+  *) echo "FAIL: ROS_PEER_DISTRO=$DISTRO: use kilted or jazzy" >&2; exit 1 ;;
+esac
+WORK=$BASE/$DISTRO
+mkdir -p "$WORK"
+export ROS_DISTRO=$DISTRO
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=23
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp ROS_LOG_DIR=$WORK/roslog
 export LD_LIBRARY_PATH=$INSTALL/lib PYTHONPATH=$INSTALL/lib/python3.11/site-packages AMENT_PREFIX_PATH=$INSTALL:$V
-FX=$WORK/fixture
+FX=$BASE/fixture
 cd "$WORK"   # no folder named pulsar_nav_msgs here
 RC=0
 PIDS=()
@@ -127,5 +143,5 @@ if [ "${SKIP_CYCLONE:-0}" != 1 ]; then
 fi
 
 trap - EXIT
-if [ "$RC" = 0 ]; then echo "PASS: ROS peers"; else echo "FAIL: ROS peers (logs in $WORK)"; fi
+if [ "$RC" = 0 ]; then echo "PASS: ROS peers ($DISTRO)"; else echo "FAIL: ROS peers ($DISTRO; logs in $WORK)"; fi
 exit "$RC"
