@@ -2,6 +2,7 @@
 //! library ([`crate::offline`] for the offline pipeline).
 
 pub mod demo;
+pub mod echo;
 pub mod export;
 pub mod import_tim;
 pub mod node;
@@ -35,6 +36,9 @@ pub enum Command {
     /// Run the ROS 2 navigator node (pulse_arrivals in; ~/fix, ~/odom,
     /// ~/fix_detail, /diagnostics out); see docs/ros2.md.
     Node(node::NodeArgs),
+    /// Print a topic's messages as `ros2 topic echo` does (YAML, --once,
+    /// --csv), for the types pulsar-nav knows.
+    Echo(echo::EchoArgs),
     /// Record topics over DDS into a rosbag2-compatible .mcap.
     Record(record::RecordArgs),
     /// Rebuild a finished bag (summary, indexes) from every complete
@@ -62,6 +66,7 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     match cli.command {
         Command::Demo(a) => demo::run(&a),
         Command::Node(a) => node::run(&a),
+        Command::Echo(a) => echo::run(&a),
         Command::Record(a) => record::run(&a),
         Command::Recover(a) => recover::run(&a),
         Command::Replay(a) => replay::run(&a),

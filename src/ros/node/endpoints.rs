@@ -3,6 +3,7 @@
 
 use std::time::Duration;
 
+use ros2_client::parameters::raw::ParameterEvent;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::rcl_interfaces::*;
 use ros2_client::service::{Server, ServiceMapping};
@@ -10,9 +11,12 @@ use ros2_client::{
     MessageTypeName, Name, Node, Publisher, QosProfile, ServiceTypeName, Subscription,
 };
 
+use super::super::params::ParamStore;
+use super::super::qos_overrides;
 use super::{create_err, ros_name, type_name, NodeError};
 use crate::msg::{
     DiagnosticArray, NavFix, Odometry, PoseWithCovarianceStamped, PulseArrival, SourceSet,
+    TFMessage,
 };
 
 /// The six `rcl_interfaces` parameter services.
@@ -31,6 +35,12 @@ pub struct Outputs {
     pub(super) odom: Publisher<Odometry>,
     pub(super) detail: Publisher<NavFix>,
     pub(super) diag: Publisher<DiagnosticArray>,
+    /// `/parameter_events`: rclcpp's QoS (Reliable, KEEP_LAST 1000) but
+    /// offered TransientLocal, so a late subscriber that asks for it still
+    /// gets the start-up event (Volatile subscribers match as with rclcpp).
+    pub(super) param_events: Publisher<ParameterEvent>,
+    /// `/tf`, when `publish_tf` (tf2_ros' broadcaster QoS: Reliable, KEEP_LAST 100).
+    pub(super) tf: Option<Publisher<TFMessage>>,
 }
 
 /// Every endpoint of the node.
@@ -55,14 +65,34 @@ pub struct Topics {
     pub detail: String,
 }
 
+impl Topics {
+    /// The output topics with QoS overrides, and their KEEP_LAST depth in
+    /// code: `~/fix`, `~/odom`, `~/fix_detail`, `/diagnostics` (1000) and
+    /// `/tf` (100).
+    pub fn outputs(&self) -> Vec<(String, i64)> {
+        vec![
+            (self.fix.clone(), 1000),
+            (self.odom.clone(), 1000),
+            (self.detail.clone(), 1000),
+            ("/diagnostics".to_string(), 1000),
+            ("/tf".to_string(), 100),
+        ]
+    }
+}
+
 /// Creates the endpoints; `depth` is the arrivals subscription's KEEP_LAST
-/// depth (`input.queue_depth`).
+/// depth (`input.queue_depth`); `publish_tf` adds the `/tf` publisher; the
+/// publishers' QoS is the code's unless `store` overrides it
+/// ([`qos_overrides`]).
 pub fn create(
     node: &mut Node,
     fqn: &str,
     topics: &Topics,
     depth: usize,
+    publish_tf: bool,
+    store: &ParamStore,
 ) -> Result<Endpoints, NodeError> {
+    let qos_of = |topic: &str| qos_overrides::publisher_qos(topic, |n| store.value(n));
     let in_qos = QosProfile::subscription_default()
         .reliability(Reliability::Reliable {
             when_full: WhenFull::DEFAULT,
@@ -108,19 +138,52 @@ pub fn create(
     let t_odom = topic(&topics.odom, type_name::<Odometry>())?;
     let t_detail = topic(&topics.detail, type_name::<NavFix>())?;
     let t_diag = topic("/diagnostics", type_name::<DiagnosticArray>())?;
+    let reliable = |depth| {
+        QosProfile::publisher_default()
+            .reliability(Reliability::Reliable {
+                when_full: WhenFull::Wait(Duration::from_millis(200)),
+            })
+            .history(History::KeepLast { depth })
+            .durability(Durability::Volatile)
+    };
+    let ev_qos = reliable(1000).durability(Durability::TransientLocal);
+    let t_events = node
+        .create_topic(
+            &ros_name("/parameter_events")?,
+            MessageTypeName::new("rcl_interfaces", "ParameterEvent"),
+            &ev_qos,
+        )
+        .map_err(create_err("topic /parameter_events"))?;
+    let param_events = node
+        .create_publisher(&t_events, Some(ev_qos))
+        .map_err(create_err("publisher /parameter_events"))?;
+    let tf = if publish_tf {
+        let tf_qos = qos_of("/tf");
+        let t_tf = node
+            .create_topic(&ros_name("/tf")?, type_name::<TFMessage>(), &tf_qos)
+            .map_err(create_err("topic /tf"))?;
+        Some(
+            node.create_publisher(&t_tf, Some(tf_qos))
+                .map_err(create_err("publisher /tf"))?,
+        )
+    } else {
+        None
+    };
     let out = Outputs {
         fix: node
-            .create_publisher(&t_fix, None)
+            .create_publisher(&t_fix, Some(qos_of(&topics.fix)))
             .map_err(create_err("publisher ~/fix"))?,
         odom: node
-            .create_publisher(&t_odom, None)
+            .create_publisher(&t_odom, Some(qos_of(&topics.odom)))
             .map_err(create_err("publisher ~/odom"))?,
         detail: node
-            .create_publisher(&t_detail, None)
+            .create_publisher(&t_detail, Some(qos_of(&topics.detail)))
             .map_err(create_err("publisher ~/fix_detail"))?,
         diag: node
-            .create_publisher(&t_diag, None)
+            .create_publisher(&t_diag, Some(qos_of("/diagnostics")))
             .map_err(create_err("publisher /diagnostics"))?,
+        param_events,
+        tf,
     };
     let params = param_servers(node, fqn)?;
     Ok(Endpoints {

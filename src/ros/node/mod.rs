@@ -19,10 +19,12 @@
 //! SIGTERM end the loop; the node is dropped cleanly.
 
 pub mod endpoints;
+pub mod param_events;
 pub mod services;
 pub mod state;
 #[cfg(test)]
 mod state_tests;
+pub mod tf;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -39,6 +41,7 @@ use crate::msg::{RosMessage, Time};
 use super::args::{fully_qualified, ArgsError, RosArgs};
 use super::context::{create_context, ContextError, DdsOptions};
 use super::params::ParamStore;
+use super::qos_overrides;
 use endpoints::{Endpoints, Topics};
 use state::{Effect, Names, NodeState};
 
@@ -138,7 +141,6 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
     let ns = cfg.ros.namespace.clone().unwrap_or_else(|| "/".to_string());
     let fqn = fully_qualified(&ns, &node_name);
     let initial = cfg.ros.parameters_for(&fqn)?;
-    let store = ParamStore::new(&initial).map_err(NodeError::Params)?;
     let remap = |n: &str| resolve_topic(&cfg.ros.remap(n, &node_name), &ns, &node_name);
     let topics = Topics {
         input: remap("pulse_arrivals"),
@@ -147,6 +149,12 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
         odom: remap("~/odom"),
         detail: remap("~/fix_detail"),
     };
+    let overrides = topics
+        .outputs()
+        .iter()
+        .flat_map(|(t, depth)| qos_overrides::descriptors(t, *depth))
+        .collect();
+    let store = ParamStore::with_overrides(&initial, overrides).map_err(NodeError::Params)?;
     let names = Names {
         node: node_name.clone(),
         input_topic: topics.input.clone(),
@@ -177,7 +185,11 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
             why: format!("{e:?}"),
         })?;
     let depth = st.setup().node.queue_depth.max(1);
-    let mut ep = endpoints::create(&mut node, &fqn, &topics, depth)?;
+    let publish_tf = matches!(
+        st.store().value("publish_tf"),
+        Some(crate::params::ParamValue::Bool(true))
+    );
+    let mut ep = endpoints::create(&mut node, &fqn, &topics, depth, publish_tf, st.store())?;
 
     let spinner = node.spinner().map_err(create_err("spinner"))?;
     let spin_thread = std::thread::Builder::new()
@@ -216,7 +228,8 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
             )
         }
     ));
-    poll_loop(&mut st, &node, &mut ep, &mut poll, &stop);
+    perform(&mut st, &node, &ep, &fqn);
+    poll_loop(&mut st, &node, &mut ep, &mut poll, &stop, &fqn);
     st.log.info("shutting down (signal received)");
     node.stop_spinner();
     drop(ep);
@@ -264,6 +277,7 @@ fn poll_loop(
     ep: &mut Endpoints,
     poll: &mut Poll,
     stop: &AtomicBool,
+    fqn: &str,
 ) {
     let mut events = Events::with_capacity(64);
     let mut next_diag = Instant::now();
@@ -296,10 +310,10 @@ fn poll_loop(
                     break;
                 }
             }
-            perform(st, node, ep);
+            perform(st, node, ep, fqn);
         }
         services::serve(st, &ep.params);
-        perform(st, node, ep);
+        perform(st, node, ep, fqn);
         if Instant::now() >= next_diag {
             let period = st.setup().node.diagnostics_period_s.clamp(0.05, 60.0);
             let elapsed = last_diag.elapsed().as_secs_f64().max(1e-3);
@@ -315,13 +329,24 @@ fn poll_loop(
     }
 }
 
-/// Carries out what the state asked for.
-fn perform(st: &mut NodeState, node: &Node, ep: &Endpoints) {
+/// Carries out what the state asked for; `fqn` names the node in parameter
+/// events.
+fn perform(st: &mut NodeState, node: &Node, ep: &Endpoints, fqn: &str) {
     for e in st.take_effects() {
         match e {
             Effect::Fix(m) => {
                 let m = *m;
                 let mut failed = Vec::new();
+                let tf_msg = ep
+                    .out
+                    .tf
+                    .as_ref()
+                    .and_then(|p| Some((p, tf::transform_of(&m, &st.setup().child_frame_id)?)));
+                if let Some((pub_tf, t)) = tf_msg {
+                    if let Err(e) = pub_tf.publish(t) {
+                        failed.push(format!("/tf: {e:?}"));
+                    }
+                }
                 if let Some(p) = m.pose {
                     if let Err(e) = ep.out.fix.publish(p) {
                         failed.push(format!("~/fix: {e:?}"));
@@ -339,6 +364,13 @@ fn perform(st: &mut NodeState, node: &Node, ep: &Endpoints) {
                     st.log.limited("pub", || {
                         format!("publishing failed: {}", failed.join("; "))
                     });
+                }
+            }
+            Effect::ParameterEvent(ev) => {
+                let msg = param_events::to_message(&ev, node.time_now().into(), fqn);
+                if let Err(e) = ep.out.param_events.publish(msg) {
+                    st.log
+                        .warn(&format!("publishing /parameter_events failed: {e:?}"));
                 }
             }
             Effect::SetUseSimTime(b) => {

@@ -48,7 +48,7 @@ fn details(effects: Vec<Effect>) -> Vec<NavFix> {
         .into_iter()
         .filter_map(|e| match e {
             Effect::Fix(m) => Some(m.detail),
-            Effect::SetUseSimTime(_) => None,
+            _ => None,
         })
         .collect()
 }
