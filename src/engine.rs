@@ -19,6 +19,7 @@ use crate::solver::{
 };
 use crate::time::{ClockDuration, ClockTime};
 use crate::tracker::{SourceTracker, TrackOutcome, TrackerConfig};
+use crate::visibility::{OccultReason, VisibilityModel};
 
 /// Which solver, with its settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -101,6 +102,8 @@ pub struct NavConfig {
     pub stale_after_s: f64,
     /// Gravitational delay model and ephemeris (flat by default).
     pub propagation: Propagation,
+    /// What can hide a source (nothing by default).
+    pub visibility: VisibilityModel,
 }
 
 impl Default for NavConfig {
@@ -117,6 +120,7 @@ impl Default for NavConfig {
             combine: CombineConfig::default(),
             stale_after_s: 30.0,
             propagation: Propagation::flat(),
+            visibility: VisibilityModel::default(),
         }
     }
 }
@@ -465,8 +469,9 @@ impl Navigator {
             return newest_any > grid + self.solver.lookahead() + stale;
         };
         let need = event.data_until;
+        let hidden = self.hidden_at(grid);
         let mut live = 0;
-        for st in &self.stats {
+        for (st, _) in self.stats.iter().zip(&hidden).filter(|(_, h)| h.is_none()) {
             match st.newest {
                 Some(t) if newest_any - t <= stale => {
                     live += 1;
@@ -615,6 +620,8 @@ impl Navigator {
             }
             r => r,
         };
+        let mut result = result;
+        crate::visibility::classify(&mut result, &self.frame, &self.hidden_at(epoch));
         let mut fix = result?;
         fix.origin = match (absolute, self.first_reception) {
             (false, Some(clock)) => Origin::FirstReception { clock },
@@ -622,6 +629,17 @@ impl Navigator {
         };
         self.reanchor(&Prior::from_fix(&fix), &offsets);
         Ok(fix)
+    }
+
+    /// Why each source is expected silent at `epoch` (`None`: expected
+    /// heard), from the previous fix carried forward.
+    fn hidden_at(&self, epoch: ClockTime) -> Vec<Option<OccultReason>> {
+        self.cfg.visibility.predict_all(
+            &self.frame,
+            self.prior.as_ref(),
+            &self.cfg.propagation,
+            epoch,
+        )
     }
 
     fn usable(&self, epoch: ClockTime) -> Vec<bool> {

@@ -39,3 +39,4 @@ pub mod time;
 pub mod timescale;
 pub mod timing;
 pub mod tracker;
+pub mod visibility;

@@ -50,6 +50,7 @@ pub mod receptions;
 pub mod scenario;
 mod trig;
 pub mod truth;
+pub mod visibility;
 pub mod worldline;
 
 pub use clock::ClockModel;

@@ -23,6 +23,7 @@ use super::observatory::{EarthOrbiter, Observatory};
 use super::proper_time::ProperTime;
 use super::receptions::{every_pulse, sampled, Beam, Reception};
 use super::truth::Truth;
+use super::visibility::{Platform, Visibility};
 use super::worldline::{AtRest, WorldLine};
 use super::SimError;
 
@@ -71,6 +72,8 @@ pub struct Scenario {
     pub seed: u64,
     /// Proper-time knot spacing, s.
     pub knot_s: f64,
+    /// Which sources the receiver can see (hidden ones send no arrivals).
+    pub visibility: Visibility,
 }
 
 /// The result of a run.
@@ -102,6 +105,7 @@ impl Scenario {
             duration_s: 60.0,
             seed: 1,
             knot_s: 60.0,
+            visibility: Visibility::ALWAYS,
         }
     }
 
@@ -116,10 +120,25 @@ impl Scenario {
     /// rotating, orbiting Earth, 1 µs noise, one pulse per source every 10 s,
     /// 3 days (~26 000 pulses per pulsar).
     pub fn parkes() -> Scenario {
-        Scenario::base("parkes", paper_quartet(), Arc::new(Observatory::parkes()))
+        let site = Observatory::parkes();
+        let mut sc = Scenario::base("parkes", paper_quartet(), Arc::new(site))
             .noise_s(1e-6)
             .every_s(10.0)
-            .duration_s(3.0 * 86_400.0)
+            .duration_s(3.0 * 86_400.0);
+        sc.visibility.platform = Platform::observatory(&site);
+        sc
+    }
+
+    /// The paper's remark (section 3.2) made concrete: Parkes over 24 h with
+    /// eight millisecond pulsars ([`parkes_8msp_set`]) and a 20° elevation
+    /// mask, 1 µs noise, one pulse per source every 10 s.
+    pub fn parkes8() -> Scenario {
+        let mut sc = Scenario::parkes()
+            .sources(parkes_8msp_set())
+            .duration_s(86_400.0)
+            .elevation_mask_deg(20.0);
+        sc.name = "parkes-8msp".to_string();
+        sc
     }
 
     /// A spacecraft on a heliocentric ellipse (a = 1.5 AU, e = 0.1, i = 5°),
@@ -139,6 +158,28 @@ impl Scenario {
             .noise_s(1e-7)
             .every_s(1.0)
             .duration_s(6000.0)
+    }
+
+    /// [`Scenario::leo`] with the Earth and the Moon opaque: sources behind
+    /// them send nothing (`leo` itself keeps a transparent Earth, which the
+    /// accuracy tests rely on).
+    pub fn leo_occulted() -> Scenario {
+        let mut sc = Scenario::leo();
+        sc.name = "leo-occulted".to_string();
+        sc.visibility.platform = Platform::EarthOrbit(Box::new(EarthOrbiter::leo()));
+        sc
+    }
+
+    /// Hides sources below `mask` degrees of elevation (ground receivers).
+    pub fn elevation_mask_deg(mut self, mask: f64) -> Self {
+        self.visibility.elevation_mask_deg = Some(mask);
+        self
+    }
+
+    /// Hides sources within `angle` degrees of the Sun.
+    pub fn sun_avoidance_deg(mut self, angle: f64) -> Self {
+        self.visibility.sun_avoidance_deg = Some(angle);
+        self
     }
 
     /// Sets the run length, s.
@@ -174,8 +215,10 @@ impl Scenario {
     }
 
     /// Replaces the world-line.
+    /// The visibility platform no longer applies and is reset to free space.
     pub fn worldline(mut self, wl: impl WorldLine + 'static) -> Self {
         self.worldline = Arc::new(wl);
+        self.visibility.platform = Platform::Free;
         self
     }
 
@@ -230,6 +273,7 @@ impl Scenario {
                 });
             }
         }
+        self.visibility.validate()?;
         self.clock.validate()?;
         if self.clock.white_noise_s > 1.0 {
             return Err(SimError::BadParameter {
@@ -273,6 +317,9 @@ impl Scenario {
         let proper = ProperTime::new(wl, self.duration_s + 1.0, self.knot_s)?;
 
         let mut lists = self.receptions(wl, &proper)?;
+        for l in lists.iter_mut() {
+            l.retain(|p| self.is_visible(wl, p));
+        }
         let mut spurious = Vec::new();
         for (t, source) in spurious_times(&self.faults, self.duration_s, frame.len(), self.seed) {
             let t = Dd::from_f64(t);
@@ -300,6 +347,12 @@ impl Scenario {
             truth: Truth::new(self.worldline.clone(), proper, self.clock, times),
             faults,
         })
+    }
+
+    /// Whether the reception `p` can be seen (hidden sources send nothing).
+    fn is_visible(&self, wl: &dyn WorldLine, p: &Pending) -> bool {
+        let nhat = self.sources[p.source as usize].nhat();
+        self.visibility.hidden(&nhat, &wl.state(p.t_s)).is_none()
     }
 
     /// The noiseless clock reading at coordinate time t.
@@ -370,6 +423,41 @@ impl Scenario {
         }
         Ok(out)
     }
+}
+
+/// The six pulsars of [`six_msp_set`] plus J1017-7156 and J0711-6830, two
+/// far-southern millisecond pulsars that stay up over Parkes for most of
+/// the day (of the catalogue pairs tried, they give the most minutes with
+/// four or more pulsars above 20°: about 15 h of 24). Positions (J2000 RA/Dec) and periods from the
+/// ATNF Pulsar Catalogue (Manchester et al. 2005, psrcat v2).
+pub fn parkes_8msp_set() -> Vec<Source> {
+    let ra = |h: f64, m: f64, s: f64| (h + m / 60.0 + s / 3600.0) * 15.0;
+    let dec = |d: f64, m: f64, s: f64| -(d + m / 60.0 + s / 3600.0);
+    let mut v = six_msp_set();
+    for (name, p, ra_deg, dec_deg) in [
+        (
+            "J1017-7156",
+            2.338_776e-3,
+            ra(10.0, 17.0, 51.32),
+            dec(71.0, 56.0, 41.6),
+        ),
+        (
+            "J0711-6830",
+            5.490_910e-3,
+            ra(7.0, 11.0, 54.19),
+            dec(68.0, 30.0, 47.4),
+        ),
+    ] {
+        v.push(
+            Source::with_period(
+                name,
+                p,
+                crate::source::Direction::radec_deg(ra_deg, dec_deg),
+            )
+            .expect("catalogue values are valid"),
+        );
+    }
+    v
 }
 
 /// Merges lists into one ordered by (reading, source, pulse). Each list is

@@ -125,6 +125,9 @@ pub enum SourceNote {
         /// Without it.
         after: f64,
     },
+    /// Silent as expected: predicted hidden (set, behind a body, near the
+    /// Sun). Not a degradation.
+    Occulted(crate::visibility::OccultReason),
 }
 
 impl std::fmt::Display for SourceNote {
@@ -145,6 +148,7 @@ impl std::fmt::Display for SourceNote {
                 f,
                 "excluded: leaving it out brings the geometric chi2 from {before:.1} to {after:.1}"
             ),
+            SourceNote::Occulted(why) => write!(f, "occulted: {why}"),
         }
     }
 }
