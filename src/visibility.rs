@@ -14,6 +14,13 @@ use crate::source::SourceId;
 use crate::time::ClockTime;
 use crate::timescale::Tdb;
 
+/// Earth rotation angle at J2000.0, rad (IERS: 2π × 0.7790572732640).
+pub const ERA_J2000_RAD: f64 = std::f64::consts::TAU * 0.779_057_273_264_0;
+/// Nominal Earth rotation rate, rad/s.
+pub const EARTH_OMEGA_RAD_S: f64 = 7.292_115e-5;
+/// The names `visibility.occulting_bodies` accepts.
+pub const OCCULTING_BODIES: &[&str] = &["earth", "moon"];
+
 /// Mean radii used for occultation, m.
 const EARTH_RADIUS_M: f64 = 6_371_000.0;
 const MOON_RADIUS_M: f64 = 1_737_400.0;

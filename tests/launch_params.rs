@@ -191,3 +191,29 @@ fn docs_ros2_lists_every_parameter_of_the_table() {
         );
     }
 }
+
+#[test]
+fn parkes_8msp_file_is_the_parkes8_scenario() {
+    let s = setup("parkes_8msp.yaml");
+    let want = pulsar_nav::sim::scenario::parkes_8msp_set();
+    assert_eq!(s.sources.len(), 8);
+    for (a, b) in s.sources.iter().zip(&want) {
+        assert_eq!(a.name, b.name);
+        assert!(
+            (a.period_s() / b.period_s() - 1.0).abs() < 1e-12,
+            "{}",
+            a.name
+        );
+        assert!((a.nhat() - b.nhat()).norm() < 1e-12, "{}", a.name);
+    }
+    let (site, mask) = s.cfg.visibility.elevation_mask.expect("a mask");
+    assert_eq!(mask, 20.0);
+    assert_eq!((site.lat_deg, site.lon_deg), (-32.998, 148.263));
+    assert!(s.cfg.visibility.occulting.is_empty());
+    assert_eq!(s.cfg.visibility.sun_avoidance_deg, None);
+    assert_eq!(s.cfg.fix_interval_s, 60.0);
+    // All eight together are a good frame (GDOP of a few); the point of the
+    // file is the subsets that are up at once.
+    let (g, _, _) = dops(&s);
+    assert!(g > 1.0 && g < 3.0, "GDOP {g}");
+}

@@ -6,9 +6,11 @@ use super::table::{check_known, describe, ParamRange, DIRECTION_FRAMES};
 use super::{ParamError, ParamMap, ParamValue};
 use crate::dd::Dd;
 use crate::engine::{Method, NavConfig, OriginMode};
+use crate::ephemeris::Body;
 use crate::pipeline::PipelineConfig;
 use crate::solver::{Alignment, Origin, SolverKind};
 use crate::source::{Direction, Source, SpinModel};
+use crate::visibility::{GroundSite, VisibilityModel};
 
 /// What a parameter set configures: the sources (may be empty: then the
 /// frame comes from the input, e.g. a bag's `SourceSet`), the navigator
@@ -255,6 +257,7 @@ pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
     cfg.combine.max_gdop = g.double("solver.max_gdop")?;
     cfg.combine.warn_gdop = cfg.combine.warn_gdop.min(cfg.combine.max_gdop);
     cfg.combine.fault_exclusion = g.boolean("solver.fault_exclusion");
+    cfg.visibility = visibility(&g)?;
     cfg.validate()
         .map_err(|e| ParamError::Inconsistent(format!("solver settings: {e}")))?;
     if g.text("relative_frame_id")? == g.text("frame_id")? {
@@ -278,6 +281,35 @@ pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
             hardware_id: g.text("diagnostics.hardware_id")?,
             queue_depth: g.integer("input.queue_depth")? as usize,
         },
+    })
+}
+
+/// The `visibility.*` block: what can hide a source.
+fn visibility(g: &Get) -> Result<VisibilityModel, ParamError> {
+    let mask = g.double("visibility.elevation_mask_deg")?;
+    let site = GroundSite {
+        lat_deg: g.double("visibility.site_lat_deg")?,
+        lon_deg: g.double("visibility.site_lon_deg")?,
+        theta0_rad: g.double("visibility.era_at_clock_zero_rad")?,
+        omega_rad_s: crate::visibility::EARTH_OMEGA_RAD_S,
+    };
+    let mut occulting = Vec::new();
+    for name in g.strings("visibility.occulting_bodies").unwrap_or_default() {
+        occulting.push(match name.as_str() {
+            "earth" => Body::Earth,
+            "moon" => Body::Moon,
+            other => {
+                return Err(ParamError::Inconsistent(format!(
+                    "visibility.occulting_bodies: {other:?} is not one of earth, moon"
+                )))
+            }
+        });
+    }
+    let sun = g.double("visibility.sun_avoidance_deg")?;
+    Ok(VisibilityModel {
+        elevation_mask: (mask > -90.0).then_some((site, mask)),
+        occulting,
+        sun_avoidance_deg: (sun > 0.0).then_some(sun),
     })
 }
 
