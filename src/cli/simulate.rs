@@ -20,6 +20,12 @@ pub enum ScenarioName {
     Helio,
     /// Low Earth orbit, six MSPs, 100 ns, every 1 s, 6000 s.
     Leo,
+    /// The same orbit with the Earth and the Moon hiding what is behind them.
+    #[value(name = "leo-occulted")]
+    LeoOcculted,
+    /// Parkes, eight MSPs, 20° elevation mask, 1 µs, every 10 s, 24 h.
+    #[value(name = "parkes-8msp")]
+    Parkes8Msp,
 }
 
 /// Options of `simulate` (unset options keep the preset's value).
@@ -55,6 +61,12 @@ pub struct SimulateArgs {
     /// Rate of spurious pulses over all sources, per second.
     #[arg(long, default_value_t = 0.0, value_name = "R")]
     pub spurious_hz: f64,
+    /// Hide sources below this elevation, degrees (ground presets only).
+    #[arg(long, value_name = "DEG")]
+    pub elevation_mask_deg: Option<f64>,
+    /// Hide sources closer than this to the Sun, degrees (X-ray instruments).
+    #[arg(long, value_name = "DEG")]
+    pub sun_avoidance_deg: Option<f64>,
     /// Seed of every random draw.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -79,7 +91,15 @@ pub fn run(a: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
         ScenarioName::Parkes => Scenario::parkes(),
         ScenarioName::Helio => Scenario::helio(),
         ScenarioName::Leo => Scenario::leo(),
+        ScenarioName::LeoOcculted => Scenario::leo_occulted(),
+        ScenarioName::Parkes8Msp => Scenario::parkes8(),
     };
+    if let Some(m) = a.elevation_mask_deg {
+        sc = sc.elevation_mask_deg(m);
+    }
+    if let Some(s) = a.sun_avoidance_deg {
+        sc = sc.sun_avoidance_deg(s);
+    }
     if let Some(d) = a.duration_s {
         sc = sc.duration_s(d);
     }

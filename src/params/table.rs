@@ -313,7 +313,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(t.len(), 28);
+        assert_eq!(t.len(), 34);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(m.constraints(), "one of: octet, octet-grid, window");
     }
