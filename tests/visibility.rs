@@ -6,6 +6,8 @@
 
 use pulsar_nav::arrival::Arrival;
 use pulsar_nav::engine::{FixAttempt, Method, NavConfig, Navigator, OriginMode};
+use pulsar_nav::msg::convert::nav_fix;
+use pulsar_nav::msg::SourceResidual;
 use pulsar_nav::sim::observatory::{EARTH_OMEGA_RAD_S, ERA_J2000_RAD};
 use pulsar_nav::sim::scenario::{Scenario, Simulation};
 use pulsar_nav::sim::visibility::Hidden;
@@ -123,6 +125,7 @@ fn check(sc: &Scenario) -> Tally {
             continue;
         };
         assert!(fix.n_used() >= 4);
+        let nav = nav_fix(fix, &sim.frame, "icrs").unwrap();
         let mut up_now = hidden.iter().filter(|h| h.is_none()).count();
         up_now = up_now.max(n_up);
         assert!(
@@ -141,9 +144,11 @@ fn check(sc: &Scenario) -> Tally {
                     hidden[i],
                     s.note
                 );
+                assert_eq!(nav.sources[i].visibility, SourceResidual::OCCULTED);
                 t.occulted_notes += 1;
             }
             if up[i] {
+                assert_ne!(nav.sources[i].visibility, SourceResidual::OCCULTED);
                 assert!(
                     !matches!(s.note, SourceNote::Occulted(_)),
                     "{}: source {i} is up but noted {}",
@@ -233,6 +238,8 @@ fn a_source_silent_above_the_mask_is_missing() {
             assert!(!fix.sources[k].used, "{}", e.seconds_f64());
             assert!(!matches!(note, SourceNote::Occulted(_)), "{note}");
             assert!(degraded_missing, "{}: {:?}", e.seconds_f64(), fix.status);
+            let nav = nav_fix(fix, &sim.frame, "icrs").unwrap();
+            assert_eq!(nav.sources[k].visibility, SourceResidual::MISSING);
             missing += 1;
         }
         if e >= to + pulsar_nav::time::ClockDuration::from_seconds_f64(WINDOW_S).unwrap()

@@ -11,3 +11,10 @@ float64 postfit_residual_m
 float64 normalized_residual
 # Pulses of this source in the solver's window.
 uint32 pulses_in_window
+# Whether the source is heard: VISIBLE (heard, used or excluded), OCCULTED
+# (silent as predicted: below the elevation mask, behind a body, near the
+# Sun; no warning) or MISSING (silent though predicted visible).
+uint8 VISIBLE=0
+uint8 OCCULTED=1
+uint8 MISSING=2
+uint8 visibility

@@ -136,6 +136,7 @@ pub fn nav_fix_with_header(
             postfit_residual_m: s.postfit_m,
             normalized_residual: s.normalized,
             pulses_in_window: u32::try_from(s.pulses_in_window).unwrap_or(u32::MAX),
+            visibility: SourceResidual::visibility_of(&s.note),
         })
         .collect();
     Ok(NavFix {

@@ -149,8 +149,30 @@ pub struct SourceResidual {
     pub normalized_residual: f64,
     /// Pulses in the solver window.
     pub pulses_in_window: u32,
+    /// [`SourceResidual::VISIBLE`], [`SourceResidual::OCCULTED`] or
+    /// [`SourceResidual::MISSING`].
+    pub visibility: u8,
 }
 ros_type!(SourceResidual, "pulsar_nav_msgs/msg/SourceResidual");
+
+impl SourceResidual {
+    /// Heard (used, or excluded by a test).
+    pub const VISIBLE: u8 = 0;
+    /// Silent as predicted (set, behind a body, near the Sun).
+    pub const OCCULTED: u8 = 1;
+    /// Silent though predicted visible.
+    pub const MISSING: u8 = 2;
+
+    /// The visibility state a fix's note for a source implies.
+    pub fn visibility_of(note: &crate::solver::SourceNote) -> u8 {
+        use crate::solver::SourceNote as N;
+        match note {
+            N::Used | N::FitExcluded { .. } | N::GeometryExcluded { .. } => Self::VISIBLE,
+            N::Occulted(_) => Self::OCCULTED,
+            N::NotUsable | N::NoPhase(_) => Self::MISSING,
+        }
+    }
+}
 
 /// `pulsar_nav_msgs/msg/NavFix`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -273,6 +273,19 @@ fn sources_status(d: &DiagInput) -> DiagnosticStatus {
                 format!("{n}.age_s"),
                 age.map_or("never".into(), |a| format!("{a:.3}")),
             ),
+            kv(
+                format!("{n}.visibility"),
+                d.last_fix
+                    .and_then(|f| f.sources.get(i))
+                    .map_or(
+                        "unknown",
+                        |r| match crate::msg::SourceResidual::visibility_of(&r.note) {
+                            crate::msg::SourceResidual::OCCULTED => "occulted",
+                            crate::msg::SourceResidual::MISSING => "missing",
+                            _ => "visible",
+                        },
+                    ),
+            ),
         ]);
     }
     let mut head = vec![
