@@ -136,6 +136,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 postfit_residual_m: -0.25,
                 normalized_residual: -0.5,
                 pulses_in_window: 1200,
+                visibility: SourceResidual::VISIBLE,
             },
             SourceResidual {
                 source_id: "beacon-β".into(),
@@ -144,6 +145,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 postfit_residual_m: 9e5,
                 normalized_residual: 77.0,
                 pulses_in_window: 0,
+                visibility: SourceResidual::OCCULTED,
             },
         ],
     };
