@@ -138,6 +138,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 normalized_residual: -0.5,
                 pulses_in_window: 1200,
                 delay_us: 4.54,
+                visibility: SourceResidual::VISIBLE,
             },
             SourceResidual {
                 source_id: "beacon-β".into(),
@@ -147,6 +148,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 normalized_residual: 77.0,
                 pulses_in_window: 0,
                 delay_us: 0.0,
+                visibility: SourceResidual::OCCULTED,
             },
         ],
     };

@@ -15,3 +15,10 @@ uint32 pulses_in_window
 # model, the planets) applied to this source at the fix's event,
 # microseconds; 0 in flat spacetime.
 float64 delay_us
+# Whether the source is heard: VISIBLE (heard, used or excluded), OCCULTED
+# (silent as predicted: below the elevation mask, behind a body, near the
+# Sun; no warning) or MISSING (silent though predicted visible).
+uint8 VISIBLE=0
+uint8 OCCULTED=1
+uint8 MISSING=2
+uint8 visibility

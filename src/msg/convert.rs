@@ -139,6 +139,7 @@ pub fn nav_fix_with_header(
             normalized_residual: s.normalized,
             pulses_in_window: u32::try_from(s.pulses_in_window).unwrap_or(u32::MAX),
             delay_us: s.delay_s * 1e6,
+            visibility: SourceResidual::visibility_of(&s.note),
         })
         .collect();
     Ok(NavFix {

@@ -262,6 +262,24 @@ pub fn describe() -> Vec<ParamDescriptor> {
         solver("solver.fault_exclusion", V::Bool(true),
             "Exclude a source whose fit fails its chi-square test (or the one whose removal repairs the geometric test; needs 6+ sources).",
             None, &[]),
+        solver("visibility.elevation_mask_deg", V::Double(-90.0),
+            "Ground receivers: sources below this elevation at the site visibility.site_lat_deg/lon_deg are expected silent (reported occulted, not missing). -90: no mask.",
+            d(-90.0, 89.0), &[]),
+        solver("visibility.site_lat_deg", V::Double(0.0),
+            "Geodetic latitude of the ground site for the elevation mask, degrees.",
+            d(-90.0, 90.0), &[]),
+        solver("visibility.site_lon_deg", V::Double(0.0),
+            "East longitude of the ground site for the elevation mask, degrees.",
+            d(-360.0, 360.0), &[]),
+        solver("visibility.era_at_clock_zero_rad", V::Double(crate::visibility::ERA_J2000_RAD),
+            "Earth rotation angle at receiver clock reading 0, rad (default: clock zero at J2000, as the simulator).",
+            d(-7.0, 7.0), &[]),
+        solver("visibility.occulting_bodies", V::StringArray(Vec::new()),
+            "Receivers in orbit: bodies that hide the sources behind them, predicted from the previous fix and the ephemeris (needs a propagation model with an ephemeris).",
+            None, crate::visibility::OCCULTING_BODIES),
+        solver("visibility.sun_avoidance_deg", V::Double(0.0),
+            "X-ray instruments: sources closer than this to the Sun are expected silent, degrees (0: none; needs an ephemeris).",
+            d(0.0, 179.0), &[]),
         solver("frame_id", V::String("icrs".into()),
             "header.frame_id of absolute fixes (pulse numbers of the timing model: ICRS axes, origin at the barycentre).",
             None, &[]),
@@ -385,7 +403,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(t.len(), 31);
+        assert_eq!(t.len(), 37);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(
             m.constraints(),

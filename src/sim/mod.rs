@@ -58,6 +58,7 @@ pub mod scenario;
 pub mod sun_pass;
 mod trig;
 pub mod truth;
+pub mod visibility;
 pub mod worldline;
 
 pub use clock::ClockModel;
