@@ -68,8 +68,10 @@ impl std::fmt::Display for Method {
 /// Where the event coordinates have their origin.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum OriginMode {
-    /// Absolute when every source's first arrival carries a pulse number,
-    /// else the first reception.
+    /// Decided at the first fix attempt, from the sources that have
+    /// arrivals by then: absolute when every one of them has pulse numbers,
+    /// else the first reception. A source still silent does not count (it
+    /// joins later: numbered, it is used as soon as it has a window).
     Auto,
     /// Pulse numbers are absolute phases of the timing model: r is absolute.
     Absolute,
@@ -101,6 +103,11 @@ pub struct NavConfig {
     pub stale_after_s: f64,
     /// Gravitational delay model and ephemeris (flat by default).
     pub propagation: Propagation,
+    /// An arrival further ahead than this (s) of the newest accepted one is
+    /// quarantined: refused, counted, and the schedule does not move. 0:
+    /// automatic, four times the longest of the solver's data span, the fix
+    /// interval and `stale_after_s`. See [`NavConfig::max_lead`].
+    pub max_lead_s: f64,
 }
 
 impl Default for NavConfig {
@@ -117,6 +124,7 @@ impl Default for NavConfig {
             combine: CombineConfig::default(),
             stale_after_s: 30.0,
             propagation: Propagation::flat(),
+            max_lead_s: 0.0,
         }
     }
 }
@@ -173,6 +181,13 @@ impl NavConfig {
                 "must be positive",
             ));
         }
+        if !(self.max_lead_s.is_finite() && self.max_lead_s >= 0.0) {
+            return Err(invalid(
+                "max_lead_s",
+                self.max_lead_s,
+                "must be a finite number of seconds >= 0 (0: automatic)",
+            ));
+        }
         let c = &self.combine;
         if !pos(c.max_gdop) || !pos(c.warn_gdop) {
             return Err(invalid("max_gdop", c.max_gdop, "must be positive"));
@@ -205,6 +220,22 @@ impl NavConfig {
         Ok(())
     }
 
+    /// The lead beyond which an arrival is quarantined: `max_lead_s`, or when
+    /// 0, four times the longest of the window width (octets: the staleness
+    /// limit), the fix interval and `stale_after_s`.
+    pub fn max_lead(&self) -> ClockDuration {
+        let s = if self.max_lead_s > 0.0 {
+            self.max_lead_s
+        } else {
+            let span = match self.method {
+                Method::Window { width_s, .. } => width_s,
+                _ => 0.0,
+            };
+            4.0 * span.max(self.fix_interval_s).max(self.stale_after_s)
+        };
+        ClockDuration::from_seconds_f64(s).unwrap_or(ClockDuration::from_nanos(i64::MAX))
+    }
+
     /// The solver this configuration asks for.
     pub fn solver(&self) -> Box<dyn Solver> {
         match self.method {
@@ -235,6 +266,16 @@ pub enum ArrivalError {
     /// Arrived after the fixes it belonged to were made.
     #[error("arrival at {0} s is older than the data already solved; it was dropped")]
     Late(f64),
+    /// Too far ahead of every other arrival: quarantined.
+    #[error("arrival at {clock_s} s is {lead_s} s ahead of the newest accepted arrival (limit {max_s} s, input.max_lead_s); quarantined as a clock fault")]
+    TooFarAhead {
+        /// Its clock reading, s.
+        clock_s: f64,
+        /// How far ahead, s.
+        lead_s: f64,
+        /// The limit, s.
+        max_s: f64,
+    },
 }
 
 /// Counters for diagnostics.
@@ -283,6 +324,12 @@ pub struct Navigator {
     /// the same (the octet's reference reception, with a grid finer than
     /// its period) is skipped, so fix epochs strictly increase.
     last_event: Option<ClockTime>,
+    /// The last grid epoch attempted: the next attempt waits for data newer
+    /// than it.
+    last_attempt: Option<ClockTime>,
+    /// Quarantined far-ahead arrivals in a row (source, clock): when enough
+    /// distinct sources agree, the data really moved on.
+    far_ahead: Vec<(usize, ClockTime)>,
 }
 
 impl Navigator {
@@ -311,6 +358,8 @@ impl Navigator {
             prior: None,
             solved_until: None,
             last_event: None,
+            last_attempt: None,
+            far_ahead: Vec::new(),
         })
     }
 
@@ -356,6 +405,7 @@ impl Navigator {
         next.prior = self.prior;
         next.solved_until = self.solved_until;
         next.last_event = self.last_event;
+        next.last_attempt = self.last_attempt;
         // Keep the grid: the next epoch is the old next epoch, on the new
         // interval's grid from there.
         next.next_epoch = self.next_epoch;
@@ -409,6 +459,7 @@ impl Navigator {
                 return Err(ArrivalError::Late(a.clock.seconds_f64()));
             }
         }
+        self.check_lead(i, a.clock)?;
         if self.first_reception.is_none() {
             self.first_reception = Some(a.clock);
         }
@@ -430,6 +481,75 @@ impl Navigator {
             self.newest_any = Some(self.newest_any.map_or(a.clock, |t| t.max(a.clock)));
         }
         Ok(out)
+    }
+
+    /// Quarantines an arrival too far ahead of the newest accepted one,
+    /// unless it completes a run of far-ahead arrivals from `MIN_SOURCES`
+    /// distinct sources within the limit of each other (the data really
+    /// jumped: a resumed recording).
+    fn check_lead(&mut self, i: usize, clock: ClockTime) -> Result<(), ArrivalError> {
+        let Some(newest) = self.newest_any else {
+            return Ok(());
+        };
+        let max = self.cfg.max_lead();
+        if clock <= newest + max {
+            self.far_ahead.clear();
+            return Ok(());
+        }
+        if self
+            .far_ahead
+            .first()
+            .is_some_and(|&(_, t)| clock > t + max || t > clock + max)
+        {
+            self.far_ahead.clear();
+        }
+        self.far_ahead.retain(|&(j, _)| j != i);
+        self.far_ahead.push((i, clock));
+        if self.far_ahead.len() >= MIN_SOURCES {
+            self.far_ahead.clear();
+            return Ok(());
+        }
+        Err(ArrivalError::TooFarAhead {
+            clock_s: clock.seconds_f64(),
+            lead_s: (clock - newest).seconds_f64(),
+            max_s: max.seconds_f64(),
+        })
+    }
+
+    /// The grid epoch to try next. With `a` the solver's lookahead (0 for
+    /// trailing windows), grid epoch `e` is attempted only when some source
+    /// has an arrival in `(e_prev + a, e + a]`, `e_prev` the previous
+    /// attempted epoch: data its window did not have. So there is at most one
+    /// attempt per epoch with new data, however fine the grid, and empty
+    /// epochs are jumped over in one step (never enumerated). `None` when no
+    /// arrival is newer than the last attempt's window.
+    fn next_with_data(&self) -> Option<ClockTime> {
+        let e = self.next_epoch?;
+        let Some(prev) = self.last_attempt else {
+            return Some(e);
+        };
+        let la = self.solver.lookahead();
+        let last = prev + la;
+        let oldest_new = self
+            .trackers
+            .iter()
+            .filter_map(|t| {
+                let h = t.history();
+                let k = h.partition_point(|p| p.clock <= last);
+                h.get(k).map(|p| p.clock)
+            })
+            .min()?;
+        let target = oldest_new - la;
+        if target <= e {
+            return Some(e);
+        }
+        let step = self.interval.attos().max(1);
+        let k = target.attos().div_euclid(step);
+        let mut g = ClockTime::from_attos(k.saturating_mul(step));
+        if g < target {
+            g += self.interval;
+        }
+        Some(g.max(e))
     }
 
     /// The first grid epoch: a multiple of the interval at or after the first
@@ -486,7 +606,8 @@ impl Navigator {
         if self.next_epoch.is_none() {
             self.next_epoch = self.first_epoch();
         }
-        while let Some(e) = self.next_epoch {
+        while let Some(e) = self.next_with_data() {
+            self.next_epoch = Some(e);
             let event = self.event_of(e);
             if !self.is_ready(e, event) {
                 break;
@@ -517,7 +638,7 @@ impl Navigator {
         let Some(end) = self.newest_any else {
             return out;
         };
-        while let Some(e) = self.next_epoch {
+        while let Some(e) = self.next_with_data() {
             if e > end {
                 break;
             }
@@ -535,7 +656,16 @@ impl Navigator {
         let a = match self.cfg.origin {
             OriginMode::Absolute => true,
             OriginMode::FirstReception => false,
-            OriginMode::Auto => self.trackers.iter().all(|t| t.is_explicit()),
+            // Only sources with arrivals count: an empty tracker says
+            // nothing about numbering.
+            OriginMode::Auto => {
+                let heard: Vec<_> = self
+                    .trackers
+                    .iter()
+                    .filter(|t| !t.history().is_empty())
+                    .collect();
+                !heard.is_empty() && heard.iter().all(|t| t.is_explicit())
+            }
         };
         self.absolute = Some(a);
         a
@@ -702,6 +832,7 @@ impl Navigator {
             self.prior = Some(Prior::from_fix(f));
         }
         self.solved_until = Some(epoch);
+        self.last_attempt = Some(epoch);
         if self.origin.is_some() || self.absolute == Some(true) {
             let keep_from = epoch - self.solver.lookback();
             for t in &mut self.trackers {

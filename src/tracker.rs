@@ -45,6 +45,11 @@ pub struct TrackerConfig {
     /// sigma of the count prediction (and within `grid_tolerance`): keeps
     /// spurious pulses from stealing a real pulse's count.
     pub accept_sigmas: f64,
+    /// A numbered pulse this many cycles (beyond the prediction's own
+    /// uncertainty) off the count predicted from the last accepted pulse is
+    /// quarantined; this many consecutive quarantined pulses that agree with
+    /// each other are a real re-numbering and restart the source.
+    pub renumber_after: u32,
 }
 
 impl Default for TrackerConfig {
@@ -56,6 +61,7 @@ impl Default for TrackerConfig {
             max_consecutive_rejects: 8,
             period_fit_pulses: 64,
             accept_sigmas: 6.0,
+            renumber_after: 4,
         }
     }
 }
@@ -72,6 +78,14 @@ pub enum RejectReason {
     },
     /// A pulse number inconsistent with the time order of this source.
     OutOfOrder(i64),
+    /// A pulse number inconsistent with the source's period and the clock:
+    /// quarantined, the source's state is unchanged.
+    Inconsistent {
+        /// The pulse number given.
+        got: i64,
+        /// The count predicted from the last accepted pulse.
+        expected: i64,
+    },
 }
 
 /// Why tracking restarted.
@@ -110,6 +124,24 @@ pub enum TrackOutcome {
     Slip(SlipReason),
 }
 
+/// The count predicted at `clock` from pulse `from` with period `p` ± `sig_p`
+/// (s), and the tolerance (cycles) beyond which a pulse number disagrees: half
+/// a cycle plus six sigma of the prediction. `None` when nothing can be
+/// predicted (not finite).
+fn predicted_count(
+    from: &TrackedPulse,
+    clock: ClockTime,
+    sigma_s: f64,
+    p: f64,
+    sig_p: f64,
+) -> Option<(f64, f64)> {
+    let n = (clock - from.clock).seconds_f64() / p;
+    let sig = ((from.sigma_s.powi(2) + sigma_s.powi(2)).sqrt() / p).hypot(n * sig_p / p);
+    let pred = from.count as f64 + n;
+    let tol = 0.5 + 6.0 * sig;
+    (pred.is_finite() && tol.is_finite()).then_some((pred, tol))
+}
+
 /// Tracks one source.
 #[derive(Clone, Debug)]
 pub struct SourceTracker {
@@ -124,6 +156,8 @@ pub struct SourceTracker {
     /// Whether the current segment's integer offset is known.
     anchored: bool,
     consecutive_rejects: u32,
+    /// Numbered pulses quarantined in a row, consistent with each other.
+    quarantine: Vec<TrackedPulse>,
 }
 
 impl SourceTracker {
@@ -137,6 +171,7 @@ impl SourceTracker {
             explicit: false,
             anchored: true,
             consecutive_rejects: 0,
+            quarantine: Vec::new(),
         }
     }
 
@@ -220,6 +255,7 @@ impl SourceTracker {
         });
         self.explicit = explicit;
         self.consecutive_rejects = 0;
+        self.quarantine.clear();
     }
 
     /// Processes one arrival of this source.
@@ -300,6 +336,55 @@ impl SourceTracker {
         }
     }
 
+    /// Checks a numbered pulse after the newest one against the count the
+    /// period predicts: one far off is quarantined (`Some`), unless it
+    /// completes a run of `renumber_after` quarantined pulses that agree with
+    /// each other, which restarts the source at the new numbering.
+    fn quarantined(&mut self, clock: ClockTime, k: i64, sigma_s: f64) -> Option<TrackOutcome> {
+        let last = *self.history.back()?;
+        // The nominal period with the Doppler bound, not the observed one:
+        // over long gaps (days between TOAs) the observed period drifts with
+        // the receiver's acceleration, and a real pulse must never be lost.
+        let nominal = (
+            self.nominal_period_s,
+            self.nominal_period_s * self.cfg.max_doppler,
+        );
+        let (pred, tol) = predicted_count(&last, clock, sigma_s, nominal.0, nominal.1)?;
+        if (k as f64 - pred).abs() <= tol {
+            return None;
+        }
+        let pulse = TrackedPulse {
+            clock,
+            count: k,
+            sigma_s,
+        };
+        let agrees = self.quarantine.last().is_some_and(|q| {
+            q.count < k
+                && predicted_count(q, clock, sigma_s, nominal.0, nominal.1)
+                    .is_some_and(|(pr, t)| (k as f64 - pr).abs() <= t)
+        });
+        if !agrees {
+            self.quarantine.clear();
+        }
+        self.quarantine.push(pulse);
+        if self.quarantine.len() as u32 >= self.cfg.renumber_after.max(1) {
+            let run = std::mem::take(&mut self.quarantine);
+            self.segment += 1;
+            self.history.clear();
+            self.history.extend(run);
+            self.anchored = true;
+            self.consecutive_rejects = 0;
+            return Some(TrackOutcome::Accepted {
+                count: k,
+                missing: 0,
+            });
+        }
+        Some(TrackOutcome::Rejected(RejectReason::Inconsistent {
+            got: k,
+            expected: pred.round() as i64,
+        }))
+    }
+
     fn push_explicit(&mut self, clock: ClockTime, k: i64, sigma_s: f64) -> TrackOutcome {
         if !self.explicit {
             // Switching from counted to numbered pulses: numbered wins, as a
@@ -322,6 +407,11 @@ impl SourceTracker {
         if !(before_ok && after_ok) {
             return TrackOutcome::Rejected(RejectReason::OutOfOrder(k));
         }
+        if pos == self.history.len() {
+            if let Some(r) = self.quarantined(clock, k, sigma_s) {
+                return r;
+            }
+        }
         let missing = if pos == self.history.len() {
             k.saturating_sub(self.history[pos - 1].count)
                 .saturating_sub(1)
@@ -337,6 +427,7 @@ impl SourceTracker {
             },
         );
         self.consecutive_rejects = 0;
+        self.quarantine.clear();
         TrackOutcome::Accepted { count: k, missing }
     }
 }
@@ -471,9 +562,11 @@ mod tests {
         assert!(matches!(tr.push(far, None, 1e-9), TrackOutcome::Slip(_)));
         let mut tr = SourceTracker::new(P, TrackerConfig::default());
         tr.push(t(0.0), Some(i64::MIN), 1e-9);
+        // A pulse number 2^64 cycles off the period's prediction is
+        // quarantined, not taken.
         assert!(matches!(
             tr.push(t(1.0), Some(i64::MAX), 1e-9),
-            TrackOutcome::Accepted { .. }
+            TrackOutcome::Rejected(RejectReason::Inconsistent { .. })
         ));
     }
 

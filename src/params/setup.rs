@@ -252,6 +252,7 @@ pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
         origin,
         ..NavConfig::default()
     };
+    cfg.max_lead_s = g.double("input.max_lead_s")?;
     cfg.combine.max_gdop = g.double("solver.max_gdop")?;
     cfg.combine.warn_gdop = cfg.combine.warn_gdop.min(cfg.combine.max_gdop);
     cfg.combine.fault_exclusion = g.boolean("solver.fault_exclusion");

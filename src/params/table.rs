@@ -182,11 +182,15 @@ pub fn describe() -> Vec<ParamDescriptor> {
             "Fixes using fewer sources are published as invalid (4 is the minimum for a fix).",
             i(4, 1000), &[]),
         solver("solver.origin", V::String("auto".into()),
-            "Origin of the coordinates: absolute (pulse numbers are phases of the timing model), first_reception (the paper's self-positioning: origin at the first reception event), or auto (absolute when every source's first arrival has a pulse number).",
+            "Origin of the coordinates: absolute (pulse numbers are phases of the timing model), first_reception (the paper's self-positioning: origin at the first reception event), or auto (decided at the first fix attempt: absolute when every source that has arrivals by then has pulse numbers; sources still silent do not count).",
             None, OriginMode::NAMES),
         solver("solver.fault_exclusion", V::Bool(true),
             "Exclude a source whose fit fails its chi-square test (or the one whose removal repairs the geometric test; needs 6+ sources).",
             None, &[]),
+        // Robustness (engine side): admission limits.
+        solver("input.max_lead_s", V::Double(0.0),
+            "An arrival further ahead than this, s, of the newest accepted arrival is quarantined (refused and counted as far_ahead; the fix schedule does not move), unless arrivals of 4 distinct sources in a row agree on the jump. 0: automatic, 4 x the longest of solver.window_s (window solver), solver.fix_interval_s and 30 s.",
+            d(0.0, 1e9), &[]),
         solver("frame_id", V::String("icrs".into()),
             "header.frame_id of absolute fixes (pulse numbers of the timing model: ICRS axes, origin at the barycentre).",
             None, &[]),
@@ -295,7 +299,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(t.len(), 28);
+        assert_eq!(t.len(), 29);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(m.constraints(), "one of: octet, octet-grid, window");
     }

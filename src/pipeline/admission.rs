@@ -35,6 +35,15 @@ pub enum Refusal {
         "arrival at clock {0:.9} s is older than the data already solved (time going backwards?)"
     )]
     Late(f64),
+    /// Too far ahead of every other arrival (`input.max_lead_s`):
+    /// quarantined, the schedule does not move.
+    #[error("arrival at clock {clock_s:.9} s is {lead_s:.3} s ahead of the newest accepted arrival, beyond input.max_lead_s: quarantined (a clock fault?)")]
+    TooFarAhead {
+        /// Its clock reading, s.
+        clock_s: f64,
+        /// How far ahead, s.
+        lead_s: f64,
+    },
     /// The tracker refused it (duplicate, off the pulse grid, out of order).
     #[error("refused by its source's tracker: {0:?}")]
     Tracker(RejectReason),
@@ -69,6 +78,11 @@ pub struct Counters {
     pub off_grid: u64,
     /// Messages that did not decode.
     pub decode_errors: u64,
+    /// Arrivals too far ahead of the others (quarantined).
+    pub far_ahead: u64,
+    /// Pulse numbers inconsistent with their source's period and the clock
+    /// (quarantined).
+    pub inconsistent_pulse: u64,
     /// Dropped while no frame was known and the hold-back buffer was full.
     pub no_frame: u64,
 }
@@ -86,6 +100,8 @@ impl Counters {
             }
             Refusal::Tracker(RejectReason::Duplicate(_)) => &mut self.duplicates,
             Refusal::Tracker(RejectReason::OffGrid { .. }) => &mut self.off_grid,
+            Refusal::Tracker(RejectReason::Inconsistent { .. }) => &mut self.inconsistent_pulse,
+            Refusal::TooFarAhead { .. } => &mut self.far_ahead,
         };
         *c += 1;
     }
@@ -104,12 +120,14 @@ impl Counters {
             duplicates: self.duplicates - earlier.duplicates,
             off_grid: self.off_grid - earlier.off_grid,
             decode_errors: self.decode_errors - earlier.decode_errors,
+            inconsistent_pulse: self.inconsistent_pulse - earlier.inconsistent_pulse,
+            far_ahead: self.far_ahead - earlier.far_ahead,
             no_frame: self.no_frame - earlier.no_frame,
         }
     }
 
     /// (name, count) pairs, in a fixed order (diagnostics keys).
-    pub fn pairs(&self) -> [(&'static str, u64); 7] {
+    pub fn pairs(&self) -> [(&'static str, u64); 9] {
         [
             ("unknown_source", self.unknown_source),
             ("bad_value", self.bad_value),
@@ -117,6 +135,8 @@ impl Counters {
             ("duplicates", self.duplicates),
             ("off_grid", self.off_grid),
             ("decode_errors", self.decode_errors),
+            ("inconsistent_pulse", self.inconsistent_pulse),
+            ("far_ahead", self.far_ahead),
             ("no_frame", self.no_frame),
         ]
     }

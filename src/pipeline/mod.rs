@@ -270,6 +270,9 @@ impl Pipeline {
             })
             .map_err(|e| match e {
                 ArrivalError::Late(t) => Refusal::Late(t),
+                ArrivalError::TooFarAhead {
+                    clock_s, lead_s, ..
+                } => Refusal::TooFarAhead { clock_s, lead_s },
                 ArrivalError::BadSigma(s) => Refusal::BadSigma(s),
                 ArrivalError::UnknownSource(..) => Refusal::UnknownSource {
                     name: a.source.to_string(),
