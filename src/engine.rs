@@ -694,9 +694,22 @@ impl Navigator {
         };
         let mut off = Vec::with_capacity(self.frame.len());
         let mut missing = Vec::new();
+        let mut whole = Vec::with_capacity(self.frame.len());
         for (i, t) in self.trackers.iter().enumerate() {
             match est.estimate(t.history(), t0) {
-                Ok(e) => off.push((e.phase.to_f64(), e.var)),
+                Ok(e) => {
+                    // The integer part goes into the counts (exact), the
+                    // fraction stays the offset: f64 keeps it to 1e-16
+                    // cycle whatever the pulse numbers' magnitude.
+                    let n = e.phase.to_f64().floor();
+                    if n.abs() < 9.0e18 {
+                        whole.push(n as i64);
+                        off.push(((e.phase - crate::dd::Dd::from(n)).to_f64(), e.var));
+                    } else {
+                        whole.push(0);
+                        off.push((e.phase.to_f64(), e.var));
+                    }
+                }
                 Err(err) => {
                     missing.push((
                         self.frame.sources()[i].name.clone(),
@@ -708,6 +721,9 @@ impl Navigator {
         }
         if !missing.is_empty() {
             return Err(SolveError::OriginUndetermined { missing });
+        }
+        for (t, n) in self.trackers.iter_mut().zip(whole) {
+            t.rebase(-n);
         }
         self.origin = Some(off);
         Ok(())

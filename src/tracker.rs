@@ -158,6 +158,8 @@ pub struct SourceTracker {
     consecutive_rejects: u32,
     /// Numbered pulses quarantined in a row, consistent with each other.
     quarantine: Vec<TrackedPulse>,
+    /// Added to every incoming pulse number (see [`SourceTracker::rebase`]).
+    bias: i64,
 }
 
 impl SourceTracker {
@@ -172,6 +174,7 @@ impl SourceTracker {
             anchored: true,
             consecutive_rejects: 0,
             quarantine: Vec::new(),
+            bias: 0,
         }
     }
 
@@ -204,6 +207,17 @@ impl SourceTracker {
             p.count += by;
         }
         self.anchored = true;
+    }
+
+    /// Renumbers the source by `by` cycles, now and for every pulse number
+    /// still to come: the engine moves the integer part of a relative
+    /// origin's phase into the counts, so offsets and counts stay small
+    /// and exact in f64 whatever the pulse numbers' magnitude.
+    pub fn rebase(&mut self, by: i64) {
+        for p in self.history.iter_mut().chain(self.quarantine.iter_mut()) {
+            p.count = p.count.saturating_add(by);
+        }
+        self.bias = self.bias.saturating_add(by);
     }
 
     /// Drops pulses older than `before`, keeping at least `keep_min`.
@@ -260,6 +274,7 @@ impl SourceTracker {
 
     /// Processes one arrival of this source.
     pub fn push(&mut self, clock: ClockTime, pulse: Option<i64>, sigma_s: f64) -> TrackOutcome {
+        let pulse = pulse.map(|k| k.saturating_add(self.bias));
         let Some(&last) = self.history.back() else {
             let explicit = pulse.is_some();
             self.restart(clock, pulse.unwrap_or(0), sigma_s, explicit);

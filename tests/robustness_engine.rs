@@ -258,3 +258,43 @@ fn data_that_really_jump_ahead_are_taken_after_four_sources_agree() {
         .count();
     assert!(resumed >= 10, "{resumed} fixes after the jump");
 }
+
+#[test]
+fn relative_fixes_do_not_depend_on_the_pulse_numbers_magnitude() {
+    // Noise-free: any difference is arithmetic, not noise.
+    let sim = Scenario::rest()
+        .every_s(0.01)
+        .duration_s(20.0)
+        .noise_s(0.0)
+        .seed(94)
+        .build()
+        .unwrap();
+    let cfg = NavConfig {
+        method: Method::Octet,
+        origin: OriginMode::FirstReception,
+        ..NavConfig::default()
+    };
+    let fixes = |offset: i64| {
+        let arrivals: Vec<Arrival> = sim
+            .arrivals
+            .iter()
+            .map(|a| Arrival {
+                pulse: a.pulse.map(|k| k + offset),
+                ..*a
+            })
+            .collect();
+        let (out, pipe) = run(&sim, cfg.clone(), &arrivals);
+        assert_eq!(pipe.counters().total(), 0, "{:?}", pipe.counters());
+        pipeline::fixes(out)
+    };
+    let small = fixes(0);
+    let large = fixes(10_000_000_000);
+    assert!(small.len() > 10, "{}", small.len());
+    assert_eq!(small.len(), large.len());
+    let worst = small
+        .iter()
+        .zip(&large)
+        .map(|(a, b)| (a.event.pos_m - b.event.pos_m).norm())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-3, "relative fixes differ by {worst} m");
+}
