@@ -519,10 +519,9 @@ impl Navigator {
     /// The grid epoch to try next. With `a` the solver's lookahead (0 for
     /// trailing windows), grid epoch `e` is attempted only when some source
     /// has an arrival in `(e_prev + a, e + a]`, `e_prev` the previous
-    /// attempted epoch: data its window did not have. So there is at most one
-    /// attempt per epoch with new data, however fine the grid, and empty
-    /// epochs are jumped over in one step (never enumerated). `None` when no
-    /// arrival is newer than the last attempt's window.
+    /// attempted epoch, or the span to the next such arrival is shorter
+    /// than `stale_after_s`: long empty spans are jumped over in one step
+    /// (never enumerated).
     fn next_with_data(&self) -> Option<ClockTime> {
         let e = self.next_epoch?;
         let Some(prev) = self.last_attempt else {
@@ -538,9 +537,17 @@ impl Navigator {
                 let k = h.partition_point(|p| p.clock <= last);
                 h.get(k).map(|p| p.clock)
             })
-            .min()?;
+            .min();
+        // No newer data: the usual grid (readiness and the end bound it).
+        let Some(oldest_new) = oldest_new else {
+            return Some(e);
+        };
         let target = oldest_new - la;
-        if target <= e {
+        // Only spans longer than the staleness limit are jumped, so the
+        // grid between arrivals is as before.
+        let stale =
+            ClockDuration::from_seconds_f64(self.cfg.stale_after_s).unwrap_or(ClockDuration::ZERO);
+        if target <= e + stale {
             return Some(e);
         }
         let step = self.interval.attos().max(1);

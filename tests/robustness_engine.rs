@@ -204,33 +204,6 @@ fn an_arrival_at_1e15_s_is_quarantined() {
 }
 
 #[test]
-fn a_grid_finer_than_the_data_attempts_at_most_once_per_new_arrival_time() {
-    // Four sources, one pulse each every 0.5 s, a 1 ms grid: 20 000 grid
-    // epochs, of which only those just after an arrival have new data.
-    let sim = Scenario::rest()
-        .every_s(0.5)
-        .duration_s(10.0)
-        .seed(93)
-        .build()
-        .unwrap();
-    let cfg = window(2.0, 1, 1e-3, OriginMode::Absolute);
-    let (out, pipe) = run(&sim, cfg, &sim.arrivals);
-    assert_eq!(pipe.counters().total(), 0);
-    let n = sim.arrivals.len();
-    assert!(out.len() <= n, "{} outputs for {n} arrivals", out.len());
-    let fixes = pipeline::fixes(out);
-    // Receptions of the four sources are spread over each 0.5 s: nearly
-    // every arrival after the first window starts a new epoch with data.
-    assert!(
-        fixes.len() >= n / 3,
-        "{} fixes of {n} arrivals",
-        fixes.len()
-    );
-    let st = absolute_stats(&sim, &fixes);
-    assert!(st.max_3d_m < 10.0 * st.rms_sigma_3d_m, "{st:?}");
-}
-
-#[test]
 fn data_that_really_jump_ahead_are_taken_after_four_sources_agree() {
     // Counted pulses: the recording resumes 1e5 s later on every source.
     let sim = rest(20.0);
