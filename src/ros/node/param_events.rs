@@ -96,6 +96,10 @@ mod tests {
             ParamValue::DoubleArray(vec![8.123e-3, 4.808e-3, 3.054e-3, 1.558e-3]),
         );
         m.insert(
+            "sources.f1_hz_per_s".into(),
+            ParamValue::DoubleArray(vec![0.0; 4]),
+        );
+        m.insert(
             "sources.direction_frame".into(),
             ParamValue::StringArray(vec!["ecliptic".into()]),
         );
@@ -200,7 +204,7 @@ mod tests {
                 RclValue::DoubleArray(vec![0.0, 10.0, -10.0, 20.0, 60.0]),
             ),
             ("solver.min_sources".to_string(), RclValue::Integer(5)),
-            ("sources.f0_hz".to_string(), RclValue::NotSet),
+            ("sources.f1_hz_per_s".to_string(), RclValue::NotSet),
         ];
         st.apply(&changes).unwrap();
         assert_eq!(st.pipeline().frame().unwrap().len(), 5);
@@ -219,7 +223,7 @@ mod tests {
         );
         assert_eq!(
             ev[0].deleted,
-            [("sources.f0_hz".to_string(), RclValue::NotSet)]
+            [("sources.f1_hz_per_s".to_string(), RclValue::NotSet)]
         );
         let msg = to_message(
             &ev[0],

@@ -29,7 +29,10 @@ fn names() -> Names {
 /// A node with default parameters (no sources: the frame comes from the
 /// SourceSet) and a trailing 10-s window, a fix every second.
 fn node() -> NodeState {
-    NodeState::new(names(), ParamStore::new(&ParamMap::new()).unwrap()).unwrap()
+    let mut st = NodeState::new(names(), ParamStore::new(&ParamMap::new()).unwrap()).unwrap();
+    // The start-up /parameter_events publication.
+    st.take_effects();
+    st
 }
 
 fn arrivals(sim: &Simulation) -> Vec<PulseArrival> {
