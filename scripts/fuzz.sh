@@ -14,6 +14,10 @@ cd "$(dirname "$0")/../fuzz"
 SECONDS_EACH="${1:-20}"
 TARGETS=(cdr par tim params_yaml bag_reader pipeline)
 
+if ! cargo fuzz --version >/dev/null 2>&1; then
+  echo "== installing cargo-fuzz"
+  cargo install --locked cargo-fuzz
+fi
 cargo +nightly fuzz build
 summary=()
 for t in "${TARGETS[@]}"; do
