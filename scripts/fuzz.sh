@@ -16,7 +16,7 @@ TARGETS=(cdr par tim params_yaml bag_reader pipeline)
 
 if ! cargo fuzz --version >/dev/null 2>&1; then
   echo "== installing cargo-fuzz"
-  cargo install --locked cargo-fuzz
+  cargo install --locked cargo-fuzz --version 0.13.2
 fi
 cargo +nightly fuzz build
 summary=()
