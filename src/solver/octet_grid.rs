@@ -28,10 +28,11 @@ pub fn through(
     epoch: ClockTime,
 ) -> Result<PhaseEstimate, EstimateError> {
     let span = (b.clock - a.clock).seconds_f64();
-    if span <= 0.0 || b.count <= a.count {
-        return Err(EstimateError::NoBracket);
-    }
-    let dk = (b.count - a.count) as f64;
+    // Counts near the ends of i64 (a hostile pulse number) must not overflow.
+    let dk = match b.count.checked_sub(a.count) {
+        Some(d) if d > 0 && span > 0.0 => d as f64,
+        _ => return Err(EstimateError::NoBracket),
+    };
     let alpha = (epoch - a.clock).seconds_f64() / span;
     let rate = dk / span;
     let var = rate * rate * ((a.sigma_s * (1.0 - alpha)).powi(2) + (b.sigma_s * alpha).powi(2));
@@ -73,5 +74,23 @@ impl Solver for GridOctetSolver {
             }
             _ => Err(EstimateError::NoBracket),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_at_the_ends_of_i64_are_no_bracket_not_an_overflow() {
+        let p = |s: i128, count: i64| TrackedPulse {
+            clock: ClockTime::from_attos(s * crate::time::AS_PER_S),
+            count,
+            sigma_s: 1e-9,
+        };
+        let e = through(&p(0, i64::MIN), &p(10, i64::MAX), ClockTime::from_attos(0));
+        assert_eq!(e, Err(EstimateError::NoBracket));
+        // An ordinary pair still works.
+        assert!(through(&p(0, 5), &p(10, 15), ClockTime::from_attos(0)).is_ok());
     }
 }
