@@ -212,17 +212,7 @@ pub trait Solver: Send + Sync {
         cfg: &CombineConfig,
         propagation: &Propagation,
     ) -> Result<Fix, SolveError> {
-        let ests = histories
-            .iter()
-            .enumerate()
-            .map(|(i, h)| {
-                if usable[i] {
-                    self.estimate(h, epoch).map_err(SourceNote::NoPhase)
-                } else {
-                    Err(SourceNote::NotUsable)
-                }
-            })
-            .collect();
+        let ests = per_source(usable, |i| self.estimate(histories[i], epoch));
         combine_phases(
             frame,
             ests,
@@ -235,6 +225,23 @@ pub trait Solver: Send + Sync {
             propagation,
         )
     }
+}
+
+/// Each usable source's estimate from `estimate(index)`; the others are
+/// [`SourceNote::NotUsable`], a failed estimate its [`SourceNote::NoPhase`].
+pub fn per_source(
+    usable: &[bool],
+    mut estimate: impl FnMut(usize) -> Result<PhaseEstimate, EstimateError>,
+) -> Vec<Result<PhaseEstimate, SourceNote>> {
+    (0..usable.len())
+        .map(|i| {
+            if usable[i] {
+                estimate(i).map_err(SourceNote::NoPhase)
+            } else {
+                Err(SourceNote::NotUsable)
+            }
+        })
+        .collect()
 }
 
 /// The step after per-source estimation, shared by every solver: subtracts

@@ -24,8 +24,8 @@ use std::sync::{Mutex, PoisonError};
 use super::polyfit::{FitError, PolyFit, MAX_DEGREE};
 use super::window::WindowSolver;
 use super::{
-    combine_phases, Alignment, CombineConfig, EstimateError, Fix, PhaseEstimate, Prior, SolveError,
-    Solver, SolverKind, SourceNote,
+    combine_phases, per_source, Alignment, CombineConfig, EstimateError, Fix, PhaseEstimate, Prior,
+    SolveError, Solver, SolverKind,
 };
 use crate::dd::Dd;
 use crate::frame::NullFrame;
@@ -469,19 +469,9 @@ impl Solver for RunningWindowSolver {
                 sums.clear();
                 sums.resize_with(histories.len(), WindowSums::new);
             }
-            histories
-                .iter()
-                .zip(sums.iter_mut())
-                .enumerate()
-                .map(|(i, (h, s))| {
-                    if usable[i] {
-                        s.estimate(&self.window, h, epoch)
-                            .map_err(SourceNote::NoPhase)
-                    } else {
-                        Err(SourceNote::NotUsable)
-                    }
-                })
-                .collect()
+            per_source(usable, |i| {
+                sums[i].estimate(&self.window, histories[i], epoch)
+            })
         };
         combine_phases(
             frame,
