@@ -96,6 +96,7 @@ pub fn xy_chart_with_bands(
     };
     let (x0, x1) = bounds(all(), |p| p.0);
     let (y0, y1) = bounds(all(), |p| p.1);
+    let y1 = with_legend_headroom(y0, y1, series.len() + bands.len(), CHART_PLOT_PX);
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))
         .margin(15)
@@ -158,12 +159,183 @@ pub fn xy_chart_with_bands(
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
         }
     }
+    draw_legend(&mut chart).map_err(|e| perr(path, e))?;
+    root.present().map_err(|e| perr(path, e))?;
+    Ok(())
+}
+
+/// Height of one legend row, px (12-px label font plus spacing; generous).
+const LEGEND_ROW_PX: f64 = 18.0;
+/// Legend margin inside its box, px.
+const LEGEND_MARGIN_PX: u32 = 8;
+/// The plotting area's height in a 600-px chart (less caption, margins and
+/// the x label area), px; a lower estimate, so the headroom is never short.
+const CHART_PLOT_PX: f64 = 470.0;
+
+/// The upper y bound that leaves an empty strip at the top, tall enough
+/// for a legend of `entries` rows: the legend sits there, above every data
+/// point, and never covers one.
+pub fn with_legend_headroom(y0: f64, y1: f64, entries: usize, plot_px: f64) -> f64 {
+    if entries == 0 {
+        return y1;
+    }
+    let legend_px = entries as f64 * LEGEND_ROW_PX + 2.0 * LEGEND_MARGIN_PX as f64 + 10.0;
+    let frac = (legend_px / plot_px).min(0.8);
+    y1 + (y1 - y0) * frac / (1.0 - frac)
+}
+
+/// The legend in the strip [`with_legend_headroom`] keeps free.
+fn draw_legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     chart
         .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
+        .position(SeriesLabelPosition::UpperLeft)
+        .margin(LEGEND_MARGIN_PX)
+        .label_font(("sans-serif", 12))
+        .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
         .draw()
+}
+
+/// One panel of [`panels_chart`]: a y label and its series.
+pub struct Panel<'a> {
+    /// The y axis label.
+    pub y_label: &'a str,
+    /// The series.
+    pub series: Vec<Series<'a>>,
+}
+
+/// Writes panels stacked vertically that share the x axis label (the
+/// paper's Fig. 2 layout: one coordinate per panel) to an SVG file.
+pub fn panels_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    panels: &[Panel],
+) -> Result<(), PlotError> {
+    const PANEL_PX: u32 = 230;
+    let height = 40 + PANEL_PX * panels.len().max(1) as u32;
+    let root = SVGBackend::new(path, (900, height)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| perr(path, e))?;
+    let root = root
+        .titled(title, ("sans-serif", 22))
         .map_err(|e| perr(path, e))?;
+    let areas = root.split_evenly((panels.len().max(1), 1));
+    let palette = [RED, BLUE, GREEN, MAGENTA, CYAN, BLACK];
+    // Plotting height of one panel: less margins and the x label area.
+    let plot_px = PANEL_PX as f64 - 2.0 * 8.0 - 40.0;
+    for (panel, area) in panels.iter().zip(&areas) {
+        let pts = || panel.series.iter().flat_map(|s| s.points.iter());
+        let (x0, x1) = bounds(pts(), |p| p.0);
+        let (y0, y1) = bounds(pts(), |p| p.1);
+        let y1 = with_legend_headroom(y0, y1, panel.series.len(), plot_px);
+        let mut chart = ChartBuilder::on(area)
+            .margin(8)
+            .x_label_area_size(40)
+            .y_label_area_size(80)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| perr(path, e))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(panel.y_label)
+            .draw()
+            .map_err(|e| perr(path, e))?;
+        for (i, s) in panel.series.iter().enumerate() {
+            let color = palette[i % palette.len()];
+            let pts = s
+                .points
+                .iter()
+                .copied()
+                .filter(|p| p.0.is_finite() && p.1.is_finite());
+            if s.dots {
+                chart
+                    .draw_series(pts.map(|p| Circle::new(p, 2, color.filled())))
+                    .map_err(|e| perr(path, e))?
+                    .label(s.label)
+                    .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
+            } else {
+                chart
+                    .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                    .map_err(|e| perr(path, e))?
+                    .label(s.label)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+            }
+        }
+        draw_legend(&mut chart).map_err(|e| perr(path, e))?;
+    }
+    root.present().map_err(|e| perr(path, e))?;
+    Ok(())
+}
+
+/// Writes a "two dimensions plus time" view (the paper's Fig. 1): points
+/// (x, y, t) in a 3-D box with t vertical, the true world-line as a line
+/// drawn over them.
+pub fn worldline_3d(
+    path: &Path,
+    title: &str,
+    axes: [&str; 3],
+    truth: &[(f64, f64, f64)],
+    fixes: &[(f64, f64, f64)],
+) -> Result<(), PlotError> {
+    let root = SVGBackend::new(path, (900, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| perr(path, e))?;
+    let all: Vec<(f64, f64, f64)> = truth
+        .iter()
+        .chain(fixes)
+        .copied()
+        .filter(|p| p.0.is_finite() && p.1.is_finite() && p.2.is_finite())
+        .collect();
+    let xs: Vec<(f64, f64)> = all.iter().map(|p| (p.0, p.1)).collect();
+    let ts: Vec<(f64, f64)> = all.iter().map(|p| (p.2, 0.0)).collect();
+    let (x0, x1) = bounds(xs.iter(), |p| p.0);
+    let (y0, y1) = bounds(xs.iter(), |p| p.1);
+    let (t0, t1) = bounds(ts.iter(), |p| p.0);
+    // Equal horizontal scales, as in a map.
+    let half = 0.5 * (x1 - x0).max(y1 - y0);
+    let (xc, yc) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let caption = format!(
+        "{title}   [axes: {} →, {} into the page, {} ↑]",
+        axes[0], axes[1], axes[2]
+    );
+    let mut chart = ChartBuilder::on(&root)
+        .caption(caption, ("sans-serif", 18))
+        .margin(20)
+        .build_cartesian_3d(xc - half..xc + half, t0..t1, yc - half..yc + half)
+        .map_err(|e| perr(path, e))?;
+    chart.with_projection(|mut pb| {
+        pb.yaw = 0.6;
+        pb.pitch = 0.25;
+        pb.scale = 0.85;
+        pb.into_matrix()
+    });
+    chart
+        .configure_axes()
+        .light_grid_style(BLACK.mix(0.12))
+        .max_light_lines(4)
+        .draw()
+        .map_err(|e| perr(path, e))?;
+    chart
+        .draw_series(
+            fixes
+                .iter()
+                .filter(|p| p.0.is_finite() && p.1.is_finite() && p.2.is_finite())
+                .map(|&(x, y, t)| Circle::new((x, t, y), 2, BLUE.filled())),
+        )
+        .map_err(|e| perr(path, e))?
+        .label("reconstructed")
+        .legend(|(x, y)| Circle::new((x + 10, y), 3, BLUE.filled()));
+    chart
+        .draw_series(LineSeries::new(
+            truth.iter().map(|&(x, y, t)| (x, t, y)),
+            RED.stroke_width(3),
+        ))
+        .map_err(|e| perr(path, e))?
+        .label("true world-line")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+    // The projected box leaves the top-left corner of the canvas empty.
+    draw_legend(&mut chart).map_err(|e| perr(path, e))?;
     root.present().map_err(|e| perr(path, e))?;
     Ok(())
 }
@@ -191,6 +363,56 @@ mod tests {
         .unwrap();
         let s = std::fs::read_to_string(&p).unwrap();
         assert!(s.contains("<svg") && s.contains("err [m]"));
+        let q = dir.join("b.svg");
+        panels_chart(
+            &q,
+            "panels",
+            "reception",
+            &[
+                Panel {
+                    y_label: "x [m]",
+                    series: vec![Series {
+                        label: "x",
+                        points: vec![(0.0, 1.0), (1.0, -1.0)],
+                        dots: true,
+                    }],
+                },
+                Panel {
+                    y_label: "Δt [ns]",
+                    series: vec![],
+                },
+            ],
+        )
+        .unwrap();
+        let s = std::fs::read_to_string(&q).unwrap();
+        assert!(s.contains("x [m]") && s.contains("Δt [ns]"));
+        let w = dir.join("c.svg");
+        worldline_3d(
+            &w,
+            "rest",
+            ["x [m]", "y [m]", "t [s]"],
+            &[(0.0, 0.0, 0.0), (0.0, 0.0, 1.0)],
+            &[(0.5, -0.2, 0.3), (f64::NAN, 0.0, 0.0)],
+        )
+        .unwrap();
+        assert!(std::fs::read_to_string(&w)
+            .unwrap()
+            .contains("true world-line"));
         std::fs::remove_dir_all(dir).ok();
+    }
+
+    #[test]
+    fn legend_headroom_is_above_every_point() {
+        for n in [1usize, 3, 6] {
+            let (y0, y1) = (-2.0, 5.0);
+            let top = with_legend_headroom(y0, y1, n, CHART_PLOT_PX);
+            // The empty strip above y1, in pixels, holds the legend box.
+            let strip_px = (top - y1) / (top - y0) * CHART_PLOT_PX;
+            let legend_px = n as f64 * LEGEND_ROW_PX + 2.0 * LEGEND_MARGIN_PX as f64 + 5.0;
+            assert!(strip_px >= legend_px, "{n}: {strip_px} < {legend_px}");
+            // ... and not much more than it.
+            assert!(strip_px < legend_px + 12.0, "{n}: {strip_px}");
+        }
+        assert_eq!(with_legend_headroom(0.0, 1.0, 0, CHART_PLOT_PX), 1.0);
     }
 }
