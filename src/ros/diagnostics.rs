@@ -9,13 +9,17 @@
 //!   `fixes_published`, `fix_errors`, `last_error`.
 //! * `sources`: `live`, `stale`, `missing` (never heard), `excluded`, and per
 //!   source `<name>.rate_hz`, `.accepted`, `.missing_pulses`, `.slips`,
-//!   `.rejected`, `.late`, `.age_s`.
+//!   `.rejected`, `.late`, `.age_s`, and from the newest fix `.delay_us`
+//!   (the gravitational delay applied, µs) and `.visibility` (`visible`,
+//!   `occulted`, `missing`; `unknown` before the first fix).
 //! * `input`: `arrivals_total`, `arrival_rate_hz`, and the bad-message
 //!   counters `unknown_source`, `bad_value`, `time_backwards`, `duplicates`,
 //!   `off_grid`, `decode_errors`, `no_frame` (totals, and `*_recent` for the
 //!   last period).
 //! * `frame`: `generation`, `sources`, `method`, `last_change`,
-//!   `last_rejected`.
+//!   `last_rejected`, `ephemeris_error`. While the ephemeris cannot answer
+//!   (an instant outside the loaded kernels' span, a body they lack) the
+//!   task is at ERROR with the span named, and no fix is published.
 
 use crate::engine::SourceStats;
 use crate::frame::NullFrame;
@@ -89,6 +93,9 @@ pub struct DiagInput<'a> {
     pub last_change: &'a str,
     /// The last rejected change with its reason.
     pub last_rejected: &'a str,
+    /// Why the ephemeris could not answer at the newest attempt (cleared by
+    /// the next fix).
+    pub ephemeris_error: Option<&'a str>,
 }
 
 fn kv(k: impl Into<String>, v: impl ToString) -> KeyValue {
@@ -274,6 +281,12 @@ fn sources_status(d: &DiagInput) -> DiagnosticStatus {
                 age.map_or("never".into(), |a| format!("{a:.3}")),
             ),
             kv(
+                format!("{n}.delay_us"),
+                d.last_fix
+                    .and_then(|f| f.sources.get(i))
+                    .map_or("unknown".into(), |r| format!("{:.6}", r.delay_s * 1e6)),
+            ),
+            kv(
                 format!("{n}.visibility"),
                 d.last_fix
                     .and_then(|f| f.sources.get(i))
@@ -378,7 +391,12 @@ fn frame_status(d: &DiagInput) -> DiagnosticStatus {
         kv("method", d.method),
         kv("last_change", d.last_change),
         kv("last_rejected", d.last_rejected),
+        kv("ephemeris_error", d.ephemeris_error.unwrap_or("")),
     ];
+    if let Some(e) = d.ephemeris_error {
+        let msg = format!("ephemeris: {e}; no fix is published until it can answer");
+        return status(d, "frame", ERROR, msg, v);
+    }
     let msg = if d.last_change.is_empty() {
         format!(
             "frame of {} sources (generation {})",

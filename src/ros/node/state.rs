@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use ros2_client::ParameterValue as RclValue;
 
+use crate::gravity::PropagationError;
 use crate::msg::convert::{
     fix_messages, ros_stamp_at, source_set_info, sources_from_set, FixMessages, SourceSetInfo,
 };
@@ -16,7 +17,7 @@ use crate::params::{adopt_declared_propagation, nav_setup, NavSetup, ParamMap, R
 use crate::pipeline::{
     Admitted, ArrivalIn, Counters, FrameOffer, Output, Pipeline, Refusal, Tally,
 };
-use crate::solver::Fix;
+use crate::solver::{Fix, SolveError};
 use crate::tracker::SlipReason;
 
 use super::super::diagnostics::{self, DiagInput};
@@ -109,6 +110,9 @@ pub struct NodeState {
     last_attempt: Option<Instant>,
     last_fix: Option<Fix>,
     tally: Tally,
+    /// Why the ephemeris failed at the newest attempt (the `frame`
+    /// diagnostic); cleared by a fix.
+    ephemeris_error: Option<String>,
     effects: Vec<Effect>,
     outputs: Vec<Output>,
     /// The log.
@@ -145,6 +149,7 @@ impl NodeState {
             last_attempt: None,
             last_fix: None,
             tally: Tally::default(),
+            ephemeris_error: None,
             effects: vec![start_event],
             outputs: Vec::new(),
             log,
@@ -342,8 +347,12 @@ impl NodeState {
                             .limited("conv", || format!("fix not publishable: {e}")),
                     }
                     self.last_fix = Some(fix);
+                    self.ephemeris_error = None;
                 }
-                Output::NoFix { .. } => {
+                Output::NoFix { reason, .. } => {
+                    if let SolveError::Propagation(PropagationError::Ephemeris(e)) = &reason {
+                        self.ephemeris_error = Some(e.to_string());
+                    }
                     let msg = self.tally.last_no_fix.clone().unwrap_or_default();
                     self.log.limited("nofix", || msg);
                 }
@@ -412,6 +421,7 @@ impl NodeState {
             method: &method,
             last_change: &self.last_change,
             last_rejected: &self.last_rejected,
+            ephemeris_error: self.ephemeris_error.as_deref(),
         };
         DiagnosticArray {
             header,
