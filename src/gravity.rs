@@ -157,21 +157,55 @@ pub fn two_point_delay_s(
 }
 
 /// Where the receiver is, for the Earth's own term.
+///
+/// Why the Earth's term depends on it: tempo2 and PINT leave the Earth's
+/// delay out for an observatory, so pulse numbers from a ground timing
+/// model mean "no Earth term" (and for any source above the horizon it is
+/// 0.28–0.30 ns, nearly the same for all, which the clock absorbs). For a
+/// spacecraft the term changes with geometry (cm of range in low Earth
+/// orbit) and belongs in the model. The data (`SourceSet`) do not say where
+/// the receiver is; its own estimate does, so [`ReceiverSite::Auto`], the
+/// default, decides at each evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ReceiverSite {
+    /// On the Earth when the receiver is within [`GROUND_SHELL_M`] of the
+    /// ephemeris' geocentre, off it beyond (a satellite in the lowest
+    /// orbits is at 160 km or more). A ground fix worse than 100 km
+    /// outwards may get the term: it moves such a fix by well under a
+    /// metre (the term is nearly common to all sources).
+    #[default]
+    Auto,
     /// On (or at) the Earth: the Earth's delay is not modelled (tempo2/PINT
     /// leave it out for an observatory).
-    #[default]
     OnEarth,
     /// Off the Earth (a spacecraft): with [`PropagationModel::SunPlanets`] the
     /// Earth's delay is added.
     OffEarth,
 }
 
+/// Geocentric distance below which [`ReceiverSite::Auto`] counts a receiver
+/// as on the Earth: the equatorial radius (WGS84) plus 100 km (the Kármán
+/// line), m.
+pub const GROUND_SHELL_M: f64 = 6_378_137.0 + 100_000.0;
+
 /// Body positions at one instant, shared by every source of a fix.
 #[derive(Clone, Debug)]
 pub struct BodyPositions {
     bodies: Vec<(Vector3<f64>, f64)>,
+    /// The Earth (position, GM) when its term may apply, and the site rule.
+    earth: Option<Vector3<f64>>,
+    site: ReceiverSite,
+}
+
+impl BodyPositions {
+    /// Whether the Earth's term applies to a receiver at `receiver_ssb_m`.
+    pub fn earth_applies(&self, receiver_ssb_m: &Vector3<f64>) -> bool {
+        match (self.earth, self.site) {
+            (None, _) | (_, ReceiverSite::OnEarth) => false,
+            (Some(_), ReceiverSite::OffEarth) => true,
+            (Some(e), ReceiverSite::Auto) => (receiver_ssb_m - e).norm() > GROUND_SHELL_M,
+        }
+    }
 }
 
 /// The sum of the delays of a model's bodies.
@@ -185,7 +219,7 @@ impl SolarSystemDelay {
         site: ReceiverSite,
         tdb: Tdb,
     ) -> Result<BodyPositions, EphemerisError> {
-        let mut list: Vec<(Body, f64)> = match model {
+        let list: Vec<(Body, f64)> = match model {
             PropagationModel::Flat => Vec::new(),
             PropagationModel::Sun => vec![(Body::Sun, GM_SUN)],
             PropagationModel::SunPlanets => {
@@ -194,28 +228,52 @@ impl SolarSystemDelay {
                 v
             }
         };
-        if model == PropagationModel::SunPlanets && site == ReceiverSite::OffEarth {
-            list.push((Body::Earth, GM_EARTH));
-        }
+        let earth = if model == PropagationModel::SunPlanets && site != ReceiverSite::OnEarth {
+            Some(eph.position_m(Body::Earth, tdb)?)
+        } else {
+            None
+        };
         let bodies = list
             .into_iter()
             .map(|(b, gm)| Ok((eph.position_m(b, tdb)?, gm)))
             .collect::<Result<_, EphemerisError>>()?;
-        Ok(BodyPositions { bodies })
+        Ok(BodyPositions {
+            bodies,
+            earth,
+            site,
+        })
     }
 
     /// Plane-wave delay of a source in direction `nhat` at a receiver at
-    /// `receiver_ssb_m`, summed over the bodies, s.
+    /// `receiver_ssb_m`, summed over the bodies, s (the Earth's term as the
+    /// site rule decides there).
     pub fn delay_with(
         bodies: &BodyPositions,
         nhat: &Vector3<f64>,
         receiver_ssb_m: &Vector3<f64>,
     ) -> f64 {
-        bodies
+        let earth = bodies.earth_applies(receiver_ssb_m);
+        Self::delay_with_earth(bodies, nhat, receiver_ssb_m, earth)
+    }
+
+    /// [`SolarSystemDelay::delay_with`] with the Earth's term decided by the
+    /// caller (`earth`; ignored when the model has no Earth term), so that
+    /// neighbouring events of one derivative share one decision.
+    pub fn delay_with_earth(
+        bodies: &BodyPositions,
+        nhat: &Vector3<f64>,
+        receiver_ssb_m: &Vector3<f64>,
+        earth: bool,
+    ) -> f64 {
+        let others: f64 = bodies
             .bodies
             .iter()
             .map(|(pos, gm)| plane_wave_delay_s(receiver_ssb_m, pos, *gm, nhat))
-            .sum()
+            .sum();
+        match bodies.earth {
+            Some(e) if earth => others + plane_wave_delay_s(receiver_ssb_m, &e, GM_EARTH, nhat),
+            _ => others,
+        }
     }
 
     /// The plane-wave delay of `model` for a source towards `nhat`, received
@@ -354,12 +412,13 @@ impl Propagation {
         let plus = SolarSystemDelay::bodies(eph, self.model, self.site, tdb.add_seconds(dt))?;
         let minus = SolarSystemDelay::bodies(eph, self.model, self.site, tdb.add_seconds(-dt))?;
         let x = event.pos_m;
+        let earth = at.earth_applies(&x);
         Ok(nhats
             .iter()
             .map(|n| {
-                let d = SolarSystemDelay::delay_with(&at, n, &x);
-                let dp = SolarSystemDelay::delay_with(&plus, n, &(x + dx));
-                let dm = SolarSystemDelay::delay_with(&minus, n, &(x - dx));
+                let d = SolarSystemDelay::delay_with_earth(&at, n, &x, earth);
+                let dp = SolarSystemDelay::delay_with_earth(&plus, n, &(x + dx), earth);
+                let dm = SolarSystemDelay::delay_with_earth(&minus, n, &(x - dx), earth);
                 (d, (dp - dm) / (2.0 * H))
             })
             .collect())
@@ -485,6 +544,29 @@ mod tests {
         let want = plane_wave_delay_s(&sc, &earth, GM_EARTH, &n);
         assert!(((off - on) - want).abs() < 1e-20, "{} vs {want}", off - on);
         assert!(want.abs() > 1e-14, "{want}");
+        // Auto: off the Earth at 7000 km, on it at the surface.
+        let auto = d(PropagationModel::SunPlanets, ReceiverSite::Auto, &sc);
+        assert_eq!(auto, off);
+        let ground = earth + Vector3::new(0.0, 0.0, 6.36e6);
+        assert_eq!(
+            d(PropagationModel::SunPlanets, ReceiverSite::Auto, &ground),
+            d(PropagationModel::SunPlanets, ReceiverSite::OnEarth, &ground)
+        );
+        assert_ne!(
+            d(
+                PropagationModel::SunPlanets,
+                ReceiverSite::OffEarth,
+                &ground
+            ),
+            d(PropagationModel::SunPlanets, ReceiverSite::OnEarth, &ground)
+        );
+        // The shell's edge: 100 km above the equator.
+        let b =
+            SolarSystemDelay::bodies(&eph, PropagationModel::SunPlanets, ReceiverSite::Auto, tdb)
+                .unwrap();
+        let up = Vector3::new(1.0, 0.0, 0.0);
+        assert!(!b.earth_applies(&(earth + up * (GROUND_SHELL_M - 1.0))));
+        assert!(b.earth_applies(&(earth + up * (GROUND_SHELL_M + 1.0))));
         // The Sun-only model ignores the site.
         assert_eq!(
             d(PropagationModel::Sun, ReceiverSite::OffEarth, &sc),

@@ -34,6 +34,10 @@ pub enum ScenarioName {
     /// Parkes, eight MSPs, 20° elevation mask, 1 µs, every 10 s, 24 h.
     #[value(name = "parkes-8msp")]
     Parkes8Msp,
+    /// The `leo` orbit about the ephemeris' Earth (with --gravity planets the
+    /// Earth's own delay is real), 100 ns, every 1 s, 6000 s.
+    #[value(name = "leo-ephem")]
+    LeoEphem,
 }
 
 /// `--gravity`.
@@ -129,7 +133,7 @@ pub fn run(a: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
         return Err("--gravity needs pulse numbers (the delay is evaluated at absolute events); drop --no-pulse-numbers".into());
     }
     let origin = Tdb::from_mjd(SIM_TIME_ORIGIN_MJD, Dd::ZERO);
-    let gravity = Propagation::new(a.gravity.model(), embedded(), origin, ReceiverSite::OnEarth);
+    let gravity = Propagation::new(a.gravity.model(), embedded(), origin, ReceiverSite::Auto);
     let mut sc = match a.scenario {
         ScenarioName::Rest => Scenario::rest(),
         ScenarioName::Parkes => Scenario::parkes(),
@@ -138,6 +142,7 @@ pub fn run(a: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
         ScenarioName::SunPass => Scenario::sun_pass(gravity.clone())?,
         ScenarioName::LeoOcculted => Scenario::leo_occulted(),
         ScenarioName::Parkes8Msp => Scenario::parkes8(),
+        ScenarioName::LeoEphem => Scenario::leo_ephemeris(gravity.clone())?,
     };
     if a.gravity != GravityArg::None {
         sc = sc.gravity(gravity);

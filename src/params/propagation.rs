@@ -201,7 +201,7 @@ impl PropagationSetup {
                 model,
                 self.ephemeris.clone(),
                 origin,
-                ReceiverSite::OnEarth,
+                ReceiverSite::Auto,
             ),
             overridden,
         })

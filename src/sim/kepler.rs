@@ -111,6 +111,64 @@ impl KeplerElements {
     }
 }
 
+impl KeplerElements {
+    /// The osculating ellipse (ICRS-equator elements) through position
+    /// `pos_m` with velocity `vel_m_s` at time `t_s` about a body of `gm` at
+    /// the origin: the orbit that matches an ephemeris' state at one instant.
+    /// Refuses states that are not bound ellipses, or lie in the equator
+    /// (no node).
+    pub fn from_state(
+        pos_m: &Vector3<f64>,
+        vel_m_s: &Vector3<f64>,
+        gm: f64,
+        t_s: f64,
+    ) -> Result<KeplerElements, SimError> {
+        let bad = |value, why| {
+            Err(SimError::BadParameter {
+                name: "orbit state",
+                value,
+                why,
+            })
+        };
+        let (r, v2) = (pos_m.norm(), vel_m_s.norm_squared());
+        let h = pos_m.cross(vel_m_s);
+        let node = Vector3::z().cross(&h);
+        if !(r > 0.0 && gm > 0.0 && h.norm() > 0.0 && t_s.is_finite()) {
+            return bad(r, "needs a finite, non-radial state and a positive GM");
+        }
+        if node.norm() < 1e-9 * h.norm() {
+            return bad(h.z, "an orbit in the equator has no ascending node");
+        }
+        let inv_a = 2.0 / r - v2 / gm;
+        if !(inv_a.is_finite() && inv_a > 0.0) {
+            return bad(inv_a, "the state is not bound (parabolic or hyperbolic)");
+        }
+        let evec = ((v2 - gm / r) * pos_m - pos_m.dot(vel_m_s) * vel_m_s) / gm;
+        let e = evec.norm();
+        let hhat = h.normalize();
+        let nhat = node.normalize();
+        // Near-circular orbits: measure from the node instead.
+        let ehat = if e > 1e-12 { evec / e } else { nhat };
+        let argp = hhat.dot(&nhat.cross(&ehat)).atan2(nhat.dot(&ehat));
+        let rhat = pos_m / r;
+        let nu = hhat.dot(&ehat.cross(&rhat)).atan2(ehat.dot(&rhat));
+        let ea = ((1.0 - e * e).sqrt() * nu.sin()).atan2(e + nu.cos());
+        let m_at_t = ea - e * ea.sin();
+        let a = 1.0 / inv_a;
+        let n = (gm / (a * a * a)).sqrt();
+        Ok(KeplerElements {
+            a_m: a,
+            e,
+            i_rad: hhat.z.clamp(-1.0, 1.0).acos(),
+            raan_rad: node.y.atan2(node.x),
+            argp_rad: argp,
+            mean_anomaly_rad: (m_at_t - n * t_s).rem_euclid(std::f64::consts::TAU),
+            gm,
+            plane: ReferencePlane::Equator,
+        })
+    }
+}
+
 /// An elliptic two-body orbit about a central body fixed at the origin.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct KeplerOrbit {
@@ -333,6 +391,40 @@ mod tests {
             }
         }
         assert!(worst < 1e-7, "jitter {worst:e} m");
+    }
+
+    #[test]
+    fn from_state_rebuilds_the_orbit() {
+        for el in [
+            KeplerElements::earth(),
+            KeplerElements::helio_spacecraft(),
+            KeplerElements::leo(),
+        ] {
+            let o = KeplerOrbit::new(el).unwrap();
+            let t = 1234.5;
+            let (p, v, _) = o.relative_state(Dd::from_f64(t));
+            let p = to_f64_vec(&p);
+            let back =
+                KeplerOrbit::new(KeplerElements::from_state(&p, &v, el.gm, t).unwrap()).unwrap();
+            for dt in [0.0, -3000.0, 5000.0] {
+                let tt = Dd::from_f64(t + dt);
+                let (a, va, _) = o.relative_state(tt);
+                let (b, vb, _) = back.relative_state(tt);
+                let d = (to_f64_vec(&a) - to_f64_vec(&b)).norm();
+                // 1e-15 of the radius (f64 elements), more for the year-long ones.
+                assert!(d < 1e-3 + 1e-13 * p.norm(), "{dt}: {d}");
+                assert!((va - vb).norm() < 1e-6, "{}", (va - vb).norm());
+            }
+        }
+        let z = Vector3::zeros();
+        let x = Vector3::new(7e6, 0.0, 0.0);
+        assert!(KeplerElements::from_state(&z, &x, GM_EARTH, 0.0).is_err());
+        // Escape speed: not an ellipse.
+        let fast = Vector3::new(0.0, 0.0, 2.0 * (GM_EARTH / 7e6).sqrt());
+        assert!(KeplerElements::from_state(&x, &fast, GM_EARTH, 0.0).is_err());
+        // In the equator: no node.
+        let eq = Vector3::new(0.0, 7.5e3, 0.0);
+        assert!(KeplerElements::from_state(&x, &eq, GM_EARTH, 0.0).is_err());
     }
 
     #[test]

@@ -51,6 +51,7 @@ use crate::time::TimeError;
 pub mod clock;
 pub mod faults;
 pub mod kepler;
+pub mod near_earth;
 pub mod observatory;
 pub mod proper_time;
 pub mod receptions;
