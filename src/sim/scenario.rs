@@ -451,7 +451,9 @@ impl Scenario {
 /// far-southern millisecond pulsars that stay up over Parkes for most of
 /// the day (of the catalogue pairs tried, they give the most minutes with
 /// four or more pulsars above 20°: about 15 h of 24). Positions (J2000 RA/Dec) and periods from the
-/// ATNF Pulsar Catalogue (Manchester et al. 2005, psrcat v2).
+/// ATNF Pulsar Catalogue (Manchester et al. 2005; periods checked against
+/// a psrcat v2.8.1 snapshot: J1017-7156 P0 = 2.338514 ms, J0711-6830
+/// P0 = 5.490969 ms).
 pub fn parkes_8msp_set() -> Vec<Source> {
     let ra = |h: f64, m: f64, s: f64| (h + m / 60.0 + s / 3600.0) * 15.0;
     let dec = |d: f64, m: f64, s: f64| -(d + m / 60.0 + s / 3600.0);
@@ -459,13 +461,13 @@ pub fn parkes_8msp_set() -> Vec<Source> {
     for (name, p, ra_deg, dec_deg) in [
         (
             "J1017-7156",
-            2.338_776e-3,
+            2.338_514e-3,
             ra(10.0, 17.0, 51.32),
             dec(71.0, 56.0, 41.6),
         ),
         (
             "J0711-6830",
-            5.490_910e-3,
+            5.490_969e-3,
             ra(7.0, 11.0, 54.19),
             dec(68.0, 30.0, 47.4),
         ),
