@@ -192,5 +192,32 @@ mod tests {
             super::super::type_hash("tf2_msgs/msg/TFMessage").unwrap(),
             "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
         );
+        // share/lifecycle_msgs/msg/*.json of both the Kilted (ros-lifecycle-msgs
+        // 2.3.0) and the Jazzy (ros-jazzy-lifecycle-msgs 2.0.3) wheels: the
+        // two distributions agree.
+        for (ty, h) in [
+            (
+                "State",
+                "RIHS01_dd2d02b82f3ebc858e53c431b1e6e91f3ffc71436fc81d0715214ac6ee2107a0",
+            ),
+            (
+                "Transition",
+                "RIHS01_c65d7b31ea134cba4f54fc867b817979be799f7452035cd35fac9b7421fb3424",
+            ),
+            (
+                "TransitionDescription",
+                "RIHS01_c5f1cd4bb1ad2ba0e3329d4ac7015c52a674a72c1faf7974c37a33f4f6048b28",
+            ),
+            (
+                "TransitionEvent",
+                "RIHS01_d5f8873a2f0146498f812d7885c7327ce27e463d36811d8792f35ee38c0d6c38",
+            ),
+        ] {
+            assert_eq!(
+                super::super::type_hash(&format!("lifecycle_msgs/msg/{ty}")).unwrap(),
+                h,
+                "{ty}"
+            );
+        }
     }
 }

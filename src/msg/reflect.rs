@@ -317,6 +317,10 @@ mod tests {
             Transform,
             TransformStamped,
             TFMessage,
+            lifecycle_msgs::State,
+            lifecycle_msgs::Transition,
+            lifecycle_msgs::TransitionDescription,
+            lifecycle_msgs::TransitionEvent,
             ClockReading,
             CoordinateTime,
             PulseArrival,
@@ -328,7 +332,7 @@ mod tests {
         );
         assert!(errs.is_empty(), "{}", errs.join("\n"));
         // Every definition has a Rust type checked above.
-        assert_eq!(DEFINITIONS.len(), 25);
+        assert_eq!(DEFINITIONS.len(), 29);
     }
 
     #[test]

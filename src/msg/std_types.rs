@@ -280,3 +280,60 @@ pub struct TFMessage {
 ros_type!(TFMessage, "tf2_msgs/msg/TFMessage", sample: TFMessage {
     transforms: vec![TransformStamped::default()],
 });
+
+/// The `lifecycle_msgs` messages of a managed node (in their own module:
+/// `State` and `Transition` are names too common to export at the top).
+pub mod lifecycle_msgs {
+    use serde::{Deserialize, Serialize};
+
+    /// `lifecycle_msgs/msg/State`: a state of the managed-node state machine
+    /// (ids are the `PRIMARY_STATE_*` and `TRANSITION_STATE_*` constants).
+    #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+    pub struct State {
+        /// State id.
+        pub id: u8,
+        /// State label (`unconfigured`, `inactive`, ...).
+        pub label: String,
+    }
+    ros_type!(State, "lifecycle_msgs/msg/State");
+
+    /// `lifecycle_msgs/msg/Transition`: a transition of the managed-node state
+    /// machine (ids are the `TRANSITION_*` constants).
+    #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+    pub struct Transition {
+        /// Transition id.
+        pub id: u8,
+        /// Transition label (`configure`, `activate`, ...).
+        pub label: String,
+    }
+    ros_type!(Transition, "lifecycle_msgs/msg/Transition");
+
+    /// `lifecycle_msgs/msg/TransitionDescription`.
+    #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+    pub struct TransitionDescription {
+        /// The transition.
+        pub transition: Transition,
+        /// Where it starts.
+        pub start_state: State,
+        /// Where it goes.
+        pub goal_state: State,
+    }
+    ros_type!(
+        TransitionDescription,
+        "lifecycle_msgs/msg/TransitionDescription"
+    );
+
+    /// `lifecycle_msgs/msg/TransitionEvent` (what `~/transition_event` carries).
+    #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+    pub struct TransitionEvent {
+        /// When it happened, ns of the node's clock.
+        pub timestamp: u64,
+        /// The transition taken.
+        pub transition: Transition,
+        /// The state it left.
+        pub start_state: State,
+        /// The state it reached.
+        pub goal_state: State,
+    }
+    ros_type!(TransitionEvent, "lifecycle_msgs/msg/TransitionEvent");
+}

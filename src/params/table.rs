@@ -324,6 +324,9 @@ pub fn describe() -> Vec<ParamDescriptor> {
         node("publish_tf", V::Bool(false),
             "Broadcast frame_id -> child_frame_id on /tf (tf2_msgs/msg/TFMessage) with each OK fix, stamped with the fix (relative fixes under relative_frame_id). Node only, start-up only.",
             None, true),
+        node("autostart", V::Bool(true),
+            "Managed lifecycle: true goes straight to active at start-up (configure, then activate), for graphs without a lifecycle manager; false starts unconfigured and waits for ~/change_state. Node only, start-up only.",
+            None, true),
     ]
 }
 
@@ -407,7 +410,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(t.len(), 38);
+        assert_eq!(t.len(), 39);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(
             m.constraints(),

@@ -1,8 +1,17 @@
-//! The node's DDS endpoints: the two subscriptions, the four publishers and
-//! the six parameter services, with their QoS, created once at start-up.
+//! The node's DDS endpoints and their QoS, in the three lifetimes of a
+//! managed node (as nav2's nodes make them):
+//!
+//! * [`Base`], for the node's whole life: the parameter and lifecycle
+//!   services, `/parameter_events`, `~/transition_event` and `/diagnostics`;
+//! * [`Configured`], made at configure and dropped at cleanup or shutdown:
+//!   the fix publishers (`~/fix`, `~/odom`, `~/fix_detail`, `/tf`), with
+//!   their QoS overrides read then, and the `source_set` subscription;
+//! * the `pulse_arrivals` subscription ([`create_arrivals`]), made at
+//!   activate and dropped at deactivate.
 
 use std::time::Duration;
 
+use ros2_client::dds::rustdds::Topic;
 use ros2_client::parameters::raw::ParameterEvent;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::rcl_interfaces::*;
@@ -13,7 +22,9 @@ use ros2_client::{
 
 use super::super::params::ParamStore;
 use super::super::qos_overrides;
+use super::lifecycle_services::LifecycleServers;
 use super::{create_err, ros_name, type_name, NodeError};
+use crate::msg::lifecycle_msgs::TransitionEvent;
 use crate::msg::{
     DiagnosticArray, NavFix, Odometry, PoseWithCovarianceStamped, PulseArrival, SourceSet,
     TFMessage,
@@ -29,26 +40,35 @@ pub struct ParamServers {
     pub(super) describe: Server<DescribeParametersRequest, DescribeParametersResponse>,
 }
 
-/// The publishers.
-pub struct Outputs {
-    pub(super) fix: Publisher<PoseWithCovarianceStamped>,
-    pub(super) odom: Publisher<Odometry>,
-    pub(super) detail: Publisher<NavFix>,
+/// What the node has for its whole life.
+pub struct Base {
+    pub(super) params: ParamServers,
+    pub(super) lifecycle: LifecycleServers,
     pub(super) diag: Publisher<DiagnosticArray>,
     /// `/parameter_events`: rclcpp's QoS (Reliable, KEEP_LAST 1000) but
     /// offered TransientLocal, so a late subscriber that asks for it still
     /// gets the start-up event (Volatile subscribers match as with rclcpp).
     pub(super) param_events: Publisher<ParameterEvent>,
+    /// `~/transition_event`: rcl_lifecycle's QoS (Reliable, Volatile,
+    /// KEEP_LAST 10).
+    pub(super) transition_event: Publisher<TransitionEvent>,
+}
+
+/// The fix publishers.
+pub struct Outputs {
+    pub(super) fix: Publisher<PoseWithCovarianceStamped>,
+    pub(super) odom: Publisher<Odometry>,
+    pub(super) detail: Publisher<NavFix>,
     /// `/tf`, when `publish_tf` (tf2_ros' broadcaster QoS: Reliable, KEEP_LAST 100).
     pub(super) tf: Option<Publisher<TFMessage>>,
 }
 
-/// Every endpoint of the node.
-pub struct Endpoints {
-    pub(super) arrivals: Subscription<PulseArrival>,
-    pub(super) source_set: Subscription<SourceSet>,
+/// What configure makes.
+pub struct Configured {
     pub(super) out: Outputs,
-    pub(super) params: ParamServers,
+    pub(super) source_set: Subscription<SourceSet>,
+    /// While active.
+    pub(super) arrivals: Option<Subscription<PulseArrival>>,
 }
 
 /// Resolved topic names (after remapping and namespacing).
@@ -80,145 +100,246 @@ impl Topics {
     }
 }
 
-/// Creates the endpoints; `depth` is the arrivals subscription's KEEP_LAST
-/// depth (`input.queue_depth`); `publish_tf` adds the `/tf` publisher; the
-/// publishers' QoS is the code's unless `store` overrides it
-/// ([`qos_overrides`]).
-pub fn create(
-    node: &mut Node,
-    fqn: &str,
-    topics: &Topics,
-    depth: usize,
-    publish_tf: bool,
-    store: &ParamStore,
-) -> Result<Endpoints, NodeError> {
-    let qos_of = |topic: &str| qos_overrides::publisher_qos(topic, |n| store.value(n));
-    let in_qos = QosProfile::subscription_default()
-        .reliability(Reliability::Reliable {
-            when_full: WhenFull::DEFAULT,
-        })
-        .history(History::KeepLast { depth });
-    let out_qos = QosProfile::publisher_default()
+/// The DDS topics of the configured endpoints, made once.
+pub struct TopicSet {
+    input: Topic,
+    source_set: Topic,
+    fix: Topic,
+    odom: Topic,
+    detail: Topic,
+    tf: Topic,
+}
+
+fn reliable(depth: usize) -> QosProfile {
+    QosProfile::publisher_default()
         .reliability(Reliability::Reliable {
             when_full: WhenFull::Wait(Duration::from_millis(200)),
         })
-        .history(History::KeepLast { depth: 1000 })
-        .durability(Durability::Volatile);
-    let set_qos = QosProfile::subscription_default()
+        .history(History::KeepLast { depth })
+        .durability(Durability::Volatile)
+}
+
+fn set_qos() -> QosProfile {
+    QosProfile::subscription_default()
         .reliability(Reliability::Reliable {
             when_full: WhenFull::DEFAULT,
         })
         .durability(Durability::TransientLocal)
-        .history(History::KeepLast { depth: 1 });
-    let t_in = node
-        .create_topic(
-            &ros_name(&topics.input)?,
-            type_name::<PulseArrival>(),
-            &in_qos,
-        )
-        .map_err(create_err("topic pulse_arrivals"))?;
-    let arrivals = node
-        .create_subscription(&t_in, Some(in_qos.clone()))
-        .map_err(create_err("subscription"))?;
-    let t_set = node
-        .create_topic(
-            &ros_name(&topics.source_set)?,
-            type_name::<SourceSet>(),
-            &set_qos,
-        )
-        .map_err(create_err("topic source_set"))?;
-    let source_set = node
-        .create_subscription(&t_set, Some(set_qos.clone()))
-        .map_err(create_err("subscription source_set"))?;
-    let topic = |n: &str, t: MessageTypeName| {
-        node.create_topic(&ros_name(n)?, t, &out_qos)
+        .history(History::KeepLast { depth: 1 })
+}
+
+fn in_qos(depth: usize) -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::DEFAULT,
+        })
+        .history(History::KeepLast { depth })
+}
+
+/// Creates the base endpoints and the topics of the others; `/diagnostics`
+/// takes its QoS override from `store`.
+pub fn create_base(
+    node: &mut Node,
+    fqn: &str,
+    topics: &Topics,
+    store: &ParamStore,
+) -> Result<(Base, TopicSet), NodeError> {
+    let out_qos = reliable(1000);
+    let topic = |n: &str, t: MessageTypeName, q: &QosProfile| {
+        node.create_topic(&ros_name(n)?, t, q)
             .map_err(create_err(format!("topic {n}")))
     };
-    let t_fix = topic(&topics.fix, type_name::<PoseWithCovarianceStamped>())?;
-    let t_odom = topic(&topics.odom, type_name::<Odometry>())?;
-    let t_detail = topic(&topics.detail, type_name::<NavFix>())?;
-    let t_diag = topic("/diagnostics", type_name::<DiagnosticArray>())?;
-    let reliable = |depth| {
-        QosProfile::publisher_default()
-            .reliability(Reliability::Reliable {
-                when_full: WhenFull::Wait(Duration::from_millis(200)),
-            })
-            .history(History::KeepLast { depth })
-            .durability(Durability::Volatile)
+    let set = TopicSet {
+        input: topic(&topics.input, type_name::<PulseArrival>(), &in_qos(1))?,
+        source_set: topic(&topics.source_set, type_name::<SourceSet>(), &set_qos())?,
+        fix: topic(
+            &topics.fix,
+            type_name::<PoseWithCovarianceStamped>(),
+            &out_qos,
+        )?,
+        odom: topic(&topics.odom, type_name::<Odometry>(), &out_qos)?,
+        detail: topic(&topics.detail, type_name::<NavFix>(), &out_qos)?,
+        tf: topic("/tf", type_name::<TFMessage>(), &reliable(100))?,
     };
+    let t_diag = topic("/diagnostics", type_name::<DiagnosticArray>(), &out_qos)?;
+    let diag_qos = qos_overrides::publisher_qos("/diagnostics", |n| store.value(n));
     let ev_qos = reliable(1000).durability(Durability::TransientLocal);
-    let t_events = node
-        .create_topic(
-            &ros_name("/parameter_events")?,
-            MessageTypeName::new("rcl_interfaces", "ParameterEvent"),
-            &ev_qos,
-        )
-        .map_err(create_err("topic /parameter_events"))?;
-    let param_events = node
-        .create_publisher(&t_events, Some(ev_qos))
-        .map_err(create_err("publisher /parameter_events"))?;
+    let t_events = topic(
+        "/parameter_events",
+        MessageTypeName::new("rcl_interfaces", "ParameterEvent"),
+        &ev_qos,
+    )?;
+    let te_qos = reliable(10);
+    let t_transition = topic(
+        &format!("{fqn}/transition_event"),
+        type_name::<TransitionEvent>(),
+        &te_qos,
+    )?;
+    let base = Base {
+        diag: node
+            .create_publisher(&t_diag, Some(diag_qos))
+            .map_err(create_err("publisher /diagnostics"))?,
+        param_events: node
+            .create_publisher(&t_events, Some(ev_qos))
+            .map_err(create_err("publisher /parameter_events"))?,
+        transition_event: node
+            .create_publisher(&t_transition, Some(te_qos))
+            .map_err(create_err("publisher ~/transition_event"))?,
+        params: param_servers(node, fqn)?,
+        lifecycle: lifecycle_servers(node, fqn)?,
+    };
+    Ok((base, set))
+}
+
+/// Creates what configure makes: the fix publishers (QoS overrides from
+/// `store`; `/tf` when `publish_tf` is true there) and the `source_set`
+/// subscription.
+pub fn create_configured(
+    node: &mut Node,
+    t: &TopicSet,
+    topics: &Topics,
+    store: &ParamStore,
+) -> Result<Configured, String> {
+    let qos_of = |topic: &str| qos_overrides::publisher_qos(topic, |n| store.value(n));
+    let e = |what: &str| {
+        let what = what.to_string();
+        move |err: ros2_client::CreateError| format!("creating the {what} failed: {err:?}")
+    };
+    let publish_tf = matches!(
+        store.value("publish_tf"),
+        Some(crate::params::ParamValue::Bool(true))
+    );
     let tf = if publish_tf {
-        let tf_qos = qos_of("/tf");
-        let t_tf = node
-            .create_topic(&ros_name("/tf")?, type_name::<TFMessage>(), &tf_qos)
-            .map_err(create_err("topic /tf"))?;
         Some(
-            node.create_publisher(&t_tf, Some(tf_qos))
-                .map_err(create_err("publisher /tf"))?,
+            node.create_publisher(&t.tf, Some(qos_of("/tf")))
+                .map_err(e("publisher /tf"))?,
         )
     } else {
         None
     };
     let out = Outputs {
         fix: node
-            .create_publisher(&t_fix, Some(qos_of(&topics.fix)))
-            .map_err(create_err("publisher ~/fix"))?,
+            .create_publisher(&t.fix, Some(qos_of(&topics.fix)))
+            .map_err(e("publisher ~/fix"))?,
         odom: node
-            .create_publisher(&t_odom, Some(qos_of(&topics.odom)))
-            .map_err(create_err("publisher ~/odom"))?,
+            .create_publisher(&t.odom, Some(qos_of(&topics.odom)))
+            .map_err(e("publisher ~/odom"))?,
         detail: node
-            .create_publisher(&t_detail, Some(qos_of(&topics.detail)))
-            .map_err(create_err("publisher ~/fix_detail"))?,
-        diag: node
-            .create_publisher(&t_diag, Some(qos_of("/diagnostics")))
-            .map_err(create_err("publisher /diagnostics"))?,
-        param_events,
+            .create_publisher(&t.detail, Some(qos_of(&topics.detail)))
+            .map_err(e("publisher ~/fix_detail"))?,
         tf,
     };
-    let params = param_servers(node, fqn)?;
-    Ok(Endpoints {
-        arrivals,
-        source_set,
+    let source_set = node
+        .create_subscription(&t.source_set, Some(set_qos()))
+        .map_err(e("subscription source_set"))?;
+    Ok(Configured {
         out,
-        params,
+        source_set,
+        arrivals: None,
     })
 }
 
-fn param_servers(node: &mut Node, fqn: &str) -> Result<ParamServers, NodeError> {
-    let svc_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
-    let server = |svc: &str, ty: &str| -> Result<(Name, ServiceTypeName), NodeError> {
-        let n = Name::new(fqn, svc).map_err(|_| NodeError::BadName(format!("{fqn}/{svc}")))?;
-        Ok((n, ServiceTypeName::new("rcl_interfaces", ty)))
-    };
-    macro_rules! srv {
-        ($svc:literal, $ty:literal) => {{
-            let (n, t) = server($svc, $ty)?;
-            node.create_server(
-                ServiceMapping::Enhanced,
-                &n,
-                &t,
-                svc_qos.clone(),
-                svc_qos.clone(),
-            )
+/// The Reliable `pulse_arrivals` subscription of KEEP_LAST `depth`
+/// (`input.queue_depth`).
+pub fn create_arrivals(
+    node: &mut Node,
+    t: &TopicSet,
+    depth: usize,
+) -> Result<Subscription<PulseArrival>, String> {
+    node.create_subscription(&t.input, Some(in_qos(depth)))
+        .map_err(|err| format!("creating the subscription pulse_arrivals failed: {err:?}"))
+}
+
+fn service_name(fqn: &str, svc: &str) -> Result<Name, NodeError> {
+    Name::new(fqn, svc).map_err(|_| NodeError::BadName(format!("{fqn}/{svc}")))
+}
+
+/// rmw's services QoS (Reliable, Volatile, KEEP_LAST 10).
+fn svc_qos() -> QosProfile {
+    QosProfile::publisher_default().history(History::KeepLast { depth: 10 })
+}
+
+macro_rules! srv {
+    ($node:expr, $fqn:expr, $pkg:literal, $svc:literal, $ty:literal) => {{
+        let n = service_name($fqn, $svc)?;
+        let t = ServiceTypeName::new($pkg, $ty);
+        $node
+            .create_server(ServiceMapping::Enhanced, &n, &t, svc_qos(), svc_qos())
             .map_err(create_err(concat!("service ", $svc)))?
-        }};
-    }
+    }};
+}
+
+fn param_servers(node: &mut Node, fqn: &str) -> Result<ParamServers, NodeError> {
     Ok(ParamServers {
-        get: srv!("get_parameters", "GetParameters"),
-        types: srv!("get_parameter_types", "GetParameterTypes"),
-        set: srv!("set_parameters", "SetParameters"),
-        set_atomic: srv!("set_parameters_atomically", "SetParametersAtomically"),
-        list: srv!("list_parameters", "ListParameters"),
-        describe: srv!("describe_parameters", "DescribeParameters"),
+        get: srv!(
+            node,
+            fqn,
+            "rcl_interfaces",
+            "get_parameters",
+            "GetParameters"
+        ),
+        types: srv!(
+            node,
+            fqn,
+            "rcl_interfaces",
+            "get_parameter_types",
+            "GetParameterTypes"
+        ),
+        set: srv!(
+            node,
+            fqn,
+            "rcl_interfaces",
+            "set_parameters",
+            "SetParameters"
+        ),
+        set_atomic: srv!(
+            node,
+            fqn,
+            "rcl_interfaces",
+            "set_parameters_atomically",
+            "SetParametersAtomically"
+        ),
+        list: srv!(
+            node,
+            fqn,
+            "rcl_interfaces",
+            "list_parameters",
+            "ListParameters"
+        ),
+        describe: srv!(
+            node,
+            fqn,
+            "rcl_interfaces",
+            "describe_parameters",
+            "DescribeParameters"
+        ),
+    })
+}
+
+fn lifecycle_servers(node: &mut Node, fqn: &str) -> Result<LifecycleServers, NodeError> {
+    Ok(LifecycleServers {
+        change_state: srv!(node, fqn, "lifecycle_msgs", "change_state", "ChangeState"),
+        get_state: srv!(node, fqn, "lifecycle_msgs", "get_state", "GetState"),
+        get_available_states: srv!(
+            node,
+            fqn,
+            "lifecycle_msgs",
+            "get_available_states",
+            "GetAvailableStates"
+        ),
+        get_available_transitions: srv!(
+            node,
+            fqn,
+            "lifecycle_msgs",
+            "get_available_transitions",
+            "GetAvailableTransitions"
+        ),
+        get_transition_graph: srv!(
+            node,
+            fqn,
+            "lifecycle_msgs",
+            "get_transition_graph",
+            "GetAvailableTransitions"
+        ),
     })
 }

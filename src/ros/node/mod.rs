@@ -19,6 +19,11 @@
 //! SIGTERM end the loop; the node is dropped cleanly.
 
 pub mod endpoints;
+pub mod lifecycle;
+pub mod lifecycle_services;
+#[cfg(test)]
+mod lifecycle_tests;
+pub mod managed;
 pub mod param_events;
 pub mod services;
 pub mod state;
@@ -42,7 +47,9 @@ use super::args::{fully_qualified, ArgsError, RosArgs};
 use super::context::{create_context, ContextError, DdsOptions};
 use super::params::ParamStore;
 use super::qos_overrides;
-use endpoints::{Endpoints, Topics};
+use endpoints::{Base, Configured, TopicSet, Topics};
+use lifecycle::{State, Step};
+use managed::{EndpointHooks, ManagedNode};
 use state::{Effect, Names, NodeState};
 
 /// Why the node could not start.
@@ -130,6 +137,7 @@ pub(crate) fn type_name<T: RosMessage>() -> MessageTypeName {
 const T_SUB: Token = Token(0);
 const T_SOURCE_SET: Token = Token(1);
 const T_PARAMS: [Token; 6] = [Token(2), Token(3), Token(4), Token(5), Token(6), Token(7)];
+const T_LIFECYCLE: [Token; 5] = [Token(8), Token(9), Token(10), Token(11), Token(12)];
 
 /// Runs the node until SIGINT or SIGTERM.
 pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
@@ -155,12 +163,30 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
         .flat_map(|(t, depth)| qos_overrides::descriptors(t, *depth))
         .collect();
     let store = ParamStore::with_overrides(&initial, overrides).map_err(NodeError::Params)?;
+    let autostart = !matches!(
+        store.value("autostart"),
+        Some(crate::params::ParamValue::Bool(false))
+    );
+    // Without a lifecycle manager, parameters that make no navigator are a
+    // start-up error, before any DDS.
+    let use_sim_time = if autostart {
+        state::build(store.given())
+            .map_err(NodeError::Params)?
+            .0
+            .node
+            .use_sim_time
+    } else {
+        matches!(
+            store.value("use_sim_time"),
+            Some(crate::params::ParamValue::Bool(true))
+        )
+    };
     let names = Names {
         node: node_name.clone(),
         input_topic: topics.input.clone(),
         source_set_topic: topics.source_set.clone(),
     };
-    let mut st = NodeState::new(names, store).map_err(NodeError::Params)?;
+    let mut st = ManagedNode::new(names, store);
 
     let mut dds = DdsOptions::from_env()?;
     if cfg.localhost_only {
@@ -169,9 +195,8 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
     if let Some(d) = cfg.domain_id {
         dds.domain_id = d;
     }
-    st.log.info(&format!("{}; node {fqn}", dds.describe()));
+    st.log().info(&format!("{}; node {fqn}", dds.describe()));
     let context: Context = create_context(dds)?;
-    let use_sim_time = st.setup().node.use_sim_time;
     let mut node: Node = context
         .new_node(
             NodeName::new(&ns, &node_name).map_err(|_| NodeError::BadName(fqn.clone()))?,
@@ -184,12 +209,7 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
             what: "node".into(),
             why: format!("{e:?}"),
         })?;
-    let depth = st.setup().node.queue_depth.max(1);
-    let publish_tf = matches!(
-        st.store().value("publish_tf"),
-        Some(crate::params::ParamValue::Bool(true))
-    );
-    let mut ep = endpoints::create(&mut node, &fqn, &topics, depth, publish_tf, st.store())?;
+    let (mut base, topic_set) = endpoints::create_base(&mut node, &fqn, &topics, st.store())?;
 
     let spinner = node.spinner().map_err(create_err("spinner"))?;
     let spin_thread = std::thread::Builder::new()
@@ -210,36 +230,59 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
             source,
         })?;
     }
-    let mut poll = register(&mut ep)?;
-    let n_src = st.pipeline().frame().map_or(0, |f| f.len());
-    st.log.info(&format!(
-        "subscribing {} (Reliable, depth {depth}) and {}; publishing {}, {}, {}, /diagnostics; {}",
-        topics.input,
-        topics.source_set,
-        topics.fix,
-        topics.odom,
-        topics.detail,
-        if n_src > 0 {
-            format!("frame of {n_src} sources from the parameters")
-        } else {
-            format!(
-                "no sources.* parameters: the frame comes from the first SourceSet on {}",
-                topics.source_set
-            )
-        }
+    let poll = register(&mut base)?;
+    let mut configured: Option<Configured> = None;
+    st.log().info(&format!(
+        "lifecycle services ~/change_state, ~/get_state, ~/get_available_states, ~/get_available_transitions, ~/get_transition_graph; ~/transition_event; once configured: subscribing {} and {} (active only), publishing {}, {}, {}; /diagnostics always",
+        topics.source_set, topics.input, topics.fix, topics.odom, topics.detail,
     ));
-    perform(&mut st, &node, &ep, &fqn);
-    poll_loop(&mut st, &node, &mut ep, &mut poll, &stop, &fqn);
-    st.log.info("shutting down (signal received)");
+    let mut lp = Loop {
+        st,
+        node,
+        base,
+        configured: &mut configured,
+        topic_set: &topic_set,
+        topics: &topics,
+        poll,
+        fqn: &fqn,
+    };
+    if autostart {
+        let outcomes = {
+            let (st, _, mut hooks) = lp.split();
+            st.autostart(&mut hooks)
+        };
+        let steps: Vec<Step> = outcomes.into_iter().flat_map(|o| o.steps).collect();
+        lp.publish_steps(&steps);
+        if lp.st.state() != State::Active {
+            let why = lp
+                .st
+                .configure_error()
+                .unwrap_or("autostart did not reach active")
+                .to_string();
+            let at = lp.st.state().label();
+            lp.st
+                .log()
+                .warn(&format!("autostart stopped at {at}: {why}"));
+        }
+    } else {
+        lp.st.log().info(
+            "autostart:=false: unconfigured, waiting for a lifecycle manager (~/change_state)",
+        );
+    }
+    lp.perform();
+    lp.run(&stop);
+    lp.st.log().info("shutting down (signal received)");
+    let Loop { node, base, .. } = lp;
     node.stop_spinner();
-    drop(ep);
+    drop(configured);
+    drop(base);
     let _ = spin_thread.join();
     drop(node);
     drop(context);
     Ok(())
 }
 
-fn register(ep: &mut Endpoints) -> Result<Poll, NodeError> {
+fn register(base: &mut Base) -> Result<Poll, NodeError> {
     let poll = Poll::new().map_err(|source| NodeError::Io {
         what: "creating the poll set",
         source,
@@ -249,11 +292,7 @@ fn register(ep: &mut Endpoints) -> Result<Poll, NodeError> {
         source,
     };
     let r = poll.registry();
-    r.register(&mut ep.arrivals, T_SUB, Interest::READABLE)
-        .map_err(io)?;
-    r.register(&mut ep.source_set, T_SOURCE_SET, Interest::READABLE)
-        .map_err(io)?;
-    let ps = &mut ep.params;
+    let ps = &mut base.params;
     r.register(&mut ps.get, T_PARAMS[0], Interest::READABLE)
         .map_err(io)?;
     r.register(&mut ps.types, T_PARAMS[1], Interest::READABLE)
@@ -266,116 +305,263 @@ fn register(ep: &mut Endpoints) -> Result<Poll, NodeError> {
         .map_err(io)?;
     r.register(&mut ps.describe, T_PARAMS[5], Interest::READABLE)
         .map_err(io)?;
+    let ls = &mut base.lifecycle;
+    r.register(&mut ls.change_state, T_LIFECYCLE[0], Interest::READABLE)
+        .map_err(io)?;
+    r.register(&mut ls.get_state, T_LIFECYCLE[1], Interest::READABLE)
+        .map_err(io)?;
+    r.register(
+        &mut ls.get_available_states,
+        T_LIFECYCLE[2],
+        Interest::READABLE,
+    )
+    .map_err(io)?;
+    r.register(
+        &mut ls.get_available_transitions,
+        T_LIFECYCLE[3],
+        Interest::READABLE,
+    )
+    .map_err(io)?;
+    r.register(
+        &mut ls.get_transition_graph,
+        T_LIFECYCLE[4],
+        Interest::READABLE,
+    )
+    .map_err(io)?;
     Ok(poll)
 }
 
-/// Edge-triggered: every wake-up drains everything, whatever woke it; the
-/// source set first, since arrivals may wait for it.
-fn poll_loop(
-    st: &mut NodeState,
-    node: &Node,
-    ep: &mut Endpoints,
-    poll: &mut Poll,
-    stop: &AtomicBool,
-    fqn: &str,
-) {
-    let mut events = Events::with_capacity(64);
-    let mut next_diag = Instant::now();
-    let mut last_diag = Instant::now();
-    while !stop.load(Ordering::Relaxed) {
-        let timeout = next_diag
-            .saturating_duration_since(Instant::now())
-            .min(Duration::from_millis(100));
-        if let Err(e) = poll.poll(&mut events, Some(timeout)) {
-            if e.kind() != std::io::ErrorKind::Interrupted {
-                st.log.warn(&format!("poll failed: {e}"));
-            }
+/// The DDS side of the transitions ([`managed::EndpointHooks`]).
+struct DdsHooks<'a> {
+    node: &'a mut Node,
+    configured: &'a mut Option<Configured>,
+    topic_set: &'a TopicSet,
+    topics: &'a Topics,
+    poll: &'a Poll,
+}
+
+impl EndpointHooks for DdsHooks<'_> {
+    fn configured(&mut self, nav: &NodeState) -> Result<(), String> {
+        let mut c =
+            endpoints::create_configured(self.node, self.topic_set, self.topics, nav.store())?;
+        self.poll
+            .registry()
+            .register(&mut c.source_set, T_SOURCE_SET, Interest::READABLE)
+            .map_err(|e| format!("registering source_set with the poll set: {e}"))?;
+        *self.configured = Some(c);
+        Ok(())
+    }
+
+    fn activated(&mut self, nav: &NodeState) -> Result<(), String> {
+        let Some(c) = self.configured.as_mut() else {
+            return Err("activate without the configured endpoints".into());
+        };
+        let depth = nav.setup().node.queue_depth.max(1);
+        let mut s = endpoints::create_arrivals(self.node, self.topic_set, depth)?;
+        self.poll
+            .registry()
+            .register(&mut s, T_SUB, Interest::READABLE)
+            .map_err(|e| format!("registering pulse_arrivals with the poll set: {e}"))?;
+        c.arrivals = Some(s);
+        Ok(())
+    }
+
+    fn deactivated(&mut self) {
+        if let Some(mut s) = self.configured.as_mut().and_then(|c| c.arrivals.take()) {
+            let _ = self.poll.registry().deregister(&mut s);
         }
-        loop {
-            match ep.source_set.take() {
-                Ok(Some((m, _info))) => st.on_source_set(m),
-                Ok(None) => break,
-                Err(e) => {
-                    st.on_undecodable("SourceSet", format!("{e:?}"));
-                    break;
-                }
-            }
-        }
-        loop {
-            match ep.arrivals.take() {
-                Ok(Some((m, _info))) => st.on_arrival(m, node.time_now().to_nanos()),
-                Ok(None) => break,
-                Err(e) => {
-                    st.on_undecodable("PulseArrival", format!("{e:?}"));
-                    break;
-                }
-            }
-            perform(st, node, ep, fqn);
-        }
-        services::serve(st, &ep.params);
-        perform(st, node, ep, fqn);
-        if Instant::now() >= next_diag {
-            let period = st.setup().node.diagnostics_period_s.clamp(0.05, 60.0);
-            let elapsed = last_diag.elapsed().as_secs_f64().max(1e-3);
-            last_diag = Instant::now();
-            let stamp = time_of_ns(node.time_now().to_nanos() as i128);
-            let msg = st.diagnostics(stamp, elapsed);
-            if let Err(e) = ep.out.diag.publish(msg) {
-                st.log
-                    .limited("pub", || format!("publishing /diagnostics failed: {e:?}"));
-            }
-            next_diag = Instant::now() + Duration::from_secs_f64(period);
+    }
+
+    fn cleaned_up(&mut self) {
+        self.deactivated();
+        if let Some(mut c) = self.configured.take() {
+            let _ = self.poll.registry().deregister(&mut c.source_set);
         }
     }
 }
 
-/// Carries out what the state asked for; `fqn` names the node in parameter
-/// events.
-fn perform(st: &mut NodeState, node: &Node, ep: &Endpoints, fqn: &str) {
-    for e in st.take_effects() {
-        match e {
-            Effect::Fix(m) => {
-                let m = *m;
-                let mut failed = Vec::new();
-                let tf_msg = ep
-                    .out
-                    .tf
-                    .as_ref()
-                    .and_then(|p| Some((p, tf::transform_of(&m, &st.setup().child_frame_id)?)));
-                if let Some((pub_tf, t)) = tf_msg {
-                    if let Err(e) = pub_tf.publish(t) {
-                        failed.push(format!("/tf: {e:?}"));
-                    }
-                }
-                if let Some(p) = m.pose {
-                    if let Err(e) = ep.out.fix.publish(p) {
-                        failed.push(format!("~/fix: {e:?}"));
-                    }
-                }
-                if let Some(o) = m.odom {
-                    if let Err(e) = ep.out.odom.publish(o) {
-                        failed.push(format!("~/odom: {e:?}"));
-                    }
-                }
-                if let Err(e) = ep.out.detail.publish(m.detail) {
-                    failed.push(format!("~/fix_detail: {e:?}"));
-                }
-                if !failed.is_empty() {
-                    st.log.limited("pub", || {
-                        format!("publishing failed: {}", failed.join("; "))
-                    });
+/// The poll loop's state.
+struct Loop<'a> {
+    st: ManagedNode,
+    node: Node,
+    base: Base,
+    configured: &'a mut Option<Configured>,
+    topic_set: &'a TopicSet,
+    topics: &'a Topics,
+    poll: Poll,
+    fqn: &'a str,
+}
+
+impl Loop<'_> {
+    /// The node, the base endpoints and the hooks, borrowed apart.
+    fn split(&mut self) -> (&mut ManagedNode, &Base, DdsHooks<'_>) {
+        (
+            &mut self.st,
+            &self.base,
+            DdsHooks {
+                node: &mut self.node,
+                configured: self.configured,
+                topic_set: self.topic_set,
+                topics: self.topics,
+                poll: &self.poll,
+            },
+        )
+    }
+
+    /// Publishes the steps of the machine on `~/transition_event`.
+    fn publish_steps(&mut self, steps: &[Step]) {
+        let now = self.node.time_now().to_nanos().max(0) as u64;
+        for s in steps {
+            let m = lifecycle_services::event(s, now);
+            if let Err(e) = self.base.transition_event.publish(m) {
+                self.st
+                    .log()
+                    .warn(&format!("publishing ~/transition_event failed: {e:?}"));
+            }
+        }
+    }
+
+    /// Edge-triggered: every wake-up drains everything, whatever woke it;
+    /// the source set first, since arrivals may wait for it.
+    fn run(&mut self, stop: &AtomicBool) {
+        let mut events = Events::with_capacity(64);
+        let mut next_diag = Instant::now();
+        let mut last_diag = Instant::now();
+        while !stop.load(Ordering::Relaxed) {
+            let timeout = next_diag
+                .saturating_duration_since(Instant::now())
+                .min(Duration::from_millis(100));
+            if let Err(e) = self.poll.poll(&mut events, Some(timeout)) {
+                if e.kind() != std::io::ErrorKind::Interrupted {
+                    self.st.log().warn(&format!("poll failed: {e}"));
                 }
             }
-            Effect::ParameterEvent(ev) => {
-                let msg = param_events::to_message(&ev, node.time_now().into(), fqn);
-                if let Err(e) = ep.out.param_events.publish(msg) {
-                    st.log
-                        .warn(&format!("publishing /parameter_events failed: {e:?}"));
+            self.take_inputs();
+            services::serve(&mut self.st, &self.base.params);
+            let steps = {
+                let (st, base, mut hooks) = self.split();
+                lifecycle_services::serve(st, &base.lifecycle, &mut hooks)
+            };
+            self.publish_steps(&steps);
+            self.perform();
+            if Instant::now() >= next_diag {
+                let period = self.st.store().value("diagnostics.period_s");
+                let period = match period {
+                    Some(crate::params::ParamValue::Double(p)) => p,
+                    _ => 1.0,
+                }
+                .clamp(0.05, 60.0);
+                let elapsed = last_diag.elapsed().as_secs_f64().max(1e-3);
+                last_diag = Instant::now();
+                let stamp = time_of_ns(self.node.time_now().to_nanos() as i128);
+                if let Some(msg) = self.st.diagnostics(stamp, elapsed) {
+                    if let Err(e) = self.base.diag.publish(msg) {
+                        self.st
+                            .log()
+                            .limited("pub", || format!("publishing /diagnostics failed: {e:?}"));
+                    }
+                }
+                next_diag = Instant::now() + Duration::from_secs_f64(period);
+            }
+        }
+    }
+
+    fn take_inputs(&mut self) {
+        let Some(c) = self.configured.as_mut() else {
+            return;
+        };
+        loop {
+            match c.source_set.take() {
+                Ok(Some((m, _info))) => self.st.on_source_set(m),
+                Ok(None) => break,
+                Err(e) => {
+                    self.st.on_undecodable("SourceSet", format!("{e:?}"));
+                    break;
                 }
             }
-            Effect::SetUseSimTime(b) => {
-                if let Err(e) = node.set_parameter("use_sim_time", RclValue::Boolean(b)) {
-                    st.log.warn(&format!("use_sim_time not changed: {e}"));
+        }
+        loop {
+            let Some(c) = self.configured.as_mut() else {
+                return;
+            };
+            let Some(sub) = c.arrivals.as_mut() else {
+                return;
+            };
+            match sub.take() {
+                Ok(Some((m, _info))) => {
+                    let now = self.node.time_now().to_nanos();
+                    self.st.on_arrival(m, now)
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    self.st.on_undecodable("PulseArrival", format!("{e:?}"));
+                    break;
+                }
+            }
+            self.perform();
+        }
+    }
+
+    /// Carries out what the state asked for.
+    fn perform(&mut self) {
+        for e in self.st.take_effects() {
+            match e {
+                Effect::Fix(m) => {
+                    let Some(out) = self.configured.as_ref().map(|c| &c.out) else {
+                        continue;
+                    };
+                    let m = *m;
+                    let mut failed = Vec::new();
+                    let child = self
+                        .st
+                        .nav()
+                        .map(|n| n.setup().child_frame_id.clone())
+                        .unwrap_or_default();
+                    let tf_msg = out
+                        .tf
+                        .as_ref()
+                        .and_then(|p| Some((p, tf::transform_of(&m, &child)?)));
+                    if let Some((pub_tf, t)) = tf_msg {
+                        if let Err(e) = pub_tf.publish(t) {
+                            failed.push(format!("/tf: {e:?}"));
+                        }
+                    }
+                    if let Some(p) = m.pose {
+                        if let Err(e) = out.fix.publish(p) {
+                            failed.push(format!("~/fix: {e:?}"));
+                        }
+                    }
+                    if let Some(o) = m.odom {
+                        if let Err(e) = out.odom.publish(o) {
+                            failed.push(format!("~/odom: {e:?}"));
+                        }
+                    }
+                    if let Err(e) = out.detail.publish(m.detail) {
+                        failed.push(format!("~/fix_detail: {e:?}"));
+                    }
+                    if !failed.is_empty() {
+                        self.st.log().limited("pub", || {
+                            format!("publishing failed: {}", failed.join("; "))
+                        });
+                    }
+                }
+                Effect::ParameterEvent(ev) => {
+                    let msg = param_events::to_message(&ev, self.node.time_now().into(), self.fqn);
+                    if let Err(e) = self.base.param_events.publish(msg) {
+                        self.st
+                            .log()
+                            .warn(&format!("publishing /parameter_events failed: {e:?}"));
+                    }
+                }
+                Effect::SetUseSimTime(b) => {
+                    if let Err(e) = self
+                        .node
+                        .set_parameter("use_sim_time", RclValue::Boolean(b))
+                    {
+                        self.st
+                            .log()
+                            .warn(&format!("use_sim_time not changed: {e}"));
+                    }
                 }
             }
         }

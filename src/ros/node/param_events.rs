@@ -80,7 +80,8 @@ pub fn to_message(
 
 #[cfg(test)]
 mod tests {
-    use super::super::state::{Effect, Names, NodeState};
+    use super::super::managed::{ManagedNode, NoEndpoints};
+    use super::super::state::{Effect, Names};
     use super::*;
     use crate::params::{ParamMap, ParamValue};
 
@@ -114,16 +115,19 @@ mod tests {
         m
     }
 
-    fn state(m: &ParamMap) -> NodeState {
+    /// An autostarted (active) node.
+    fn state(m: &ParamMap) -> ManagedNode {
         let names = Names {
             node: "pulsar_nav".into(),
             input_topic: "/pulse_arrivals".into(),
             source_set_topic: "/source_set".into(),
         };
-        NodeState::new(names, ParamStore::new(m).unwrap()).unwrap()
+        let mut st = ManagedNode::new(names, ParamStore::new(m).unwrap());
+        st.autostart(&mut NoEndpoints);
+        st
     }
 
-    fn events(st: &mut NodeState) -> Vec<ParamEvent> {
+    fn events(st: &mut ManagedNode) -> Vec<ParamEvent> {
         st.take_effects()
             .into_iter()
             .filter_map(|e| match e {
@@ -207,7 +211,7 @@ mod tests {
             ("sources.f1_hz_per_s".to_string(), RclValue::NotSet),
         ];
         st.apply(&changes).unwrap();
-        assert_eq!(st.pipeline().frame().unwrap().len(), 5);
+        assert_eq!(st.nav().unwrap().pipeline().frame().unwrap().len(), 5);
         let ev = events(&mut st);
         assert_eq!(ev.len(), 1);
         let names: Vec<&str> = ev[0].changed.iter().map(|(n, _)| n.as_str()).collect();

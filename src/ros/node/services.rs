@@ -1,5 +1,5 @@
-//! The six parameter services, answered from the [`NodeState`]: reads from
-//! its store, changes through [`NodeState::apply`] (one transaction per
+//! The six parameter services, answered from the [`ManagedNode`]: reads from
+//! its store, changes through [`ManagedNode::apply`] (one transaction per
 //! request for `set_parameters_atomically`, one per parameter for
 //! `set_parameters`, as rclcpp does).
 
@@ -8,7 +8,7 @@ use ros2_client::rcl_interfaces::*;
 use ros2_client::ParameterValue as RclValue;
 
 use super::endpoints::ParamServers;
-use super::state::NodeState;
+use super::managed::ManagedNode;
 use crate::ros::params::raw_change;
 
 fn result(r: Result<(), String>) -> raw::SetParametersResult {
@@ -25,7 +25,7 @@ fn result(r: Result<(), String>) -> raw::SetParametersResult {
 }
 
 /// Answers every pending request.
-pub fn serve(st: &mut NodeState, ps: &ParamServers) {
+pub fn serve(st: &mut ManagedNode, ps: &ParamServers) {
     while let Ok(Some((id, req))) = ps.list.receive_request() {
         let result = st.store().list(&req.prefixes, req.depth);
         let _ = ps.list.send_response(id, ListParametersResponse { result });

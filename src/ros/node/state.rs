@@ -80,6 +80,7 @@ impl Log {
 }
 
 /// The names the state needs to describe itself.
+#[derive(Clone, Debug)]
 pub struct Names {
     /// Node name (diagnostics task prefix).
     pub node: String,
@@ -123,11 +124,11 @@ pub fn build(m: &ParamMap) -> Result<(NavSetup, Pipeline), String> {
 }
 
 impl NodeState {
-    /// The state for the start-up parameters.
+    /// The state for parameters `store` (what configure builds; the
+    /// start-up `/parameter_events` publication is the managed node's).
     pub fn new(names: Names, store: ParamStore) -> Result<NodeState, String> {
         let (setup, pipe) = build(store.given())?;
         let log = Log::new(&names.node);
-        let start_event = Effect::ParameterEvent(param_events::on_start(&store));
         Ok(NodeState {
             clock_zero_ns: setup.node.clock_zero_ns,
             declared: None,
@@ -145,7 +146,7 @@ impl NodeState {
             last_attempt: None,
             last_fix: None,
             tally: Tally::default(),
-            effects: vec![start_event],
+            effects: Vec::new(),
             outputs: Vec::new(),
             log,
         })

@@ -29,10 +29,7 @@ fn names() -> Names {
 /// A node with default parameters (no sources: the frame comes from the
 /// SourceSet) and a trailing 10-s window, a fix every second.
 fn node() -> NodeState {
-    let mut st = NodeState::new(names(), ParamStore::new(&ParamMap::new()).unwrap()).unwrap();
-    // The start-up /parameter_events publication.
-    st.take_effects();
-    st
+    NodeState::new(names(), ParamStore::new(&ParamMap::new()).unwrap()).unwrap()
 }
 
 fn arrivals(sim: &Simulation) -> Vec<PulseArrival> {
