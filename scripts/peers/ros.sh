@@ -2,8 +2,10 @@
 # The pulsar-nav ROS 2 node against real peers: rclpy from the ROS 2 Kilted
 # wheels and from the Jazzy wheels (each with our pulsar_nav_msgs and tf2_msgs
 # built by scripts/peers/build_msgs.sh with that distribution's rosidl
-# generators, in its own venv), and Cyclone DDS (Python). Prints PASS/FAIL
-# lines; exits non-zero on any failure.
+# generators, in its own venv), and Cyclone DDS (Python): echo of every
+# output, parameter services and events, TF, a QoS override, and the managed
+# lifecycle driven by an rclpy client (tests/peers/lifecycle_peer.py).
+# Prints PASS/FAIL lines; exits non-zero on any failure.
 #
 #   scripts/peers/ros.sh                      (both distributions, ~2 x 1.5 min
 #                                              warm; a cold run also creates
@@ -130,8 +132,18 @@ wait "$QOS" || RC=1
 stop_node "$WORK/node5.log"
 peer qos_check --fixture "$FX" --echo "$WORK/qos.json" || { RC=1; cat "$WORK/qos.log"; }
 
+echo "== 5. managed lifecycle (autostart:=false): an rclpy lifecycle client; a failed configure; fixes only while active"
+start_node "$WORK/node6.log" params.yaml -p autostart:=false
+"$V/bin/python" "$ROOT/tests/peers/lifecycle_peer.py" --fixture "$FX" --out "$WORK/lifecycle.json" --rate 1.5 || RC=1
+stop_node "$WORK/node6.log"
+if grep -q "configure failed, the node stays unconfigured: .*singular" "$WORK/node6.log"; then
+  echo "PASS: the node log says why configure failed: $(grep -o 'configure failed.*' "$WORK/node6.log" | head -1 | cut -c1-160)"
+else
+  echo "FAIL: the node log does not say why configure failed (log: $WORK/node6.log)"; RC=1
+fi
+
 if [ "${SKIP_CYCLONE:-0}" != 1 ]; then
-  echo "== 5. Cyclone DDS publisher -> node -> rclpy echo"
+  echo "== 6. Cyclone DDS publisher -> node -> rclpy echo"
   export CYCLONEDDS_URI="<CycloneDDS><Domain><General><Interfaces><NetworkInterface address=\"127.0.0.1\"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>"
   start_node "$WORK/node3.log"
   peer echo --fixture "$FX" --out "$WORK/echo3.json" --expect "$N" --timeout 60 > "$WORK/echo3.log" 2>&1 &
