@@ -1,8 +1,8 @@
 //! The managed node driven without DDS: the edges and callback results of
 //! the ROS 2 lifecycle design, fixes only while active, a deactivate that
 //! keeps the navigator (the fixes equal an offline run over exactly the
-//! arrivals taken while active), and a failed configure that says why and
-//! stays unconfigured.
+//! arrivals taken while active), a failed configure that says why and
+//! stays unconfigured, and the reset on a backward jump of ROS time.
 
 use std::collections::VecDeque;
 
@@ -421,4 +421,59 @@ fn autostart_goes_straight_to_active() {
         .collect();
     assert_eq!(steps, [1, 10, 3, 30]);
     assert_eq!(st.state(), State::Active);
+}
+
+/// A bag replayed again under `use_sim_time`: ROS time jumps back, the node
+/// rebuilds its navigator (the frame from the last SourceSet), and the
+/// second pass gives the first pass's fixes; without the reset the old
+/// tracks make the replayed arrivals late and there are none.
+#[test]
+fn a_time_jump_back_resets_the_navigator_and_a_replay_gives_the_same_fixes() {
+    let sim = sim();
+    let mut sorted = sim.arrivals.clone();
+    sorted.sort_by_key(|a| a.clock);
+    let msgs: Vec<PulseArrival> = sorted
+        .iter()
+        .map(|a| {
+            let name = &sim.frame.source(a.source).name;
+            PulseArrival::from_arrival(a, name, header_at(a.clock, "")).unwrap()
+        })
+        .collect();
+    let set = source_set(
+        &sim.frame,
+        &SourceSetInfo::default(),
+        sim.arrivals[0].clock,
+        "icrs",
+    );
+    // No sources.* parameters: the frame is the SourceSet's.
+    let mut st = managed(&ParamMap::new());
+    st.autostart(&mut NoEndpoints);
+    st.on_source_set(set);
+    let pass = |st: &mut ManagedNode| {
+        for m in &msgs {
+            st.on_arrival(m.clone(), 0);
+        }
+        details(st.take_effects())
+            .iter()
+            .map(key)
+            .collect::<Vec<_>>()
+    };
+    let first = pass(&mut st);
+    assert!(first.len() >= 40, "{} fixes", first.len());
+    // Replayed without a reset: nothing new comes out.
+    let stale = pass(&mut st);
+    assert!(
+        stale.is_empty(),
+        "{} fixes from replayed arrivals",
+        stale.len()
+    );
+    assert!(st.reset_on_time_jump(60_000_000_000));
+    assert_eq!(st.state(), State::Active);
+    assert_eq!(st.nav().unwrap().pipeline().frame().unwrap().len(), 6);
+    assert_eq!(st.nav().unwrap().pipeline().counters().time_backwards, 0);
+    let again = pass(&mut st);
+    assert_eq!(again, first);
+    // Unconfigured there is nothing to reset.
+    let mut idle = managed(&ParamMap::new());
+    assert!(!idle.reset_on_time_jump(1));
 }

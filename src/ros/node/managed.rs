@@ -64,6 +64,9 @@ struct Inner {
     active: bool,
     /// Why the last configure failed (cleared by a successful one).
     configure_error: Option<String>,
+    /// The last SourceSet received, offered again to a navigator rebuilt
+    /// after a time jump (its publisher may not send it again).
+    last_source_set: Option<SourceSet>,
     dropped_inactive: u64,
     effects: Vec<Effect>,
     log: Log,
@@ -192,6 +195,7 @@ impl ManagedNode {
                 nav: None,
                 active: false,
                 configure_error: None,
+                last_source_set: None,
                 dropped_inactive: 0,
                 effects: vec![start],
                 log,
@@ -294,7 +298,44 @@ impl ManagedNode {
     /// A SourceSet: to the navigator once configured (inactive or active).
     pub fn on_source_set(&mut self, m: SourceSet) {
         if let Some(nav) = &mut self.inner.nav {
+            self.inner.last_source_set = Some(m.clone());
             nav.on_source_set(m);
+        }
+    }
+
+    /// ROS time went back by `back_ns` ([`super::time_jump`]): the
+    /// navigator is rebuilt from the parameters in force, as configure
+    /// builds it (tracks, window, held arrivals and the learned clock zero
+    /// dropped; a frame from a SourceSet taken again from the last one),
+    /// and the lifecycle state is kept. False when there is nothing to
+    /// reset (not configured).
+    pub fn reset_on_time_jump(&mut self, back_ns: i64) -> bool {
+        let i = &mut self.inner;
+        let Some(old) = i.nav.take() else {
+            return false;
+        };
+        let store = old.store().clone();
+        match NodeState::new(i.names.clone(), store) {
+            Ok(mut nav) => {
+                if let Some(set) = i.last_source_set.clone() {
+                    nav.on_source_set(set);
+                }
+                nav.log.warn(&format!(
+                    "ROS time jumped back by {:.3} s (use_sim_time): navigator reset, tracks and window dropped",
+                    back_ns as f64 * 1e-9
+                ));
+                // Fixes of the old navigator not yet published are dropped.
+                i.nav = Some(nav);
+                true
+            }
+            Err(e) => {
+                // The parameters were accepted by the old navigator; keep it.
+                i.log.warn(&format!(
+                    "time jump: rebuilding the navigator failed, kept the old one: {e}"
+                ));
+                i.nav = Some(old);
+                false
+            }
         }
     }
 

@@ -30,6 +30,7 @@ pub mod state;
 #[cfg(test)]
 mod state_tests;
 pub mod tf;
+pub mod time_jump;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -425,6 +426,7 @@ impl Loop<'_> {
     /// the source set first, since arrivals may wait for it.
     fn run(&mut self, stop: &AtomicBool) {
         let mut events = Events::with_capacity(64);
+        let mut clock = time_jump::ClockWatch::default();
         let mut next_diag = Instant::now();
         let mut last_diag = Instant::now();
         while !stop.load(Ordering::Relaxed) {
@@ -436,6 +438,7 @@ impl Loop<'_> {
                     self.st.log().warn(&format!("poll failed: {e}"));
                 }
             }
+            self.watch_clock(&mut clock);
             self.take_inputs();
             services::serve(&mut self.st, &self.base.params);
             let steps = {
@@ -462,6 +465,28 @@ impl Loop<'_> {
                     }
                 }
                 next_diag = Instant::now() + Duration::from_secs_f64(period);
+            }
+        }
+    }
+
+    /// Under `use_sim_time`, a backward step of ROS time resets the
+    /// navigator (before the inputs that follow the jump are taken).
+    fn watch_clock(&mut self, clock: &mut time_jump::ClockWatch) {
+        let sim = matches!(
+            self.st.store().value("use_sim_time"),
+            Some(crate::params::ParamValue::Bool(true))
+        );
+        if !sim {
+            clock.forget();
+            return;
+        }
+        if let Some(back) = clock.observe(self.node.time_now().to_nanos()) {
+            if !self.st.reset_on_time_jump(back) {
+                let at = self.st.state().label();
+                self.st.log().info(&format!(
+                    "ROS time jumped back by {:.3} s (use_sim_time); nothing to reset while {at}",
+                    back as f64 * 1e-9
+                ));
             }
         }
     }
