@@ -2,10 +2,14 @@
 //! managed node (as nav2's nodes make them):
 //!
 //! * [`Base`], for the node's whole life: the parameter and lifecycle
-//!   services, `/parameter_events`, `~/transition_event` and `/diagnostics`;
+//!   services, `/parameter_events`, `~/transition_event`, `/diagnostics`
+//!   and the fix publishers (`~/fix`, `~/odom`, `~/fix_detail`, `/tf`; with
+//!   their QoS overrides, start-up parameters), which publish only while
+//!   active, as rclcpp's `LifecyclePublisher`s (made with the participant,
+//!   before discovery runs: RustDDS writers made while a peer is being
+//!   discovered were seen to miss rclpy readers now and then);
 //! * [`Configured`], made at configure and dropped at cleanup or shutdown:
-//!   the fix publishers (`~/fix`, `~/odom`, `~/fix_detail`, `/tf`), with
-//!   their QoS overrides read then, and the `source_set` subscription;
+//!   the `source_set` subscription;
 //! * the `pulse_arrivals` subscription ([`create_arrivals`]), made at
 //!   activate and dropped at deactivate.
 
@@ -52,6 +56,8 @@ pub struct Base {
     /// `~/transition_event`: rcl_lifecycle's QoS (Reliable, Volatile,
     /// KEEP_LAST 10).
     pub(super) transition_event: Publisher<TransitionEvent>,
+    /// The fix publishers.
+    pub(super) out: Outputs,
 }
 
 /// The fix publishers.
@@ -65,7 +71,6 @@ pub struct Outputs {
 
 /// What configure makes.
 pub struct Configured {
-    pub(super) out: Outputs,
     pub(super) source_set: Subscription<SourceSet>,
     /// While active.
     pub(super) arrivals: Option<Subscription<PulseArrival>>,
@@ -185,26 +190,22 @@ pub fn create_base(
         transition_event: node
             .create_publisher(&t_transition, Some(te_qos))
             .map_err(create_err("publisher ~/transition_event"))?,
+        out: create_outputs(node, &set, topics, store)?,
         params: param_servers(node, fqn)?,
         lifecycle: lifecycle_servers(node, fqn)?,
     };
     Ok((base, set))
 }
 
-/// Creates what configure makes: the fix publishers (QoS overrides from
-/// `store`; `/tf` when `publish_tf` is true there) and the `source_set`
-/// subscription.
-pub fn create_configured(
+/// The fix publishers (QoS overrides from `store`; `/tf` when
+/// `publish_tf` is true there).
+fn create_outputs(
     node: &mut Node,
     t: &TopicSet,
     topics: &Topics,
     store: &ParamStore,
-) -> Result<Configured, String> {
+) -> Result<Outputs, NodeError> {
     let qos_of = |topic: &str| qos_overrides::publisher_qos(topic, |n| store.value(n));
-    let e = |what: &str| {
-        let what = what.to_string();
-        move |err: ros2_client::CreateError| format!("creating the {what} failed: {err:?}")
-    };
     let publish_tf = matches!(
         store.value("publish_tf"),
         Some(crate::params::ParamValue::Bool(true))
@@ -212,28 +213,31 @@ pub fn create_configured(
     let tf = if publish_tf {
         Some(
             node.create_publisher(&t.tf, Some(qos_of("/tf")))
-                .map_err(e("publisher /tf"))?,
+                .map_err(create_err("publisher /tf"))?,
         )
     } else {
         None
     };
-    let out = Outputs {
+    Ok(Outputs {
         fix: node
             .create_publisher(&t.fix, Some(qos_of(&topics.fix)))
-            .map_err(e("publisher ~/fix"))?,
+            .map_err(create_err("publisher ~/fix"))?,
         odom: node
             .create_publisher(&t.odom, Some(qos_of(&topics.odom)))
-            .map_err(e("publisher ~/odom"))?,
+            .map_err(create_err("publisher ~/odom"))?,
         detail: node
             .create_publisher(&t.detail, Some(qos_of(&topics.detail)))
-            .map_err(e("publisher ~/fix_detail"))?,
+            .map_err(create_err("publisher ~/fix_detail"))?,
         tf,
-    };
+    })
+}
+
+/// Creates what configure makes: the `source_set` subscription.
+pub fn create_configured(node: &mut Node, t: &TopicSet) -> Result<Configured, String> {
     let source_set = node
         .create_subscription(&t.source_set, Some(set_qos()))
-        .map_err(e("subscription source_set"))?;
+        .map_err(|err| format!("creating the subscription source_set failed: {err:?}"))?;
     Ok(Configured {
-        out,
         source_set,
         arrivals: None,
     })

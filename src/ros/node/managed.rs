@@ -13,8 +13,9 @@
 //!   for good.
 //!
 //! The DDS side ([`super::run`]) adds its endpoints through
-//! [`EndpointHooks`]: created at configure, the arrivals subscription at
-//! activate. While unconfigured, parameter changes are checked one by one
+//! [`EndpointHooks`]: the `source_set` subscription at configure, the
+//! arrivals subscription at activate (the fix publishers exist from
+//! start-up and are fed only while active). While unconfigured, parameter changes are checked one by one
 //! (declared, type, range) and the whole set is validated by configure.
 
 use ros2_client::ParameterValue as RclValue;
@@ -29,8 +30,8 @@ use crate::msg::{
 
 /// What the DDS side does at each transition (nothing, in tests).
 pub trait EndpointHooks {
-    /// After a successful configure: create the outputs and the
-    /// `source_set` subscription, reading the settings of `nav`.
+    /// After a successful configure: create the `source_set`
+    /// subscription.
     fn configured(&mut self, nav: &NodeState) -> Result<(), String>;
     /// After a successful activate: create the arrivals subscription.
     fn activated(&mut self, nav: &NodeState) -> Result<(), String>;

@@ -1,12 +1,17 @@
 //! The navigator node: `pulse_arrivals` (and `source_set`) in; `~/fix`,
 //! `~/odom`, `~/fix_detail` and `/diagnostics` out; parameters served with
-//! descriptors and applied atomically. The same parameters
-//! ([`crate::params`]), the same [`crate::pipeline::Pipeline`] and the same
-//! message conversions ([`crate::msg::convert`]) as the offline `solve`.
+//! descriptors and applied atomically; a managed (lifecycle) node. The same
+//! parameters ([`crate::params`]), the same [`crate::pipeline::Pipeline`]
+//! and the same message conversions ([`crate::msg::convert`]) as the
+//! offline `solve`.
 //!
-//! Three parts: [`endpoints`] (the DDS entities, made once), [`state`] (a
-//! state machine without DDS that tests can drive) and the poll loop here
-//! ([`run`]); [`services`] answers the parameter services from the state.
+//! The parts: [`endpoints`] (the DDS entities, in the lifetimes of a
+//! managed node), [`lifecycle`] (the ROS 2 managed-node state machine),
+//! [`managed`] (what each transition does to the navigator), [`state`] (the
+//! navigator's state machine without DDS that tests can drive),
+//! [`services`] and [`lifecycle_services`] (the `rcl_interfaces` and
+//! `lifecycle_msgs` services), [`time_jump`] (ROS time going back), and
+//! the poll loop here ([`run`]).
 //!
 //! The null frame is the `sources.*` parameters' or, when they give none,
 //! the first `SourceSet` received on `source_set` (latched), exactly as
@@ -14,9 +19,10 @@
 //! `input.queue_depth`) and pushed in order once it is known.
 //!
 //! One thread runs the ros2-client Spinner (discovery, `/clock`); the main
-//! thread polls the subscription and the six parameter services with mio
-//! and publishes diagnostics every `diagnostics.period_s`. SIGINT and
-//! SIGTERM end the loop; the node is dropped cleanly.
+//! thread polls the subscriptions and the eleven services with mio and
+//! publishes diagnostics every `diagnostics.period_s`. With `autostart`
+//! (the default) the node configures and activates itself at start-up.
+//! SIGINT and SIGTERM end the loop; the node is dropped cleanly.
 
 pub mod endpoints;
 pub mod lifecycle;
@@ -212,18 +218,6 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
         })?;
     let (mut base, topic_set) = endpoints::create_base(&mut node, &fqn, &topics, st.store())?;
 
-    let spinner = node.spinner().map_err(create_err("spinner"))?;
-    let spin_thread = std::thread::Builder::new()
-        .name("ros-spinner".into())
-        .spawn(move || {
-            if let Err(e) = futures::executor::block_on(spinner.spin()) {
-                eprintln!("[WARN] spinner stopped: {e:?}");
-            }
-        })
-        .map_err(|source| NodeError::Io {
-            what: "spawning the spinner thread",
-            source,
-        })?;
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|source| NodeError::Io {
@@ -234,7 +228,7 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
     let poll = register(&mut base)?;
     let mut configured: Option<Configured> = None;
     st.log().info(&format!(
-        "lifecycle services ~/change_state, ~/get_state, ~/get_available_states, ~/get_available_transitions, ~/get_transition_graph; ~/transition_event; once configured: subscribing {} and {} (active only), publishing {}, {}, {}; /diagnostics always",
+        "lifecycle services ~/change_state, ~/get_state, ~/get_available_states, ~/get_available_transitions, ~/get_transition_graph; ~/transition_event; once configured: subscribing {} and {} (active only); publishing {}, {}, {} (fixes while active), /diagnostics",
         topics.source_set, topics.input, topics.fix, topics.odom, topics.detail,
     ));
     let mut lp = Loop {
@@ -243,7 +237,6 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
         base,
         configured: &mut configured,
         topic_set: &topic_set,
-        topics: &topics,
         poll,
         fqn: &fqn,
     };
@@ -270,6 +263,20 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
             "autostart:=false: unconfigured, waiting for a lifecycle manager (~/change_state)",
         );
     }
+    // Spun only now: with autostart, every endpoint exists before discovery
+    // runs (as before the node was managed).
+    let spinner = lp.node.spinner().map_err(create_err("spinner"))?;
+    let spin_thread = std::thread::Builder::new()
+        .name("ros-spinner".into())
+        .spawn(move || {
+            if let Err(e) = futures::executor::block_on(spinner.spin()) {
+                eprintln!("[WARN] spinner stopped: {e:?}");
+            }
+        })
+        .map_err(|source| NodeError::Io {
+            what: "spawning the spinner thread",
+            source,
+        })?;
     lp.perform();
     lp.run(&stop);
     lp.st.log().info("shutting down (signal received)");
@@ -337,14 +344,12 @@ struct DdsHooks<'a> {
     node: &'a mut Node,
     configured: &'a mut Option<Configured>,
     topic_set: &'a TopicSet,
-    topics: &'a Topics,
     poll: &'a Poll,
 }
 
 impl EndpointHooks for DdsHooks<'_> {
-    fn configured(&mut self, nav: &NodeState) -> Result<(), String> {
-        let mut c =
-            endpoints::create_configured(self.node, self.topic_set, self.topics, nav.store())?;
+    fn configured(&mut self, _nav: &NodeState) -> Result<(), String> {
+        let mut c = endpoints::create_configured(self.node, self.topic_set)?;
         self.poll
             .registry()
             .register(&mut c.source_set, T_SOURCE_SET, Interest::READABLE)
@@ -388,7 +393,6 @@ struct Loop<'a> {
     base: Base,
     configured: &'a mut Option<Configured>,
     topic_set: &'a TopicSet,
-    topics: &'a Topics,
     poll: Poll,
     fqn: &'a str,
 }
@@ -403,7 +407,6 @@ impl Loop<'_> {
                 node: &mut self.node,
                 configured: self.configured,
                 topic_set: self.topic_set,
-                topics: self.topics,
                 poll: &self.poll,
             },
         )
@@ -532,9 +535,8 @@ impl Loop<'_> {
         for e in self.st.take_effects() {
             match e {
                 Effect::Fix(m) => {
-                    let Some(out) = self.configured.as_ref().map(|c| &c.out) else {
-                        continue;
-                    };
+                    // (The managed node passes fixes only while active.)
+                    let out = &self.base.out;
                     let m = *m;
                     let mut failed = Vec::new();
                     let child = self
