@@ -335,6 +335,10 @@ pub struct Navigator {
     /// Quarantined far-ahead arrivals in a row (source, clock): when enough
     /// distinct sources agree, the data really moved on.
     far_ahead: Vec<(usize, ClockTime)>,
+    /// `cfg.stale_after_s` and `cfg.max_lead()` as durations, converted once
+    /// (they are read at every arrival).
+    stale: ClockDuration,
+    max_lead: ClockDuration,
 }
 
 impl Navigator {
@@ -352,7 +356,6 @@ impl Navigator {
             stats: vec![SourceStats::default(); frame.len()],
             solver: cfg.solver(),
             frame,
-            cfg,
             trackers,
             newest_any: None,
             first_reception: None,
@@ -365,6 +368,10 @@ impl Navigator {
             last_event: None,
             last_attempt: None,
             far_ahead: Vec::new(),
+            stale: ClockDuration::from_seconds_f64(cfg.stale_after_s)
+                .unwrap_or(ClockDuration::ZERO),
+            max_lead: cfg.max_lead(),
+            cfg,
         })
     }
 
@@ -496,7 +503,7 @@ impl Navigator {
         let Some(newest) = self.newest_any else {
             return Ok(());
         };
-        let max = self.cfg.max_lead();
+        let max = self.max_lead;
         if clock <= newest + max {
             self.far_ahead.clear();
             return Ok(());
@@ -550,8 +557,7 @@ impl Navigator {
         let target = oldest_new - la;
         // Only spans longer than the staleness limit are jumped, so the
         // grid between arrivals is as before.
-        let stale =
-            ClockDuration::from_seconds_f64(self.cfg.stale_after_s).unwrap_or(ClockDuration::ZERO);
+        let stale = self.stale;
         if target <= e + stale {
             return Some(e);
         }
@@ -589,8 +595,7 @@ impl Navigator {
         let Some(newest_any) = self.newest_any else {
             return false;
         };
-        let stale =
-            ClockDuration::from_seconds_f64(self.cfg.stale_after_s).unwrap_or(ClockDuration::ZERO);
+        let stale = self.stale;
         // No event in the data yet: wait, unless the data have moved on by
         // more than the staleness limit (then the attempt says why).
         let Some(event) = event else {
@@ -798,8 +803,7 @@ impl Navigator {
 
     fn usable(&self, epoch: ClockTime) -> Vec<bool> {
         let newest_any = self.newest_any.unwrap_or(epoch);
-        let stale =
-            ClockDuration::from_seconds_f64(self.cfg.stale_after_s).unwrap_or(ClockDuration::ZERO);
+        let stale = self.stale;
         (0..self.frame.len())
             .map(|i| {
                 self.trackers[i].is_anchored()

@@ -64,6 +64,33 @@ pub struct Source {
     pub spin: SpinModel,
     /// Unit vector towards the source, ICRS.
     nhat: Vector3<f64>,
+    /// `period_s()` for the `spin` it was made from.
+    period: PeriodCache,
+}
+
+/// The nominal period computed once (a double-double division the octet
+/// needs at every arrival), with the frequency it belongs to: `spin` is a
+/// public field, so a changed frequency is recomputed, never stale. Not part
+/// of a source's identity (equality ignores it).
+#[derive(Clone, Copy, Debug)]
+struct PeriodCache {
+    f0_hz: Dd,
+    period_s: f64,
+}
+
+impl PeriodCache {
+    fn of(f0_hz: Dd) -> PeriodCache {
+        PeriodCache {
+            f0_hz,
+            period_s: (Dd::ONE / f0_hz).to_f64(),
+        }
+    }
+}
+
+impl PartialEq for PeriodCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// Why a source definition was refused.
@@ -175,7 +202,12 @@ impl Source {
                 name: name.clone(),
                 what: format!("{direction:?} is not a finite, non-zero direction"),
             })?;
-        Ok(Source { name, spin, nhat })
+        Ok(Source {
+            name,
+            spin,
+            nhat,
+            period: PeriodCache::of(spin.f0_hz),
+        })
     }
 
     /// A constant-period source (period in seconds, f64).
@@ -214,7 +246,14 @@ impl Source {
 
     /// Nominal period T = 1/f0, s.
     pub fn period_s(&self) -> f64 {
-        (Dd::ONE / self.spin.f0_hz).to_f64()
+        let c = &self.period;
+        if c.f0_hz.hi.to_bits() == self.spin.f0_hz.hi.to_bits()
+            && c.f0_hz.lo.to_bits() == self.spin.f0_hz.lo.to_bits()
+        {
+            c.period_s
+        } else {
+            (Dd::ONE / self.spin.f0_hz).to_f64()
+        }
     }
 
     /// Wavelength c T = c / f0 in metres, double-double.
@@ -290,6 +329,23 @@ pub fn six_msp_set() -> Vec<Source> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn period_follows_a_changed_frequency_and_equality_ignores_the_cache() {
+        let dir = Direction::Icrs([0.6, 0.0, 0.8]);
+        let a = Source::with_period("A", 0.004, dir).unwrap();
+        assert_eq!(a.period_s(), (Dd::ONE / a.spin.f0_hz).to_f64());
+        let mut b = a.clone();
+        b.spin.f0_hz = Dd::from_f64(200.0);
+        assert_eq!(b.period_s(), 0.005);
+        assert_ne!(a, b);
+        b.spin.f0_hz = a.spin.f0_hz;
+        assert_eq!(
+            a, b,
+            "same name, spin and direction: equal, whatever the cache"
+        );
+        assert_eq!(b.period_s(), a.period_s());
+    }
 
     #[test]
     fn ecliptic_matches_pint_unit_vectors() {

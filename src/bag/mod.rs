@@ -4,6 +4,7 @@
 //! zstd chunks, a flush at least once a second), and a streaming
 //! [`reader::BagReader`] that survives truncated and damaged files.
 
+mod prefetch;
 pub mod reader;
 mod records;
 pub mod writer;
@@ -14,7 +15,9 @@ use thiserror::Error;
 
 use crate::msg::MsgError;
 
-pub use reader::{BagMessage, BagReader, ChannelInfo, KnownMessage, Messages, UnfinishedEnd};
+pub use reader::{
+    BagMessage, BagReader, ChannelInfo, KnownMessage, MessageRef, Messages, UnfinishedEnd,
+};
 pub use writer::{BagSummary, BagWriter, Topic, WriterOptions};
 
 /// Why a bag could not be written or read.

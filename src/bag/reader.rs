@@ -19,12 +19,13 @@
 //! type pulsar-nav does not know, so a caller can skip those (with a warning)
 //! and go on.
 
-use std::cmp::{Ordering, Reverse};
-use std::collections::{BTreeMap, BinaryHeap, HashMap};
+use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+pub use super::prefetch::MAX_CHUNK_BYTES;
+use super::prefetch::{decompress_chunk_into, BagBytes, Prefetch};
 use super::records::{self, frame, op};
 use super::BagError;
 use crate::msg::*;
@@ -79,7 +80,34 @@ pub enum KnownMessage {
     DiagnosticArray(DiagnosticArray),
 }
 
-impl BagMessage {
+/// One message borrowed from the reader (no copy of the payload): what
+/// [`Messages::next_ref`] yields, valid until the next call.
+#[derive(Clone, Copy, Debug)]
+pub struct MessageRef<'m> {
+    /// Its channel.
+    pub channel: &'m Arc<ChannelInfo>,
+    /// Sequence number from the writer.
+    pub sequence: u32,
+    /// Receive time, ns.
+    pub log_time_ns: u64,
+    /// Send time, ns.
+    pub publish_time_ns: u64,
+    /// The CDR payload, with its encapsulation header.
+    pub data: &'m [u8],
+}
+
+impl MessageRef<'_> {
+    /// An owned copy.
+    pub fn to_owned_message(&self) -> BagMessage {
+        BagMessage {
+            channel: Arc::clone(self.channel),
+            sequence: self.sequence,
+            log_time_ns: self.log_time_ns,
+            publish_time_ns: self.publish_time_ns,
+            data: self.data.to_vec(),
+        }
+    }
+
     /// Decodes the payload as `T`, checking that the channel's schema is `T`.
     pub fn decode<T: RosMessage>(&self) -> Result<T, BagError> {
         if self.channel.schema_name != T::TYPE_NAME {
@@ -89,7 +117,7 @@ impl BagMessage {
                 wanted: T::TYPE_NAME,
             });
         }
-        from_cdr(&self.data).map_err(|source| BagError::Decode {
+        from_cdr(self.data).map_err(|source| BagError::Decode {
             topic: self.channel.topic.clone(),
             log_time_ns: self.log_time_ns,
             source,
@@ -125,11 +153,34 @@ impl BagMessage {
     }
 }
 
+impl BagMessage {
+    /// The message as a [`MessageRef`].
+    pub fn as_ref(&self) -> MessageRef<'_> {
+        MessageRef {
+            channel: &self.channel,
+            sequence: self.sequence,
+            log_time_ns: self.log_time_ns,
+            publish_time_ns: self.publish_time_ns,
+            data: &self.data,
+        }
+    }
+
+    /// Decodes the payload as `T`, checking that the channel's schema is `T`.
+    pub fn decode<T: RosMessage>(&self) -> Result<T, BagError> {
+        self.as_ref().decode()
+    }
+
+    /// Decodes the payload by its schema name; [`BagError::UnknownSchema`]
+    /// for a type pulsar-nav does not decode (skip those).
+    pub fn decode_known(&self) -> Result<KnownMessage, BagError> {
+        self.as_ref().decode_known()
+    }
+}
+
 /// An open bag (a `.mcap` file, or a rosbag2 directory with one).
 pub struct BagReader {
     path: PathBuf,
-    map: Option<memmap2::Mmap>,
-    owned: Vec<u8>,
+    bytes: Arc<BagBytes>,
 }
 
 impl BagReader {
@@ -146,18 +197,17 @@ impl BagReader {
         let file = File::open(&path).map_err(io("cannot open the bag"))?;
         let len = file.metadata().map_err(io("cannot stat the bag"))?.len();
         // An empty file cannot be mapped; it is simply "not MCAP".
-        let map = if len == 0 {
-            None
+        let bytes = if len == 0 {
+            BagBytes::Owned(Vec::new())
         } else {
             // SAFETY: the map is read-only; a bag being appended to by a live
             // writer only grows, and a shrinking file would at worst raise
             // SIGBUS, as for any mmap reader of a file truncated underneath.
-            Some(unsafe { memmap2::Mmap::map(&file) }.map_err(io("cannot map the bag"))?)
+            BagBytes::Map(unsafe { memmap2::Mmap::map(&file) }.map_err(io("cannot map the bag"))?)
         };
         let r = BagReader {
             path,
-            map,
-            owned: Vec::new(),
+            bytes: Arc::new(bytes),
         };
         if !r.bytes().starts_with(MAGIC) {
             return Err(BagError::NotMcap { path: r.path });
@@ -170,8 +220,7 @@ impl BagReader {
     pub fn from_bytes(label: impl Into<PathBuf>, bytes: Vec<u8>) -> Result<BagReader, BagError> {
         let r = BagReader {
             path: label.into(),
-            map: None,
-            owned: bytes,
+            bytes: Arc::new(BagBytes::Owned(bytes)),
         };
         if !r.bytes().starts_with(MAGIC) {
             return Err(BagError::NotMcap { path: r.path });
@@ -185,7 +234,7 @@ impl BagReader {
     }
 
     fn bytes(&self) -> &[u8] {
-        self.map.as_deref().unwrap_or(&self.owned)
+        &self.bytes
     }
 
     /// All messages in log-time order, then (if the file is damaged) one
@@ -193,11 +242,19 @@ impl BagReader {
     pub fn messages(&self) -> Messages<'_> {
         Messages {
             path: &self.path,
+            shared: &self.bytes,
             buf: self.bytes(),
             pos: MAGIC.len(),
             schemas: HashMap::new(),
-            channels: HashMap::new(),
-            heap: BinaryHeap::new(),
+            channel_ids: HashMap::new(),
+            channels: Vec::new(),
+            pending: VecDeque::new(),
+            unsorted: false,
+            slots: Vec::new(),
+            free_slots: Vec::new(),
+            lent: None,
+            prefetch: None,
+            prefetch_allowed: true,
             horizon: 0,
             seq: 0,
             done: false,
@@ -275,81 +332,35 @@ fn single_mcap_in(dir: &Path) -> Result<PathBuf, BagError> {
     }
 }
 
-/// Largest uncompressed chunk accepted (rosbag2 writes 768 KiB chunks, the
-/// `mcap` CLI 4 MiB); a larger size is taken for damage.
-pub const MAX_CHUNK_BYTES: u64 = 256 << 20;
-
-/// Decompresses a chunk's records and checks their length and CRC.
-fn decompress_chunk(h: &records::Chunk<'_>) -> Result<Vec<u8>, String> {
-    use std::io::Read;
-    if h.uncompressed_size > MAX_CHUNK_BYTES {
-        return Err(format!(
-            "it claims {} bytes uncompressed (more than the {MAX_CHUNK_BYTES} accepted)",
-            h.uncompressed_size
-        ));
-    }
-    let size = h.uncompressed_size as usize;
-    let data = h.data;
-    // Streaming decoders capped at the declared size + 1: memory grows with
-    // the bytes really decompressed, never with a size read from the file.
-    let mut out = Vec::new();
-    match h.compression.as_str() {
-        "" => out = data.to_vec(),
-        "zstd" => {
-            zstd::stream::read::Decoder::new(data)
-                .and_then(|d| d.take(size as u64 + 1).read_to_end(&mut out))
-                .map_err(|e| format!("zstd: {e}"))?;
-        }
-        "lz4" => {
-            lz4::Decoder::new(data)
-                .and_then(|d| d.take(size as u64 + 1).read_to_end(&mut out))
-                .map_err(|e| format!("lz4: {e}"))?;
-        }
-        other => {
-            return Err(format!(
-                "unsupported compression {other:?} (zstd, lz4 or none)"
-            ))
-        }
-    }
-    if out.len() != size {
-        return Err(format!(
-            "it decompresses to {} bytes, not the {size} its header says",
-            out.len()
-        ));
-    }
-    if h.uncompressed_crc != 0 {
-        let crc = crc32fast::hash(&out);
-        if crc != h.uncompressed_crc {
-            return Err(format!(
-                "CRC of its records is {crc:08x}, not the {:08x} its header says",
-                h.uncompressed_crc
-            ));
-        }
-    }
-    Ok(out)
-}
-
+/// A message waiting for its turn in log-time order: where its payload is
+/// (a chunk's buffer, or the file itself for a top-level message).
 struct Pending {
     log_time: u64,
     seq: u64,
-    msg: BagMessage,
+    publish_time: u64,
+    sequence: u32,
+    /// Index into [`Messages::channels`].
+    channel: u32,
+    /// Index into [`Messages::slots`], or [`IN_FILE`].
+    slot: u32,
+    start: usize,
+    len: usize,
 }
 
-impl PartialEq for Pending {
-    fn eq(&self, o: &Self) -> bool {
-        (self.log_time, self.seq) == (o.log_time, o.seq)
+impl Pending {
+    fn key(&self) -> (u64, u64) {
+        (self.log_time, self.seq)
     }
 }
-impl Eq for Pending {}
-impl PartialOrd for Pending {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for Pending {
-    fn cmp(&self, o: &Self) -> Ordering {
-        (self.log_time, self.seq).cmp(&(o.log_time, o.seq))
-    }
+
+/// [`Pending::slot`] of a message outside chunks (its payload is in the file).
+const IN_FILE: u32 = u32::MAX;
+
+/// A decompressed chunk and how many of its messages are still pending.
+#[derive(Default)]
+struct Slot {
+    data: Vec<u8>,
+    live: usize,
 }
 
 struct SchemaInfo {
@@ -372,11 +383,23 @@ pub struct UnfinishedEnd {
 /// The message stream of a [`BagReader`].
 pub struct Messages<'a> {
     path: &'a Path,
+    shared: &'a Arc<BagBytes>,
     buf: &'a [u8],
     pos: usize,
     schemas: HashMap<u16, SchemaInfo>,
-    channels: HashMap<u16, Arc<ChannelInfo>>,
-    heap: BinaryHeap<Reverse<Pending>>,
+    /// Channel id → index into `channels` (a redefinition appends).
+    channel_ids: HashMap<u16, u32>,
+    channels: Vec<Arc<ChannelInfo>>,
+    /// Messages read but not yielded, in (log time, file order) order
+    /// unless `unsorted` (then sorted before the next one is taken).
+    pending: VecDeque<Pending>,
+    unsorted: bool,
+    slots: Vec<Slot>,
+    free_slots: Vec<u32>,
+    /// The slot of the message yielded last (released at the next call).
+    lent: Option<u32>,
+    prefetch: Option<Prefetch>,
+    prefetch_allowed: bool,
     horizon: u64,
     seq: u64,
     done: bool,
@@ -392,6 +415,13 @@ impl Messages<'_> {
     /// (a partial copy), are still errors.
     pub fn tolerate_unfinished(mut self) -> Self {
         self.tolerate_unfinished = true;
+        self
+    }
+
+    /// Decompresses every chunk on this thread (no prefetch worker); the
+    /// messages, their order and any error are the same either way.
+    pub fn single_threaded(mut self) -> Self {
+        self.prefetch_allowed = false;
         self
     }
 
@@ -422,7 +452,16 @@ impl Messages<'_> {
     }
 
     /// Handles one record from the top level or from a chunk.
-    fn take_record(&mut self, opcode: u8, body: &[u8], offset: usize) -> Result<(), BagError> {
+    /// A message's payload lies in `container` (the slot `slot`'s chunk, or
+    /// the file for [`IN_FILE`]).
+    fn take_record(
+        &mut self,
+        opcode: u8,
+        body: &[u8],
+        offset: usize,
+        slot: u32,
+        container: &[u8],
+    ) -> Result<(), BagError> {
         let bad = |s: &Self, e: String| {
             s.corrupt(
                 offset,
@@ -457,22 +496,20 @@ impl Messages<'_> {
                     })?;
                     (s.name.clone(), s.encoding.clone(), s.text.clone())
                 };
-                self.channels.insert(
-                    c.id,
-                    Arc::new(ChannelInfo {
-                        id: c.id,
-                        topic: c.topic,
-                        message_encoding: c.message_encoding,
-                        schema_name,
-                        schema_encoding,
-                        schema_text,
-                        metadata: c.metadata,
-                    }),
-                );
+                self.channel_ids.insert(c.id, self.channels.len() as u32);
+                self.channels.push(Arc::new(ChannelInfo {
+                    id: c.id,
+                    topic: c.topic,
+                    message_encoding: c.message_encoding,
+                    schema_name,
+                    schema_encoding,
+                    schema_text,
+                    metadata: c.metadata,
+                }));
             }
             op::MESSAGE => {
                 let m = records::message(body).map_err(|e| bad(self, e))?;
-                let channel = self.channels.get(&m.channel_id).cloned().ok_or_else(|| {
+                let channel = *self.channel_ids.get(&m.channel_id).ok_or_else(|| {
                     self.corrupt(
                         offset,
                         format!(
@@ -482,17 +519,23 @@ impl Messages<'_> {
                     )
                 })?;
                 self.seq += 1;
-                self.heap.push(Reverse(Pending {
+                let p = Pending {
                     log_time: m.log_time,
                     seq: self.seq,
-                    msg: BagMessage {
-                        channel,
-                        sequence: m.sequence,
-                        log_time_ns: m.log_time,
-                        publish_time_ns: m.publish_time,
-                        data: m.data.to_vec(),
-                    },
-                }));
+                    publish_time: m.publish_time,
+                    sequence: m.sequence,
+                    channel,
+                    slot,
+                    start: m.data.as_ptr() as usize - container.as_ptr() as usize,
+                    len: m.data.len(),
+                };
+                if self.pending.back().is_some_and(|b| b.key() > p.key()) {
+                    self.unsorted = true;
+                }
+                if slot != IN_FILE {
+                    self.slots[slot as usize].live += 1;
+                }
+                self.pending.push_back(p);
             }
             _ => {}
         }
@@ -557,37 +600,142 @@ impl Messages<'_> {
                 let header = records::chunk(body)
                     .map_err(|e| self.corrupt(start, format!("chunk is damaged: {e}")))?;
                 self.horizon = header.message_start_time;
-                let content = decompress_chunk(&header)
+                let slot = self
+                    .chunk_content(start, &header)
                     .map_err(|why| self.corrupt(start, format!("chunk is damaged: {why}")))?;
-                let mut p = 0usize;
-                while p < content.len() {
-                    let Some(Ok((op, body))) = frame(&content[p..]) else {
-                        return Err(self.corrupt(
-                            start,
-                            format!(
-                                "chunk is damaged: record at chunk byte {p} overruns the chunk"
-                            ),
-                        ));
-                    };
-                    self.take_record(op, body, start).map_err(|e| match e {
-                        BagError::Corrupt { detail, .. } => self.corrupt(
-                            start,
-                            format!("chunk is damaged: at chunk byte {p}: {detail}"),
-                        ),
-                        e => e,
-                    })?;
-                    p += 9 + body.len();
-                }
+                // The records are read from the slot's buffer, moved out
+                // meanwhile (their payloads stay where they are).
+                let content = std::mem::take(&mut self.slots[slot as usize].data);
+                let walked = self.take_chunk_records(&content, start, slot);
+                self.slots[slot as usize].data = content;
+                self.release_if_idle(slot);
+                walked?;
             }
             op::MESSAGE => {
                 if let Ok(m) = records::message(body) {
                     self.horizon = m.log_time;
                 }
-                self.take_record(opcode, body, start)?;
+                let file = self.buf;
+                self.take_record(opcode, body, start, IN_FILE, file)?;
             }
-            _ => self.take_record(opcode, body, start)?,
+            _ => {
+                let file = self.buf;
+                self.take_record(opcode, body, start, IN_FILE, file)?
+            }
         }
         Ok(())
+    }
+}
+
+impl Messages<'_> {
+    /// The decompressed records of the chunk record at `offset` in a slot:
+    /// from the prefetch worker when it has them, else decompressed here.
+    /// The worker starts at the first chunk (the one after it onwards).
+    fn chunk_content(&mut self, offset: usize, h: &records::Chunk<'_>) -> Result<u32, String> {
+        let slot = match self.free_slots.pop() {
+            Some(s) => s,
+            None => {
+                self.slots.push(Slot::default());
+                (self.slots.len() - 1) as u32
+            }
+        };
+        let from_worker = self.prefetch.as_mut().and_then(|p| p.take(offset));
+        let res = match from_worker {
+            Some(Ok(data)) => {
+                let old = std::mem::replace(&mut self.slots[slot as usize].data, data);
+                if let Some(p) = &self.prefetch {
+                    p.give_back(old);
+                }
+                Ok(())
+            }
+            Some(Err(why)) => Err(why),
+            None => {
+                if self.prefetch.is_none() && self.prefetch_allowed {
+                    self.prefetch_allowed = false;
+                    self.prefetch = Prefetch::start(Arc::clone(self.shared), self.pos);
+                }
+                decompress_chunk_into(h, &mut self.slots[slot as usize].data)
+            }
+        };
+        if let Err(why) = res {
+            self.free_slots.push(slot);
+            return Err(why);
+        }
+        Ok(slot)
+    }
+
+    fn take_chunk_records(
+        &mut self,
+        content: &[u8],
+        start: usize,
+        slot: u32,
+    ) -> Result<(), BagError> {
+        let mut p = 0usize;
+        while p < content.len() {
+            let Some(Ok((op, body))) = frame(&content[p..]) else {
+                return Err(self.corrupt(
+                    start,
+                    format!("chunk is damaged: record at chunk byte {p} overruns the chunk"),
+                ));
+            };
+            self.take_record(op, body, start, slot, content)
+                .map_err(|e| match e {
+                    BagError::Corrupt { detail, .. } => self.corrupt(
+                        start,
+                        format!("chunk is damaged: at chunk byte {p}: {detail}"),
+                    ),
+                    e => e,
+                })?;
+            p += 9 + body.len();
+        }
+        Ok(())
+    }
+
+    /// Frees a slot none of whose messages is pending or lent.
+    fn release_if_idle(&mut self, slot: u32) {
+        if self.slots[slot as usize].live == 0 && self.lent != Some(slot) {
+            self.free_slots.push(slot);
+        }
+    }
+
+    /// The next message in log-time order, borrowed (valid until the next
+    /// call); then, if the file is damaged, one error naming the offset.
+    pub fn next_ref(&mut self) -> Option<Result<MessageRef<'_>, BagError>> {
+        if let Some(s) = self.lent.take() {
+            self.release_if_idle(s);
+        }
+        loop {
+            if self.unsorted {
+                self.pending
+                    .make_contiguous()
+                    .sort_unstable_by_key(Pending::key);
+                self.unsorted = false;
+            }
+            if let Some(top) = self.pending.front() {
+                if self.done || top.log_time <= self.horizon {
+                    let p = self.pending.pop_front().expect("peeked");
+                    let data = if p.slot == IN_FILE {
+                        &self.buf[p.start..p.start + p.len]
+                    } else {
+                        let s = &mut self.slots[p.slot as usize];
+                        s.live -= 1;
+                        self.lent = Some(p.slot);
+                        &s.data[p.start..p.start + p.len]
+                    };
+                    return Some(Ok(MessageRef {
+                        channel: &self.channels[p.channel as usize],
+                        sequence: p.sequence,
+                        log_time_ns: p.log_time,
+                        publish_time_ns: p.publish_time,
+                        data,
+                    }));
+                }
+            }
+            if self.done {
+                return self.error.take().map(Err);
+            }
+            self.advance();
+        }
     }
 }
 
@@ -605,17 +753,6 @@ impl Iterator for Messages<'_> {
     type Item = Result<BagMessage, BagError>;
 
     fn next(&mut self) -> Option<Self::Item> {
-        loop {
-            if let Some(Reverse(top)) = self.heap.peek() {
-                if self.done || top.log_time <= self.horizon {
-                    let Reverse(p) = self.heap.pop().expect("peeked");
-                    return Some(Ok(p.msg));
-                }
-            }
-            if self.done {
-                return self.error.take().map(Err);
-            }
-            self.advance();
-        }
+        self.next_ref().map(|r| r.map(|m| m.to_owned_message()))
     }
 }

@@ -137,9 +137,9 @@ pub fn read_fixes_bag(path: &Path) -> Result<FixesBag, OfflineError> {
         settings: r.metadata(SOLVE_METADATA).unwrap_or_default(),
         ..FixesBag::default()
     };
-    for m in r.messages().tolerate_unfinished() {
-        let m = m?;
-        match m.decode_known() {
+    let mut messages = r.messages().tolerate_unfinished();
+    while let Some(m) = messages.next_ref() {
+        match m?.decode_known() {
             Ok(KnownMessage::NavFix(f)) => out.fixes.push(*f),
             Ok(KnownMessage::Truth(t)) => {
                 let (c, e, v) = truth_state(&t)?;

@@ -31,7 +31,7 @@ use super::{
     TOPIC_TRUTH,
 };
 use crate::bag::{
-    BagError, BagMessage, BagReader, BagSummary, BagWriter, KnownMessage, Qos, Topic, WriterOptions,
+    BagError, BagReader, BagSummary, BagWriter, KnownMessage, MessageRef, Qos, Topic, WriterOptions,
 };
 use crate::engine::{Method, OriginMode};
 use crate::msg::convert::{fix_messages, header_at, source_set, sources_from_set, SourceSetInfo};
@@ -177,7 +177,8 @@ pub fn solve_bag(
     let mut outputs = Vec::new();
     let mut last_ns = 0u64;
     let mut read = 0u64;
-    for m in reader.messages().tolerate_unfinished() {
+    let mut messages = reader.messages().tolerate_unfinished();
+    while let Some(m) = messages.next_ref() {
         let m = m?;
         read += 1;
         if read.is_multiple_of(4096) {
@@ -186,7 +187,7 @@ pub fn solve_bag(
         last_ns = last_ns.max(m.log_time_ns);
         if m.channel.message_encoding == "cdr" && m.channel.schema_name == PulseArrival::TYPE_NAME {
             // The bulk of a bag: read in place, no allocation per message.
-            let p = PulseArrivalView::decode(&m.data).map_err(|source| BagError::Decode {
+            let p = PulseArrivalView::decode(m.data).map_err(|source| BagError::Decode {
                 topic: m.channel.topic.clone(),
                 log_time_ns: m.log_time_ns,
                 source,
@@ -265,7 +266,7 @@ pub fn solve_bag(
 /// gives sources); a later different one is an error.
 fn on_source_set(
     input: &Path,
-    m: &BagMessage,
+    m: &MessageRef,
     s: SourceSet,
     pipe: &mut Pipeline,
     sink: &mut Sink,
@@ -315,7 +316,7 @@ fn on_source_set(
 /// counted, as the node counts them.
 fn on_arrival(
     input: &Path,
-    m: &BagMessage,
+    m: &MessageRef,
     p: &PulseArrivalView,
     pipe: &mut Pipeline,
     sum: &mut SolveSummary,
