@@ -541,6 +541,19 @@ impl Navigator {
         };
         let la = self.solver.lookahead();
         let last = prev + la;
+        // Fast path (no search): the newest pulse of any source with new data
+        // bounds the oldest new one from above, and usually already shows
+        // that no span is to be jumped.
+        let newest_new = self
+            .trackers
+            .iter()
+            .filter_map(|t| t.history().back().map(|p| p.clock).filter(|&c| c > last))
+            .min();
+        match newest_new {
+            None => return Some(e),
+            Some(ub) if ub - la <= e + self.stale => return Some(e),
+            Some(_) => {}
+        }
         let oldest_new = self
             .trackers
             .iter()

@@ -142,6 +142,27 @@ fn predicted_count(
     (pred.is_finite() && tol.is_finite()).then_some((pred, tol))
 }
 
+/// Whether pulse number `k` at `clock` lies within half a cycle of the count
+/// predicted from `from` with period `p`, with a margin that covers the
+/// rounding of this cheap estimate (hardware f64 instead of the exact
+/// double-double seconds): then [`predicted_count`]'s test passes whatever
+/// the sigmas, as its tolerance is at least half a cycle. `false` means
+/// "not sure": the exact test decides.
+fn surely_within_half_a_cycle(from: &TrackedPulse, clock: ClockTime, k: i64, p: f64) -> bool {
+    const SMALL: i64 = 1 << 36;
+    let Ok(attos) = i64::try_from((clock - from.clock).attos()) else {
+        return false;
+    };
+    if !(from.count.abs() < SMALL && k.abs() < SMALL) {
+        return false;
+    }
+    // With counts and |n| below 2^36 the estimate (3 roundings) is within
+    // 3e-5 cycles of the exact n, and the exact test's own roundings within
+    // 1e-5: far inside the 1e-3 margin.
+    let n = attos as f64 * 1e-18 / p;
+    n.abs() < SMALL as f64 && ((k - from.count) as f64 - n).abs() <= 0.499
+}
+
 /// Tracks one source.
 #[derive(Clone, Debug)]
 pub struct SourceTracker {
@@ -364,6 +385,9 @@ impl SourceTracker {
             self.nominal_period_s,
             self.nominal_period_s * self.cfg.max_doppler,
         );
+        if surely_within_half_a_cycle(&last, clock, k, nominal.0) {
+            return None;
+        }
         let (pred, tol) = predicted_count(&last, clock, sigma_s, nominal.0, nominal.1)?;
         if (k as f64 - pred).abs() <= tol {
             return None;
