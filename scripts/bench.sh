@@ -3,10 +3,15 @@
 # each solver against the raw read of the same bag, in one run, so that the
 # ratios hold however loaded the machine is. Bags are cached in
 # target/bench/ (not committed). Prints arrivals/s, the ratio to the raw
-# read, and the peak RssAnon of each process (sampled every 5 ms from
-# /proc/PID/status).
+# read (of CPU time, user + sys of all threads, and of wall time: `solve`
+# decompresses chunks on a second thread, which wall time shows when a core
+# is free and CPU time never does), and the peak RssAnon of each process
+# (sampled every 5 ms from /proc/PID/status).
 #
-# Usage: scripts/bench.sh [DURATION_S] [SAMPLE_S]
+# Each is run REPEAT times (default 3) and the least CPU and wall time are
+# kept: on a shared machine the other jobs only ever add time.
+#
+# Usage: [REPEAT=N] scripts/bench.sh [DURATION_S] [SAMPLE_S]
 #   default: 7200 s of Parkes with six MSPs, one pulse per source every
 #   0.01 s (4.3 M arrivals, so that a 3600 s window slides over the bag);
 #   SAMPLE_S=0 keeps every pulse (the issue's 600 s bag: `bench.sh 600 0`).
@@ -14,6 +19,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 DUR=${1:-7200}
 SAMPLE=${2:-0.01}
+REPEAT=${REPEAT:-3}
 cargo build --release --quiet --bin pulsar-nav --example raw_read
 BIN=target/release/pulsar-nav
 RAW=target/release/examples/raw_read
@@ -27,10 +33,20 @@ if [[ ! -s $BAG ]]; then
 fi
 
 
-# Runs "$@"; sets WALL (s), SECS (CPU s, user + sys: the ratios use it,
-# as wall time on a shared machine measures the other jobs) and PEAK_KB
-# (max RssAnon seen).
+# Runs "$@" REPEAT times; sets WALL (s) and SECS (CPU s, user + sys), the
+# least of the runs, and PEAK_KB (max RssAnon seen in any run).
 measure() {
+  local w=1e9 s=1e9 p=0 k
+  for ((k = 0; k < REPEAT; k++)); do
+    measure_once "$@"
+    w=$(echo "if ($WALL < $w) $WALL else $w" | bc -l)
+    s=$(echo "if ($SECS < $s) $SECS else $s" | bc -l)
+    ((PEAK_KB > p)) && p=$PEAK_KB
+  done
+  WALL=$w SECS=$s PEAK_KB=$p
+}
+
+measure_once() {
   local pid child="" kb
   PEAK_KB=0
   /usr/bin/time -f "%e %U %S" -o target/bench/time.txt "$@" >/dev/null 2>target/bench/last.err &
@@ -48,22 +64,31 @@ measure() {
   SECS=$(echo "$user + $sys" | bc -l)
 }
 
-echo "bag: $BAG ($(du -h "$BAG" | cut -f1)); load average: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "bag: $BAG ($(du -h "$BAG" | cut -f1)); load average: $(cut -d' ' -f1-3 /proc/loadavg); $(nproc) cores"
 measure $RAW "$BAG"
 RAW_S=$SECS
+RAW_W=$WALL
 N=$($RAW "$BAG" | awk '{print $1}')
-printf "%-34s %8s %8s %12s %8s %10s\n" "what" "wall s" "CPU s" "msgs/CPU s" "ratio" "RssAnon MB"
-printf "%-34s %8.2f %8.2f %12.0f %8.2f %10.1f\n" "raw read (mcap MessageStream)" "$WALL" "$RAW_S" "$(echo "$N / $RAW_S" | bc -l)" 1 "$(echo "$PEAK_KB / 1024" | bc -l)"
-declare -A T
+row() {
+  printf "%-30s %7.2f %7.2f %11.0f %9.2f %10.2f %10.1f\n" "$1" "$WALL" "$SECS" \
+    "$(echo "$N / $SECS" | bc -l)" "$(echo "$RAW_S / $SECS" | bc -l)" \
+    "$(echo "$RAW_W / $WALL" | bc -l)" "$(echo "$PEAK_KB / 1024" | bc -l)"
+}
+printf "%-30s %7s %7s %11s %9s %10s %10s\n" "what" "wall s" "CPU s" "msgs/CPU s" "ratio CPU" "ratio wall" "RssAnon MB"
+row "raw read (mcap MessageStream)"
+declare -A T W
 run() {
   local name=$1; shift
   measure $BIN solve "$BAG" -o target/bench/out.mcap --fix-interval-s 1 "$@"
   T[$name]=$SECS
-  printf "%-34s %8.2f %8.2f %12.0f %8.2f %10.1f\n" "$name" "$WALL" "$SECS" "$(echo "$N / $SECS" | bc -l)" "$(echo "$RAW_S / $SECS" | bc -l)" "$(echo "$PEAK_KB / 1024" | bc -l)"
+  W[$name]=$WALL
+  row "$name"
 }
 run "solve octet" --method octet
 run "solve window 10 s deg 2" --method window --window-s 10 --degree 2
 run "solve window 600 s deg 2" --method window --window-s 600 --degree 2
 run "solve window 3600 s deg 2" --method window --window-s 3600 --degree 2
-printf "window 3600 s / window 10 s CPU time: %.2f\n" "$(echo "${T[solve window 3600 s deg 2]} / ${T[solve window 10 s deg 2]}" | bc -l)"
+printf "window 3600 s / window 10 s: CPU time %.2f, wall time %.2f\n" \
+  "$(echo "${T[solve window 3600 s deg 2]} / ${T[solve window 10 s deg 2]}" | bc -l)" \
+  "$(echo "${W[solve window 3600 s deg 2]} / ${W[solve window 10 s deg 2]}" | bc -l)"
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"

@@ -756,3 +756,75 @@ impl Iterator for Messages<'_> {
         self.next_ref().map(|r| r.map(|m| m.to_owned_message()))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bag::{BagWriter, Qos, WriterOptions};
+
+    /// A bag of many small chunks whose messages are out of log-time order
+    /// in pairs (also across chunk boundaries); the `source_id` says which
+    /// message it was in file order.
+    fn shuffled_bag(path: &Path, n: u64) {
+        let opts = WriterOptions {
+            chunk_size: 300,
+            ..WriterOptions::deterministic()
+        };
+        let mut w = BagWriter::create_with(path, opts).unwrap();
+        let t = w
+            .add_topic::<PulseArrival>("/arrivals", Qos::DEFAULT)
+            .unwrap();
+        for k in 0..n {
+            // 20, 10, 40, 30, ...: each pair swapped; every 7th ties with
+            // the one before it.
+            let log = if k % 7 == 6 {
+                10 * (k - 1)
+            } else if k % 2 == 0 {
+                10 * k + 20
+            } else {
+                10 * k
+            };
+            let m = PulseArrival {
+                source_id: format!("{k}"),
+                ..PulseArrival::default()
+            };
+            w.write(&t, log, log, &m).unwrap();
+        }
+        w.finish().unwrap();
+    }
+
+    fn read_all(m: Messages<'_>) -> Vec<(u64, String)> {
+        m.map(|r| {
+            let m = r.unwrap();
+            (m.log_time_ns, m.decode::<PulseArrival>().unwrap().source_id)
+        })
+        .collect()
+    }
+
+    #[test]
+    fn prefetch_and_single_thread_read_the_same_messages_in_log_time_order() {
+        let dir = std::env::temp_dir().join(format!("pn-reader-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("shuffled.mcap");
+        let n = 2000;
+        shuffled_bag(&path, n);
+        let r = BagReader::open(&path).unwrap();
+        let a = read_all(r.messages());
+        let b = read_all(r.messages().single_threaded());
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(a.len() as u64, n);
+        assert_eq!(a, b);
+        // Log-time order, ties in file order (the source_id is the index).
+        let keys: Vec<(u64, u64)> = a
+            .iter()
+            .map(|(t, id)| (*t, id.parse::<u64>().unwrap()))
+            .collect();
+        let mut sorted = keys.clone();
+        sorted.sort_unstable();
+        assert_eq!(keys, sorted);
+        assert!(
+            keys.windows(2).any(|w| w[0].1 > w[1].1),
+            "the bag was in order"
+        );
+    }
+}

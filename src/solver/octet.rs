@@ -58,25 +58,47 @@ impl OctetSolver {
         usable: &[bool],
         grid: ClockTime,
     ) -> Result<ReferencePair, String> {
-        let source = Self::reference(frame, usable)
-            .ok_or_else(|| "no usable source to be the reference".to_string())?;
+        Self::find_pair(frame, histories, usable, grid).map_err(|why| match why {
+            PairMissing::NoReference => "no usable source to be the reference".to_string(),
+            PairMissing::R1(i) => format!(
+                "the reference {} has no reception at or after the epoch yet",
+                frame.sources()[i].name
+            ),
+            PairMissing::R5(i) => format!(
+                "the reference {} has no reception after r_1 yet (r_5 of the octet)",
+                frame.sources()[i].name
+            ),
+        })
+    }
+
+    /// [`OctetSolver::reference_pair`] without the message (the engine asks
+    /// at every arrival while it waits for r_5).
+    fn find_pair(
+        frame: &NullFrame,
+        histories: &[&VecDeque<TrackedPulse>],
+        usable: &[bool],
+        grid: ClockTime,
+    ) -> Result<ReferencePair, PairMissing> {
+        let source = Self::reference(frame, usable).ok_or(PairMissing::NoReference)?;
         let h = histories[source];
         let j = h.partition_point(|p| p.clock < grid);
-        let name = &frame.sources()[source].name;
         match (h.get(j), h.get(j + 1)) {
             (Some(r1), Some(r5)) => Ok(ReferencePair {
                 source,
                 r1: *r1,
                 r5: *r5,
             }),
-            (None, _) => Err(format!(
-                "the reference {name} has no reception at or after the epoch yet"
-            )),
-            (Some(_), None) => Err(format!(
-                "the reference {name} has no reception after r_1 yet (r_5 of the octet)"
-            )),
+            (None, _) => Err(PairMissing::R1(source)),
+            (Some(_), None) => Err(PairMissing::R5(source)),
         }
     }
+}
+
+/// What of the reference pair is missing (the reference's index).
+enum PairMissing {
+    NoReference,
+    R1(usize),
+    R5(usize),
 }
 
 /// The reference's row of the octet at r_1: its integer count exactly
@@ -138,7 +160,7 @@ impl Solver for OctetSolver {
         usable: &[bool],
         grid: ClockTime,
     ) -> Option<EventEpoch> {
-        let pair = Self::reference_pair(frame, histories, usable, grid).ok()?;
+        let pair = Self::find_pair(frame, histories, usable, grid).ok()?;
         Some(EventEpoch {
             epoch: pair.r1.clock,
             data_until: pair.r5.clock - ClockDuration::from_attos(1),
