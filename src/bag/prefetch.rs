@@ -137,10 +137,9 @@ fn work(bytes: &[u8], from: usize, tx: &SyncSender<Decoded>, spare: &Receiver<Ve
 /// `mcap` CLI 4 MiB); a larger size is taken for damage.
 pub const MAX_CHUNK_BYTES: u64 = 256 << 20;
 
-/// Decompresses a chunk's records into `out` (cleared first, its capacity
-/// reused) and checks their length and CRC.
+/// Decompresses a chunk's records into `out` (its bytes overwritten, its
+/// length set to what was decompressed) and checks their length and CRC.
 pub fn decompress_chunk_into(h: &records::Chunk<'_>, out: &mut Vec<u8>) -> Result<(), String> {
-    use std::io::Read;
     if h.uncompressed_size > MAX_CHUNK_BYTES {
         return Err(format!(
             "it claims {} bytes uncompressed (more than the {MAX_CHUNK_BYTES} accepted)",
@@ -149,31 +148,30 @@ pub fn decompress_chunk_into(h: &records::Chunk<'_>, out: &mut Vec<u8>) -> Resul
     }
     let size = h.uncompressed_size as usize;
     let data = h.data;
-    out.clear();
     // Streaming decoders capped at the declared size + 1: memory grows with
     // the bytes really decompressed, never with a size read from the file.
-    match h.compression.as_str() {
-        "" => out.extend_from_slice(data),
-        "zstd" => {
-            zstd::stream::read::Decoder::with_buffer(data)
-                .and_then(|d| d.take(size as u64 + 1).read_to_end(out))
-                .map_err(|e| format!("zstd: {e}"))?;
+    let filled = match h.compression.as_str() {
+        "" => {
+            out.clear();
+            out.extend_from_slice(data);
+            out.len()
         }
-        "lz4" => {
-            lz4::Decoder::new(data)
-                .and_then(|d| d.take(size as u64 + 1).read_to_end(out))
-                .map_err(|e| format!("lz4: {e}"))?;
-        }
+        "zstd" => zstd::stream::read::Decoder::with_buffer(data)
+            .and_then(|d| read_capped(d, out, size + 1))
+            .map_err(|e| format!("zstd: {e}"))?,
+        "lz4" => lz4::Decoder::new(data)
+            .and_then(|d| read_capped(d, out, size + 1))
+            .map_err(|e| format!("lz4: {e}"))?,
         other => {
             return Err(format!(
                 "unsupported compression {other:?} (zstd, lz4 or none)"
             ))
         }
-    }
-    if out.len() != size {
+    };
+    out.truncate(filled);
+    if filled != size {
         return Err(format!(
-            "it decompresses to {} bytes, not the {size} its header says",
-            out.len()
+            "it decompresses to {filled} bytes, not the {size} its header says"
         ));
     }
     if h.uncompressed_crc != 0 {
@@ -186,4 +184,27 @@ pub fn decompress_chunk_into(h: &records::Chunk<'_>, out: &mut Vec<u8>) -> Resul
         }
     }
     Ok(())
+}
+
+/// Reads `r` to its end or to `cap` bytes into `out`, over the bytes `out`
+/// already holds (a reused buffer is not zeroed again: only growth is), and
+/// returns how many were read (`out` may be longer: the caller truncates).
+fn read_capped(mut r: impl std::io::Read, out: &mut Vec<u8>, cap: usize) -> std::io::Result<usize> {
+    let mut filled = 0;
+    loop {
+        if filled == out.len() {
+            if filled >= cap {
+                return Ok(filled);
+            }
+            let grown = (filled.max(1 << 16) * 2).min(cap);
+            out.resize(grown, 0);
+        }
+        let end = out.len().min(cap);
+        match r.read(&mut out[filled..end]) {
+            Ok(0) => return Ok(filled),
+            Ok(n) => filled += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
 }
