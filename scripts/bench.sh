@@ -39,8 +39,8 @@ measure() {
   local w=1e9 s=1e9 p=0 k
   for ((k = 0; k < REPEAT; k++)); do
     measure_once "$@"
-    w=$(echo "if ($WALL < $w) $WALL else $w" | bc -l)
-    s=$(echo "if ($SECS < $s) $SECS else $s" | bc -l)
+    w=$(awk -v a="$WALL" -v b="$w" 'BEGIN { print (a < b) ? a : b }')
+    s=$(awk -v a="$SECS" -v b="$s" 'BEGIN { print (a < b) ? a : b }')
     ((PEAK_KB > p)) && p=$PEAK_KB
   done
   WALL=$w SECS=$s PEAK_KB=$p
