@@ -12,6 +12,7 @@ use crate::frame::{NullFrame, MIN_SOURCES};
 use crate::gravity::Propagation;
 use crate::solver::octet::OctetSolver;
 use crate::solver::octet_grid::GridOctetSolver;
+use crate::solver::reanchor::{anchor_shift, clock_step, PhasePrediction};
 use crate::solver::running::RunningWindowSolver;
 use crate::solver::window::WindowSolver;
 use crate::solver::{
@@ -19,7 +20,7 @@ use crate::solver::{
     SourceNote,
 };
 use crate::time::{ClockDuration, ClockTime};
-use crate::tracker::{SourceTracker, TrackOutcome, TrackerConfig};
+use crate::tracker::{SourceTracker, TrackOutcome, TrackedPulse, TrackerConfig};
 use crate::visibility::{OccultReason, VisibilityModel};
 
 /// Which solver, with its settings.
@@ -335,6 +336,23 @@ pub struct Navigator {
     /// Quarantined far-ahead arrivals in a row (source, clock): when enough
     /// distinct sources agree, the data really moved on.
     far_ahead: Vec<(usize, ClockTime)>,
+    /// Each source's latest restart (slip or renumbering) not yet part of
+    /// a resolved clock step.
+    restarts: Vec<Option<Restart>>,
+    /// The latest clock step resolved: (first reading after it, step s).
+    clock_step: Option<(ClockTime, f64)>,
+    /// Clock steps resolved so far.
+    clock_steps: u64,
+}
+
+/// A source's restart, for clock-step detection.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Restart {
+    /// The first pulse of the new segment.
+    at: ClockTime,
+    /// Numbered pulses: how much later the new segment's pulses came than
+    /// their numbers predict from the old segment, s.
+    late_s: Option<f64>,
 }
 
 impl Navigator {
@@ -348,6 +366,7 @@ impl Navigator {
             .collect();
         let interval = ClockDuration::from_seconds_f64(cfg.fix_interval_s)
             .map_err(|_| invalid("fix_interval_s", cfg.fix_interval_s, "must be finite"))?;
+        let n_sources = frame.len();
         Ok(Navigator {
             stats: vec![SourceStats::default(); frame.len()],
             solver: cfg.solver(),
@@ -365,6 +384,9 @@ impl Navigator {
             last_event: None,
             last_attempt: None,
             far_ahead: Vec::new(),
+            restarts: vec![None; n_sources],
+            clock_step: None,
+            clock_steps: 0,
         })
     }
 
@@ -398,8 +420,11 @@ impl Navigator {
             if let Some(j) = *m {
                 next.trackers[i] = self.trackers[j].clone();
                 next.stats[i] = self.stats[j].clone();
+                next.restarts[i] = self.restarts[j];
             }
         }
+        next.clock_step = self.clock_step;
+        next.clock_steps = self.clock_steps;
         next.newest_any = self.newest_any;
         next.first_reception = self.first_reception;
         next.absolute = self.absolute;
@@ -442,6 +467,12 @@ impl Navigator {
         self.first_reception
     }
 
+    /// The latest clock step resolved (the first reading after it, and the
+    /// step in seconds), and how many so far.
+    pub fn clock_steps(&self) -> (Option<(ClockTime, f64)>, u64) {
+        (self.clock_step, self.clock_steps)
+    }
+
     /// Whether fixes are absolute (pulse numbers) or relative to the first
     /// reception; `None` until decided.
     pub fn is_absolute(&self) -> Option<bool> {
@@ -468,7 +499,13 @@ impl Navigator {
         if self.first_reception.is_none() {
             self.first_reception = Some(a.clock);
         }
+        let before = self.trackers[i].history().back().copied();
+        let period = self.trackers[i].observed_period().0;
+        let segment = self.trackers[i].segment();
         let out = self.trackers[i].push(a.clock, a.pulse, a.sigma_s);
+        if self.trackers[i].segment() != segment {
+            self.note_restart(i, before, period);
+        }
         let st = &mut self.stats[i];
         match &out {
             TrackOutcome::Accepted { missing, .. } => {
@@ -486,6 +523,143 @@ impl Navigator {
             self.newest_any = Some(self.newest_any.map_or(a.clock, |t| t.max(a.clock)));
         }
         Ok(out)
+    }
+
+    /// Records source `i`'s restart (its tracker began a new segment);
+    /// `before` is its newest pulse of the old segment and `period` the
+    /// period observed there.
+    fn note_restart(&mut self, i: usize, before: Option<TrackedPulse>, period: f64) {
+        let t = &self.trackers[i];
+        let Some(first) = t.history().front().copied() else {
+            return;
+        };
+        let late_s = before.filter(|_| t.is_explicit()).map(|b| {
+            (first.clock - b.clock).seconds_f64() - (first.count - b.count) as f64 * period
+        });
+        self.restarts[i] = Some(Restart {
+            at: first.clock,
+            late_s,
+        });
+    }
+
+    /// A clock step before the relative origin was determined: the data
+    /// before it are gone from every source (each restarted), so the
+    /// coordinates start afresh at the first reception after the step.
+    fn restart_before_origin(&mut self) {
+        let Some(newest) = self.newest_any else {
+            return;
+        };
+        let stale =
+            ClockDuration::from_seconds_f64(self.cfg.stale_after_s).unwrap_or(ClockDuration::ZERO);
+        let live: Vec<usize> = (0..self.frame.len())
+            .filter(|&i| self.stats[i].newest.is_some_and(|t| newest - t <= stale))
+            .collect();
+        let at = live
+            .iter()
+            .map(|&i| self.restarts[i].map(|r| r.at))
+            .collect::<Option<Vec<_>>>()
+            .and_then(|v| v.into_iter().min());
+        let Some(at) = at.filter(|_| live.len() >= MIN_SOURCES) else {
+            return;
+        };
+        for &i in &live {
+            self.trackers[i].shift_counts(0);
+            self.restarts[i] = None;
+        }
+        self.first_reception = Some(at);
+    }
+
+    /// A clock step: every live source restarted within `stale_after_s` of
+    /// the newest arrival. Counted sources are then re-anchored together
+    /// from the one step that fits them all ([`clock_step`]); numbered ones
+    /// restarted by themselves, and agreeing on how late their pulses came
+    /// makes it a step. An unresolved step is an error: no fix until it is
+    /// resolved, since re-anchoring any source alone would be wrong.
+    fn resolve_clock_step(&mut self, offsets: &[(f64, f64)]) -> Result<(), SolveError> {
+        let Some(newest) = self.newest_any else {
+            return Ok(());
+        };
+        let stale =
+            ClockDuration::from_seconds_f64(self.cfg.stale_after_s).unwrap_or(ClockDuration::ZERO);
+        for r in self.restarts.iter_mut() {
+            if r.is_some_and(|r| r.at + stale < newest) {
+                *r = None;
+            }
+        }
+        let live: Vec<usize> = (0..self.frame.len())
+            .filter(|&i| self.stats[i].newest.is_some_and(|t| newest - t <= stale))
+            .collect();
+        if live.len() < MIN_SOURCES || live.iter().any(|&i| self.restarts[i].is_none()) {
+            return Ok(());
+        }
+        let at = live
+            .iter()
+            .filter_map(|&i| self.restarts[i].map(|r| r.at))
+            .min()
+            .unwrap_or(newest);
+        let unanchored: Vec<usize> = live
+            .iter()
+            .copied()
+            .filter(|&i| !self.trackers[i].is_anchored())
+            .collect();
+        if unanchored.is_empty() {
+            let late: Vec<f64> = live
+                .iter()
+                .filter_map(|&i| self.restarts[i].and_then(|r| r.late_s))
+                .collect();
+            for &i in &live {
+                self.restarts[i] = None;
+            }
+            if let Some(step) = agreed_step(&late, live.len()) {
+                self.clock_step = Some((at, step));
+                self.clock_steps += 1;
+            }
+            return Ok(());
+        }
+        let Some(prior) = self.prior else {
+            return Err(SolveError::ClockStep {
+                sources: unanchored.len(),
+                why: crate::solver::reanchor::ClockStepError::NoPrior,
+            });
+        };
+        let preds: Vec<PhasePrediction> = unanchored
+            .iter()
+            .filter_map(|&i| {
+                let p = self.trackers[i].history().back()?;
+                Some(PhasePrediction::new(
+                    &self.frame,
+                    crate::source::SourceId(i),
+                    &prior,
+                    p,
+                    offsets[i].0,
+                ))
+            })
+            .collect();
+        let sol = clock_step(&preds, self.cfg.max_lead().seconds_f64()).map_err(|why| {
+            SolveError::ClockStep {
+                sources: unanchored.len(),
+                why,
+            }
+        })?;
+        for (&i, &shift) in unanchored.iter().zip(&sol.shifts) {
+            self.trackers[i].shift_counts(shift);
+        }
+        for &i in &live {
+            self.restarts[i] = None;
+        }
+        // A common outage without a step resolves to ~0: not a step.
+        if sol.step_s.abs() > (6.0 * sol.sigma_s).max(1e-9) {
+            self.clock_step = Some((at, sol.step_s));
+            self.clock_steps += 1;
+            // The prior now predicts at stepped readings.
+            if let (Some(p), Ok(d)) = (
+                self.prior.as_mut(),
+                ClockDuration::from_seconds_f64(sol.step_s),
+            ) {
+                p.epoch += d;
+            }
+        }
+        Ok(())
     }
 
     /// Quarantines an arrival too far ahead of the newest accepted one,
@@ -748,10 +922,12 @@ impl Navigator {
     pub fn solve_at(&mut self, epoch: ClockTime) -> Result<Fix, SolveError> {
         let absolute = self.decide_mode();
         if !absolute && self.origin.is_none() {
+            self.restart_before_origin();
             self.determine_origin()?;
         }
         let n = self.frame.len();
         let offsets = self.origin.clone().unwrap_or_else(|| vec![(0.0, 0.0); n]);
+        self.resolve_clock_step(&offsets)?;
         let usable = self.usable(epoch);
         let result = self.solve_with(&usable, &offsets, absolute, epoch);
         let result = match result {
@@ -781,6 +957,12 @@ impl Navigator {
             (false, Some(clock)) => Origin::FirstReception { clock },
             _ => Origin::Absolute,
         };
+        if let Some((at, by_s)) = self.clock_step {
+            if fix.epoch - self.solver.lookback() <= at && at <= fix.epoch + self.solver.lookahead()
+            {
+                fix.status.add_clock_step(at, by_s);
+            }
+        }
         self.reanchor(&Prior::from_fix(&fix), &offsets);
         Ok(fix)
     }
@@ -833,9 +1015,10 @@ impl Navigator {
 
     /// After a slip, a counted source's new segment gets its integer offset
     /// from a fix (of the other sources, or the previous one carried
-    /// forward), when the prediction is sure to well under a cycle; until
-    /// then it stays out of the solution. Returns whether any source was
-    /// re-anchored.
+    /// forward), when the prediction is sure to well under a cycle and the
+    /// pulse lies within 3 sigma and 0.2 cycle of an integer count
+    /// ([`anchor_shift`]); until then it stays out of the solution. Returns
+    /// whether any source was re-anchored.
     fn reanchor(&mut self, prior: &Prior, offsets: &[(f64, f64)]) -> bool {
         let mut any = false;
         for i in 0..self.frame.len() {
@@ -846,22 +1029,10 @@ impl Navigator {
                 continue;
             };
             let id = crate::source::SourceId(i);
-            let ev = prior.propagate(p.clock);
-            let h = self.frame.unit_row(id);
-            let lam = self.frame.wavelength(id);
-            let rho = ev
-                .ct_m
-                .add_f64(h[1] * ev.pos_m.x + h[2] * ev.pos_m.y + h[3] * ev.pos_m.z);
-            let x_pred = (rho / lam).to_f64() + offsets[i].0;
-            let dt = (p.clock - prior.epoch).seconds_f64();
-            let hv = nalgebra::Vector4::new(h[0], h[1], h[2], h[3]);
-            let var_m = (hv.transpose() * prior.covariance * hv)[(0, 0)]
-                + (hv.transpose() * prior.velocity_covariance * hv)[(0, 0)] * dt * dt;
-            let sigma_cycles =
-                var_m.max(0.0).sqrt() / lam.to_f64() + p.sigma_s / self.frame.source(id).period_s();
-            if sigma_cycles < 0.1 {
-                let shift = (x_pred - p.count as f64).round() as i64;
+            let pred = PhasePrediction::new(&self.frame, id, prior, &p, offsets[i].0);
+            if let Ok(shift) = anchor_shift(&pred, 0.0) {
                 self.trackers[i].shift_counts(shift);
+                self.restarts[i] = None;
                 any = true;
             }
         }
@@ -883,6 +1054,20 @@ impl Navigator {
         }
         FixAttempt { epoch, result }
     }
+}
+
+/// The step on which numbered sources agree: every one of the `n` live
+/// sources' pulses came late by the same amount (the median, each within
+/// 1 ms + 1e-3 of it), and by more than 1 µs. `None`: a renumbering.
+fn agreed_step(late_s: &[f64], n: usize) -> Option<f64> {
+    if late_s.len() < n || n == 0 {
+        return None;
+    }
+    let mut v = late_s.to_vec();
+    v.sort_by(f64::total_cmp);
+    let m = v[v.len() / 2];
+    let tol = 1e-3 + 1e-3 * m.abs();
+    (m.abs() > 1e-6 && v.iter().all(|x| (x - m).abs() <= tol)).then_some(m)
 }
 
 #[cfg(test)]

@@ -205,7 +205,10 @@ fn an_arrival_at_1e15_s_is_quarantined() {
 
 #[test]
 fn data_that_really_jump_ahead_are_taken_after_four_sources_agree() {
-    // Counted pulses: the recording resumes 1e5 s later on every source.
+    // Counted pulses: the recording resumes ~1e5 s later on every source.
+    // At rest each source's pulses then come a whole number of its periods
+    // later (shifting every reading by 1e5 s instead would be a clock step
+    // of 1e5 s: see tests/clock_step.rs).
     let sim = rest(20.0);
     let t0 = sim.arrivals[0].clock;
     let mut arrivals: Vec<Arrival> = sim
@@ -215,7 +218,8 @@ fn data_that_really_jump_ahead_are_taken_after_four_sources_agree() {
         .collect();
     for a in arrivals.iter_mut() {
         if a.clock > t0 + secs(10.0) {
-            a.clock += secs(1e5);
+            let p = sim.frame.source(a.source).period_s();
+            a.clock += secs((1e5 / p).round() * p);
         }
     }
     let cfg = window(2.0, 1, 0.5, OriginMode::FirstReception);
@@ -225,11 +229,22 @@ fn data_that_really_jump_ahead_are_taken_after_four_sources_agree() {
     assert!((3..=12).contains(&c.far_ahead), "{c:?}");
     // Bounded work: no attempt for the 2e5 empty grid epochs.
     assert!(out.len() < 100, "{}", out.len());
-    let resumed = pipeline::fixes(out)
+    let resumed: Vec<Fix> = pipeline::fixes(out)
         .into_iter()
         .filter(|f| f.epoch > t0 + secs(1e5 + 10.0))
-        .count();
-    assert!(resumed >= 10, "{resumed} fixes after the jump");
+        .collect();
+    assert!(
+        resumed.len() >= 10,
+        "{} fixes after the jump",
+        resumed.len()
+    );
+    // At rest at the first reception's place: each within 5 sigma of it.
+    let origin = sim.truth.arrival(0).unwrap().event.pos_m;
+    for f in &resumed {
+        let truth = sim.truth.at_clock(t0).unwrap().event.pos_m - origin;
+        let e = (f.event.pos_m - truth).norm();
+        assert!(e < 5.0 * f.position_sigma().norm() + 1.0, "{e} m");
+    }
 }
 
 #[test]

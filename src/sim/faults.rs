@@ -278,3 +278,38 @@ pub(crate) fn corrupt(
     }
     (arrivals, times, log)
 }
+
+/// A step of the receiver clock: every reading at or after `at` (before the
+/// step) reads `by` more, as a leap second inserted on a UTC clock would.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClockStep {
+    /// First affected reading, before the step.
+    pub at: ClockTime,
+    /// The step (positive: the clock jumps ahead).
+    pub by: ClockDuration,
+}
+
+impl ClockStep {
+    /// Steps the readings of `arrivals` in place; returns how many moved.
+    pub fn apply(&self, arrivals: &mut [Arrival]) -> usize {
+        let mut n = 0;
+        for a in arrivals.iter_mut().filter(|a| a.clock >= self.at) {
+            a.clock += self.by;
+            n += 1;
+        }
+        n
+    }
+
+    /// The reading the unstepped clock showed for stepped reading `reading`
+    /// (what the simulator's truth is indexed by). Readings that are
+    /// ambiguous (a backward step shows `[at + by, at)` twice) or never
+    /// shown (a forward step jumps over `[at, at + by)`) are taken as
+    /// before the step.
+    pub fn unstepped(&self, reading: ClockTime) -> ClockTime {
+        if reading >= self.at + self.by.max(ClockDuration::ZERO) {
+            reading - self.by
+        } else {
+            reading
+        }
+    }
+}

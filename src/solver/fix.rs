@@ -46,6 +46,15 @@ pub enum Degradation {
         /// The GDOP.
         gdop: f64,
     },
+    /// The receiver clock stepped inside this fix's data span: every source
+    /// slipped (or was renumbered) together and was re-anchored from the
+    /// step (see [`crate::solver::reanchor::clock_step`]).
+    ClockStep {
+        /// The first reading after the step seen.
+        at: ClockTime,
+        /// The step, s (the clock reads this much more than before).
+        by_s: f64,
+    },
 }
 
 /// Why a fix must not be used.
@@ -87,6 +96,28 @@ impl FixStatus {
             FixStatus::Ok => "ok",
             FixStatus::Degraded(_) => "degraded",
             FixStatus::Invalid(_) => "invalid",
+        }
+    }
+
+    /// The clock step inside the fix's data span, if any.
+    pub fn clock_step(&self) -> Option<(ClockTime, f64)> {
+        match self {
+            FixStatus::Degraded(why) => why.iter().find_map(|d| match d {
+                Degradation::ClockStep { at, by_s } => Some((*at, *by_s)),
+                _ => None,
+            }),
+            _ => None,
+        }
+    }
+
+    /// Marks a fix whose data span holds a clock step (an invalid fix stays
+    /// invalid).
+    pub fn add_clock_step(&mut self, at: ClockTime, by_s: f64) {
+        let d = Degradation::ClockStep { at, by_s };
+        match self {
+            FixStatus::Ok => *self = FixStatus::Degraded(vec![d]),
+            FixStatus::Degraded(why) => why.push(d),
+            FixStatus::Invalid(_) => {}
         }
     }
 
@@ -282,6 +313,10 @@ impl Fix {
                     Degradation::WeakGeometry { gdop } => {
                         format!("weak geometry: GDOP {gdop:.0}")
                     }
+                    Degradation::ClockStep { at, by_s } => format!(
+                        "receiver clock stepped by {by_s:+.9} s near clock {:.6} s; every source re-anchored from the step",
+                        at.seconds_f64()
+                    ),
                 })
                 .collect::<Vec<_>>()
                 .join("; "),

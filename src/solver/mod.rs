@@ -24,6 +24,7 @@ pub mod fix;
 pub mod octet;
 pub mod octet_grid;
 pub mod polyfit;
+pub mod reanchor;
 pub mod running;
 pub mod window;
 
@@ -102,6 +103,16 @@ pub enum SolveError {
     /// The frame could not be inverted with these sources.
     #[error(transparent)]
     Frame(#[from] FrameError),
+    /// The receiver clock stepped (every source slipped together) and the
+    /// sources could not be re-anchored from the step: no fix rather than
+    /// a wrong one.
+    #[error("the receiver clock stepped (all {sources} sources slipped together) and they could not be re-anchored together: {why}; no fix until they can (give pulse numbers, or restart the navigator after the step)")]
+    ClockStep {
+        /// Sources that slipped.
+        sources: usize,
+        /// Why the step was not resolved.
+        why: reanchor::ClockStepError,
+    },
     /// The gravitational delay could not be applied (ephemeris span,
     /// relative coordinates): no fix rather than a wrong one.
     #[error(transparent)]
