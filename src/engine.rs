@@ -695,44 +695,34 @@ impl Navigator {
         })
     }
 
-    /// The grid epoch to try next. With `a` the solver's lookahead (0 for
-    /// trailing windows), grid epoch `e` is attempted only when some source
-    /// has an arrival in `(e_prev + a, e + a]`, `e_prev` the previous
-    /// attempted epoch, or the span to the next such arrival is shorter
-    /// than `stale_after_s`: long empty spans are jumped over in one step
-    /// (never enumerated).
+    /// The grid epoch to try next: epoch `e` is attempted only when some
+    /// source has an arrival in `(e_prev, e]`, `e_prev` the previous
+    /// attempted epoch; grid epochs without one are jumped over in one step
+    /// (never enumerated). So there is at most one attempt per arrival,
+    /// whatever the fix interval (1e-6 s on data every millisecond made a
+    /// fix per microsecond), and as before when arrivals are denser than
+    /// the grid. `None`: no arrival after the previous attempt.
     fn next_with_data(&self) -> Option<ClockTime> {
         let e = self.next_epoch?;
         let Some(prev) = self.last_attempt else {
             return Some(e);
         };
-        let la = self.solver.lookahead();
-        let last = prev + la;
         let oldest_new = self
             .trackers
             .iter()
             .filter_map(|t| {
                 let h = t.history();
-                let k = h.partition_point(|p| p.clock <= last);
+                let k = h.partition_point(|p| p.clock <= prev);
                 h.get(k).map(|p| p.clock)
             })
-            .min();
-        // No newer data: the usual grid (readiness and the end bound it).
-        let Some(oldest_new) = oldest_new else {
-            return Some(e);
-        };
-        let target = oldest_new - la;
-        // Only spans longer than the staleness limit are jumped, so the
-        // grid between arrivals is as before.
-        let stale =
-            ClockDuration::from_seconds_f64(self.cfg.stale_after_s).unwrap_or(ClockDuration::ZERO);
-        if target <= e + stale {
+            .min()?;
+        if oldest_new <= e {
             return Some(e);
         }
         let step = self.interval.attos().max(1);
-        let k = target.attos().div_euclid(step);
+        let k = oldest_new.attos().div_euclid(step);
         let mut g = ClockTime::from_attos(k.saturating_mul(step));
-        if g < target {
+        if g < oldest_new {
             g += self.interval;
         }
         Some(g.max(e))

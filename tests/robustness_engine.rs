@@ -286,3 +286,54 @@ fn relative_fixes_do_not_depend_on_the_pulse_numbers_magnitude() {
         .fold(0.0, f64::max);
     assert!(worst < 1e-3, "relative fixes differ by {worst} m");
 }
+
+#[test]
+fn a_microsecond_fix_interval_gives_at_most_one_output_per_arrival() {
+    // On main every microsecond of the grid was attempted: 3e6 attempts
+    // for these 3 s (725 MB in 60 s through `solve`).
+    let sim = Scenario::rest()
+        .duration_s(3.0)
+        .noise_s(1e-9)
+        .seed(95)
+        .build()
+        .unwrap();
+    let mut clocks: Vec<ClockTime> = sim.arrivals.iter().map(|a| a.clock).collect();
+    clocks.sort();
+    clocks.dedup();
+    for origin in [OriginMode::Absolute, OriginMode::FirstReception] {
+        let cfg = window(1.0, 1, 1e-6, origin);
+        let arrivals: Vec<Arrival> = sim
+            .arrivals
+            .iter()
+            .map(|a| Arrival {
+                pulse: a.pulse.filter(|_| origin == OriginMode::Absolute),
+                ..*a
+            })
+            .collect();
+        let (out, pipe) = run(&sim, cfg, &arrivals);
+        assert_eq!(pipe.counters().total(), 0, "{:?}", pipe.counters());
+        // Epochs with data: at most one per distinct arrival reading, and
+        // strictly increasing.
+        assert!(
+            out.len() <= clocks.len(),
+            "{} > {}",
+            out.len(),
+            clocks.len()
+        );
+        let epochs: Vec<ClockTime> = out
+            .iter()
+            .map(|o| match o {
+                Output::Fix(f) => f.epoch,
+                Output::NoFix { epoch, .. } => *epoch,
+            })
+            .collect();
+        assert!(epochs.windows(2).all(|w| w[0] < w[1]));
+        let fixes = pipeline::fixes(out);
+        // About one fix per arrival after the first window (~2/3 of them).
+        assert!(fixes.len() * 2 > clocks.len(), "{}", fixes.len());
+        if origin == OriginMode::Absolute {
+            let st = absolute_stats(&sim, &fixes);
+            assert!(st.max_3d_m < 6.0 * st.rms_sigma_3d_m, "{st:?}");
+        }
+    }
+}

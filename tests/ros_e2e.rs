@@ -270,7 +270,8 @@ fn replay_node_record(name: &str, domain: u16, solver: &str) {
             "pulsar_nav: fix",
             "pulsar_nav: sources",
             "pulsar_nav: input",
-            "pulsar_nav: frame"
+            "pulsar_nav: frame",
+            "pulsar_nav: clock"
         ]
     );
     let frame = &last.status[3];

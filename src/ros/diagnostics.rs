@@ -109,7 +109,26 @@ pub fn statuses(d: &DiagInput) -> Vec<DiagnosticStatus> {
         sources_status(d),
         input_status(d),
         frame_status(d),
+        clock_status(d),
     ]
+}
+
+/// `clock`: WARN while the newest fix's data span holds a receiver clock
+/// step (every source was re-anchored from it), else OK.
+fn clock_status(d: &DiagInput) -> DiagnosticStatus {
+    match d.last_fix.and_then(|f| f.status.clock_step()) {
+        Some((at, by_s)) => status(
+            d,
+            "clock",
+            WARN,
+            format!(
+                "receiver clock stepped by {by_s:+.9} s near clock {:.6} s; every source re-anchored from the step",
+                at.seconds_f64()
+            ),
+            vec![kv("step_s", g(by_s)), kv("step_at_s", g(at.seconds_f64()))],
+        ),
+        None => status(d, "clock", OK, "no clock step".to_string(), Vec::new()),
+    }
 }
 
 /// The statuses while no null frame is known (no `sources.*` parameters
