@@ -12,6 +12,7 @@ use crate::frame::{NullFrame, MIN_SOURCES};
 use crate::gravity::Propagation;
 use crate::solver::octet::OctetSolver;
 use crate::solver::octet_grid::GridOctetSolver;
+use crate::solver::raim::{failed_in, RaimConfig, RaimState};
 use crate::solver::reanchor::{anchor_shift, clock_step, PhasePrediction};
 use crate::solver::running::RunningWindowSolver;
 use crate::solver::window::WindowSolver;
@@ -113,6 +114,8 @@ pub struct NavConfig {
     /// automatic, four times the longest of the solver's data span, the fix
     /// interval and `stale_after_s`. See [`NavConfig::max_lead`].
     pub max_lead_s: f64,
+    /// RAIM hysteresis (`solver.raim.*`).
+    pub raim: RaimConfig,
 }
 
 impl Default for NavConfig {
@@ -131,6 +134,7 @@ impl Default for NavConfig {
             propagation: Propagation::flat(),
             visibility: VisibilityModel::default(),
             max_lead_s: 0.0,
+            raim: RaimConfig::default(),
         }
     }
 }
@@ -192,6 +196,13 @@ impl NavConfig {
                 "max_lead_s",
                 self.max_lead_s,
                 "must be a finite number of seconds >= 0 (0: automatic)",
+            ));
+        }
+        if self.raim.exclude_after > 0 && self.raim.readmit_after == 0 {
+            return Err(invalid(
+                "raim.readmit_after",
+                0,
+                "must be at least 1 when raim.exclude_after > 0 (an excluded source must be able to come back)",
             ));
         }
         let c = &self.combine;
@@ -343,6 +354,10 @@ pub struct Navigator {
     clock_step: Option<(ClockTime, f64)>,
     /// Clock steps resolved so far.
     clock_steps: u64,
+    /// Each source's RAIM hysteresis.
+    raim: Vec<RaimState>,
+    /// Sources excluded by RAIM hysteresis so far (events).
+    raim_exclusions: u64,
 }
 
 /// A source's restart, for clock-step detection.
@@ -387,6 +402,8 @@ impl Navigator {
             restarts: vec![None; n_sources],
             clock_step: None,
             clock_steps: 0,
+            raim: vec![RaimState::default(); n_sources],
+            raim_exclusions: 0,
         })
     }
 
@@ -421,10 +438,12 @@ impl Navigator {
                 next.trackers[i] = self.trackers[j].clone();
                 next.stats[i] = self.stats[j].clone();
                 next.restarts[i] = self.restarts[j];
+                next.raim[i] = self.raim[j];
             }
         }
         next.clock_step = self.clock_step;
         next.clock_steps = self.clock_steps;
+        next.raim_exclusions = self.raim_exclusions;
         next.newest_any = self.newest_any;
         next.first_reception = self.first_reception;
         next.absolute = self.absolute;
@@ -471,6 +490,11 @@ impl Navigator {
     /// step in seconds), and how many so far.
     pub fn clock_steps(&self) -> (Option<(ClockTime, f64)>, u64) {
         (self.clock_step, self.clock_steps)
+    }
+
+    /// Each source's RAIM hysteresis state, and the exclusions so far.
+    pub fn raim(&self) -> (&[RaimState], u64) {
+        (&self.raim, self.raim_exclusions)
     }
 
     /// Whether fixes are absolute (pulse numbers) or relative to the first
@@ -975,6 +999,7 @@ impl Navigator {
         (0..self.frame.len())
             .map(|i| {
                 self.trackers[i].is_anchored()
+                    && !self.raim[i].excluded
                     && self.stats[i]
                         .newest
                         .is_some_and(|t| newest_any - t <= stale)
@@ -1029,8 +1054,56 @@ impl Navigator {
         any
     }
 
+    /// Marks the sources RAIM kept out of `fix` (if there is one), then
+    /// counts each source's test: a source kept out is estimated by itself,
+    /// so it can come back even while there is no fix. A source is kept
+    /// out only while at least four others are in.
+    fn update_raim(&mut self, epoch: ClockTime, mut fix: Option<&mut Fix>) {
+        let cfg = self.cfg.raim;
+        let alpha = self.cfg.combine.chi2_alpha;
+        for i in 0..self.frame.len() {
+            let st = self.raim[i];
+            let failed = if st.excluded {
+                if let Some(r) = fix.as_deref_mut().and_then(|f| f.sources.get_mut(i)) {
+                    r.note = SourceNote::RaimExcluded {
+                        exclude_after: cfg.exclude_after,
+                        passes: st.passes,
+                        readmit_after: cfg.readmit_after,
+                    };
+                }
+                self.solver
+                    .estimate(self.trackers[i].history(), epoch)
+                    .ok()
+                    .map(|e| e.fit_chi2 > crate::solver::chi2::chi2_threshold(e.fit_dof, alpha))
+            } else {
+                fix.as_deref().and_then(|f| failed_in(f, i, alpha))
+            };
+            let Some(failed) = failed else {
+                continue;
+            };
+            let mut next = self.raim[i];
+            next.record(failed, &cfg);
+            let others_in = self
+                .raim
+                .iter()
+                .enumerate()
+                .filter(|(j, r)| *j != i && !r.excluded)
+                .count();
+            if next.excluded && !st.excluded {
+                if others_in < MIN_SOURCES {
+                    next.excluded = false;
+                } else {
+                    self.raim_exclusions += 1;
+                }
+            }
+            self.raim[i] = next;
+        }
+    }
+
     fn attempt(&mut self, epoch: ClockTime) -> FixAttempt {
-        let result = self.solve_at(epoch);
+        let mut result = self.solve_at(epoch);
+        let at = result.as_ref().map_or(epoch, |f| f.epoch);
+        self.update_raim(at, result.as_mut().ok());
         if let Ok(f) = &result {
             self.prior = Some(Prior::from_fix(f));
         }

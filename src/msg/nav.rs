@@ -169,7 +169,10 @@ impl SourceResidual {
     pub fn visibility_of(note: &crate::solver::SourceNote) -> u8 {
         use crate::solver::SourceNote as N;
         match note {
-            N::Used | N::FitExcluded { .. } | N::GeometryExcluded { .. } => Self::VISIBLE,
+            N::Used
+            | N::FitExcluded { .. }
+            | N::GeometryExcluded { .. }
+            | N::RaimExcluded { .. } => Self::VISIBLE,
             N::Occulted(_) => Self::OCCULTED,
             N::NotUsable | N::NoPhase(_) => Self::MISSING,
         }

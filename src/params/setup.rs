@@ -307,6 +307,10 @@ pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
     cfg.combine.max_gdop = g.double("solver.max_gdop")?;
     cfg.combine.warn_gdop = cfg.combine.warn_gdop.min(cfg.combine.max_gdop);
     cfg.combine.fault_exclusion = g.boolean("solver.fault_exclusion");
+    cfg.raim = crate::solver::raim::RaimConfig {
+        exclude_after: g.integer("solver.raim.exclude_after")? as u32,
+        readmit_after: g.integer("solver.raim.readmit_after")? as u32,
+    };
     cfg.visibility = visibility(&g)?;
     cfg.validate()
         .map_err(|e| ParamError::Inconsistent(format!("solver settings: {e}")))?;

@@ -262,6 +262,12 @@ pub fn describe() -> Vec<ParamDescriptor> {
         solver("solver.fault_exclusion", V::Bool(true),
             "Exclude a source whose fit fails its chi-square test (or the one whose removal repairs the geometric test; needs 6+ sources).",
             None, &[]),
+        solver("solver.raim.exclude_after", V::Integer(3),
+            "RAIM hysteresis: a source failing its chi-square test (its own fit, or excluded by the geometric test) in this many consecutive fixes is kept out of the following fixes until it passes solver.raim.readmit_after in a row (each failing fix still excludes it at once when solver.fault_exclusion is on). 0: never kept out. False alarms on clean data: docs/robustness.md.",
+            i(0, 1000), &[]),
+        solver("solver.raim.readmit_after", V::Integer(3),
+            "RAIM hysteresis: consecutive passes of its chi-square test (estimated alone while kept out) that readmit a source kept out by solver.raim.exclude_after.",
+            i(1, 1000), &[]),
         solver("visibility.elevation_mask_deg", V::Double(-90.0),
             "Ground receivers: sources below this elevation at the site visibility.site_lat_deg/lon_deg are expected silent (reported occulted, not missing). -90: no mask.",
             d(-90.0, 89.0), &[]),
@@ -407,7 +413,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(t.len(), 38);
+        assert_eq!(t.len(), 40);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(
             m.constraints(),

@@ -159,6 +159,17 @@ pub enum SourceNote {
     /// Silent as expected: predicted hidden (set, behind a body, near the
     /// Sun). Not a degradation.
     Occulted(crate::visibility::OccultReason),
+    /// Kept out by RAIM hysteresis: it failed its chi-square test in
+    /// `exclude_after` consecutive fixes, and has passed `passes` of the
+    /// `readmit_after` in a row it needs to come back.
+    RaimExcluded {
+        /// solver.raim.exclude_after.
+        exclude_after: u32,
+        /// Passes in a row so far.
+        passes: u32,
+        /// solver.raim.readmit_after.
+        readmit_after: u32,
+    },
 }
 
 impl std::fmt::Display for SourceNote {
@@ -180,6 +191,14 @@ impl std::fmt::Display for SourceNote {
                 "excluded: leaving it out brings the geometric chi2 from {before:.1} to {after:.1}"
             ),
             SourceNote::Occulted(why) => write!(f, "occulted: {why}"),
+            SourceNote::RaimExcluded {
+                exclude_after,
+                passes,
+                readmit_after,
+            } => write!(
+                f,
+                "excluded by RAIM after {exclude_after} consecutive chi2 failures; {passes} of the {readmit_after} passes in a row that readmit it"
+            ),
         }
     }
 }

@@ -24,6 +24,7 @@ pub mod fix;
 pub mod octet;
 pub mod octet_grid;
 pub mod polyfit;
+pub mod raim;
 pub mod reanchor;
 pub mod running;
 pub mod window;
