@@ -1,9 +1,11 @@
 //! Relative-origin offsets (issue 9): with explicit pulse numbers near 1e10
-//! in relative mode, the origin phase of each source was kept as one f64
-//! (resolution 2e-6 cycle at 1e10, metres of range), and noise-free fixes
-//! of the paper's quartet were off by metres to tens of metres. The integer
-//! part now moves into the counts; noise-free fixes are then exact to the
-//! arithmetic whatever the pulse numbers' magnitude.
+//! in relative mode, noise-free fixes of the paper's quartet were reported
+//! 40 m off. The integer part of each origin phase now moves into the
+//! counts. This test (window solver, noise-free, +0, +1e10, +1.2e10) asserts
+//! the fixes exact to 1 mm; note that it passes on the previous arithmetic
+//! too (the f64 origin phase put back in `determine_origin`: worst error
+//! 3.6e-9 m), so like `tests/robustness_engine.rs::relative_fixes_do_not_
+//! depend_on_the_pulse_numbers_magnitude` it does not reproduce the 40 m.
 
 use pulsar_nav::arrival::Arrival;
 use pulsar_nav::engine::{Method, NavConfig, OriginMode};
