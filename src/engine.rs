@@ -12,6 +12,8 @@ use crate::frame::{NullFrame, MIN_SOURCES};
 use crate::gravity::Propagation;
 use crate::solver::octet::OctetSolver;
 use crate::solver::octet_grid::GridOctetSolver;
+use crate::solver::raim::{failed_in, RaimConfig, RaimState};
+use crate::solver::reanchor::{anchor_shift, clock_step, PhasePrediction};
 use crate::solver::running::RunningWindowSolver;
 use crate::solver::window::WindowSolver;
 use crate::solver::{
@@ -19,7 +21,7 @@ use crate::solver::{
     SourceNote,
 };
 use crate::time::{ClockDuration, ClockTime};
-use crate::tracker::{SourceTracker, TrackOutcome, TrackerConfig};
+use crate::tracker::{SourceTracker, TrackOutcome, TrackedPulse, TrackerConfig};
 use crate::visibility::{OccultReason, VisibilityModel};
 
 /// Which solver, with its settings.
@@ -112,6 +114,8 @@ pub struct NavConfig {
     /// automatic, four times the longest of the solver's data span, the fix
     /// interval and `stale_after_s`. See [`NavConfig::max_lead`].
     pub max_lead_s: f64,
+    /// RAIM hysteresis (`solver.raim.*`).
+    pub raim: RaimConfig,
 }
 
 impl Default for NavConfig {
@@ -130,6 +134,7 @@ impl Default for NavConfig {
             propagation: Propagation::flat(),
             visibility: VisibilityModel::default(),
             max_lead_s: 0.0,
+            raim: RaimConfig::default(),
         }
     }
 }
@@ -191,6 +196,13 @@ impl NavConfig {
                 "max_lead_s",
                 self.max_lead_s,
                 "must be a finite number of seconds >= 0 (0: automatic)",
+            ));
+        }
+        if self.raim.exclude_after > 0 && self.raim.readmit_after == 0 {
+            return Err(invalid(
+                "raim.readmit_after",
+                0,
+                "must be at least 1 when raim.exclude_after > 0 (an excluded source must be able to come back)",
             ));
         }
         let c = &self.combine;
@@ -339,6 +351,27 @@ pub struct Navigator {
     /// (they are read at every arrival).
     stale: ClockDuration,
     max_lead: ClockDuration,
+    /// Each source's latest restart (slip or renumbering) not yet part of
+    /// a resolved clock step.
+    restarts: Vec<Option<Restart>>,
+    /// The latest clock step resolved: (first reading after it, step s).
+    clock_step: Option<(ClockTime, f64)>,
+    /// Clock steps resolved so far.
+    clock_steps: u64,
+    /// Each source's RAIM hysteresis.
+    raim: Vec<RaimState>,
+    /// Sources excluded by RAIM hysteresis so far (events).
+    raim_exclusions: u64,
+}
+
+/// A source's restart, for clock-step detection.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Restart {
+    /// The first pulse of the new segment.
+    at: ClockTime,
+    /// Numbered pulses: how much later the new segment's pulses came than
+    /// their numbers predict from the old segment, s.
+    late_s: Option<f64>,
 }
 
 impl Navigator {
@@ -352,6 +385,7 @@ impl Navigator {
             .collect();
         let interval = ClockDuration::from_seconds_f64(cfg.fix_interval_s)
             .map_err(|_| invalid("fix_interval_s", cfg.fix_interval_s, "must be finite"))?;
+        let n_sources = frame.len();
         Ok(Navigator {
             stats: vec![SourceStats::default(); frame.len()],
             solver: cfg.solver(),
@@ -371,6 +405,11 @@ impl Navigator {
             stale: ClockDuration::from_seconds_f64(cfg.stale_after_s)
                 .unwrap_or(ClockDuration::ZERO),
             max_lead: cfg.max_lead(),
+            restarts: vec![None; n_sources],
+            clock_step: None,
+            clock_steps: 0,
+            raim: vec![RaimState::default(); n_sources],
+            raim_exclusions: 0,
             cfg,
         })
     }
@@ -405,8 +444,13 @@ impl Navigator {
             if let Some(j) = *m {
                 next.trackers[i] = self.trackers[j].clone();
                 next.stats[i] = self.stats[j].clone();
+                next.restarts[i] = self.restarts[j];
+                next.raim[i] = self.raim[j];
             }
         }
+        next.clock_step = self.clock_step;
+        next.clock_steps = self.clock_steps;
+        next.raim_exclusions = self.raim_exclusions;
         next.newest_any = self.newest_any;
         next.first_reception = self.first_reception;
         next.absolute = self.absolute;
@@ -449,6 +493,17 @@ impl Navigator {
         self.first_reception
     }
 
+    /// The latest clock step resolved (the first reading after it, and the
+    /// step in seconds), and how many so far.
+    pub fn clock_steps(&self) -> (Option<(ClockTime, f64)>, u64) {
+        (self.clock_step, self.clock_steps)
+    }
+
+    /// Each source's RAIM hysteresis state, and the exclusions so far.
+    pub fn raim(&self) -> (&[RaimState], u64) {
+        (&self.raim, self.raim_exclusions)
+    }
+
     /// Whether fixes are absolute (pulse numbers) or relative to the first
     /// reception; `None` until decided.
     pub fn is_absolute(&self) -> Option<bool> {
@@ -475,7 +530,13 @@ impl Navigator {
         if self.first_reception.is_none() {
             self.first_reception = Some(a.clock);
         }
+        let before = self.trackers[i].history().back().copied();
+        let period = self.trackers[i].observed_period().0;
+        let segment = self.trackers[i].segment();
         let out = self.trackers[i].push(a.clock, a.pulse, a.sigma_s);
+        if self.trackers[i].segment() != segment {
+            self.note_restart(i, before, period);
+        }
         let st = &mut self.stats[i];
         match &out {
             TrackOutcome::Accepted { missing, .. } => {
@@ -493,6 +554,141 @@ impl Navigator {
             self.newest_any = Some(self.newest_any.map_or(a.clock, |t| t.max(a.clock)));
         }
         Ok(out)
+    }
+
+    /// Records source `i`'s restart (its tracker began a new segment);
+    /// `before` is its newest pulse of the old segment and `period` the
+    /// period observed there.
+    fn note_restart(&mut self, i: usize, before: Option<TrackedPulse>, period: f64) {
+        let t = &self.trackers[i];
+        let Some(first) = t.history().front().copied() else {
+            return;
+        };
+        let late_s = before.filter(|_| t.is_explicit()).map(|b| {
+            (first.clock - b.clock).seconds_f64() - (first.count - b.count) as f64 * period
+        });
+        self.restarts[i] = Some(Restart {
+            at: first.clock,
+            late_s,
+        });
+    }
+
+    /// A clock step before the relative origin was determined: the data
+    /// before it are gone from every source (each restarted), so the
+    /// coordinates start afresh at the first reception after the step.
+    fn restart_before_origin(&mut self) {
+        let Some(newest) = self.newest_any else {
+            return;
+        };
+        let stale = self.stale;
+        let live: Vec<usize> = (0..self.frame.len())
+            .filter(|&i| self.stats[i].newest.is_some_and(|t| newest - t <= stale))
+            .collect();
+        let at = live
+            .iter()
+            .map(|&i| self.restarts[i].map(|r| r.at))
+            .collect::<Option<Vec<_>>>()
+            .and_then(|v| v.into_iter().min());
+        let Some(at) = at.filter(|_| live.len() >= MIN_SOURCES) else {
+            return;
+        };
+        for &i in &live {
+            self.trackers[i].shift_counts(0);
+            self.restarts[i] = None;
+        }
+        self.first_reception = Some(at);
+    }
+
+    /// A clock step: every live source restarted within `stale_after_s` of
+    /// the newest arrival. Counted sources are then re-anchored together
+    /// from the one step that fits them all ([`clock_step`]); numbered ones
+    /// restarted by themselves, and agreeing on how late their pulses came
+    /// makes it a step. An unresolved step is an error: no fix until it is
+    /// resolved, since re-anchoring any source alone would be wrong.
+    fn resolve_clock_step(&mut self, offsets: &[(f64, f64)]) -> Result<(), SolveError> {
+        let Some(newest) = self.newest_any else {
+            return Ok(());
+        };
+        let stale = self.stale;
+        for r in self.restarts.iter_mut() {
+            if r.is_some_and(|r| r.at + stale < newest) {
+                *r = None;
+            }
+        }
+        let live: Vec<usize> = (0..self.frame.len())
+            .filter(|&i| self.stats[i].newest.is_some_and(|t| newest - t <= stale))
+            .collect();
+        if live.len() < MIN_SOURCES || live.iter().any(|&i| self.restarts[i].is_none()) {
+            return Ok(());
+        }
+        let at = live
+            .iter()
+            .filter_map(|&i| self.restarts[i].map(|r| r.at))
+            .min()
+            .unwrap_or(newest);
+        let unanchored: Vec<usize> = live
+            .iter()
+            .copied()
+            .filter(|&i| !self.trackers[i].is_anchored())
+            .collect();
+        if unanchored.is_empty() {
+            let late: Vec<f64> = live
+                .iter()
+                .filter_map(|&i| self.restarts[i].and_then(|r| r.late_s))
+                .collect();
+            for &i in &live {
+                self.restarts[i] = None;
+            }
+            if let Some(step) = agreed_step(&late, live.len()) {
+                self.clock_step = Some((at, step));
+                self.clock_steps += 1;
+            }
+            return Ok(());
+        }
+        let Some(prior) = self.prior else {
+            return Err(SolveError::ClockStep {
+                sources: unanchored.len(),
+                why: crate::solver::reanchor::ClockStepError::NoPrior,
+            });
+        };
+        let preds: Vec<PhasePrediction> = unanchored
+            .iter()
+            .filter_map(|&i| {
+                let p = self.trackers[i].history().back()?;
+                Some(PhasePrediction::new(
+                    &self.frame,
+                    crate::source::SourceId(i),
+                    &prior,
+                    p,
+                    offsets[i].0,
+                ))
+            })
+            .collect();
+        let sol = clock_step(&preds, self.cfg.max_lead().seconds_f64()).map_err(|why| {
+            SolveError::ClockStep {
+                sources: unanchored.len(),
+                why,
+            }
+        })?;
+        for (&i, &shift) in unanchored.iter().zip(&sol.shifts) {
+            self.trackers[i].shift_counts(shift);
+        }
+        for &i in &live {
+            self.restarts[i] = None;
+        }
+        // A common outage without a step resolves to ~0: not a step.
+        if sol.step_s.abs() > (6.0 * sol.sigma_s).max(1e-9) {
+            self.clock_step = Some((at, sol.step_s));
+            self.clock_steps += 1;
+            // The prior now predicts at stepped readings.
+            if let (Some(p), Ok(d)) = (
+                self.prior.as_mut(),
+                ClockDuration::from_seconds_f64(sol.step_s),
+            ) {
+                p.epoch += d;
+            }
+        }
+        Ok(())
     }
 
     /// Quarantines an arrival too far ahead of the newest accepted one,
@@ -528,30 +724,29 @@ impl Navigator {
         })
     }
 
-    /// The grid epoch to try next. With `a` the solver's lookahead (0 for
-    /// trailing windows), grid epoch `e` is attempted only when some source
-    /// has an arrival in `(e_prev + a, e + a]`, `e_prev` the previous
-    /// attempted epoch, or the span to the next such arrival is shorter
-    /// than `stale_after_s`: long empty spans are jumped over in one step
-    /// (never enumerated).
+    /// The grid epoch to try next: epoch `e` is attempted only when some
+    /// source has an arrival in `(e_prev, e]`, `e_prev` the previous
+    /// attempted epoch; grid epochs without one are jumped over in one step
+    /// (never enumerated). So there is at most one attempt per arrival,
+    /// whatever the fix interval (1e-6 s on data every millisecond made a
+    /// fix per microsecond), and as before when arrivals are denser than
+    /// the grid. `None`: no arrival after the previous attempt.
     fn next_with_data(&self) -> Option<ClockTime> {
         let e = self.next_epoch?;
         let Some(prev) = self.last_attempt else {
             return Some(e);
         };
-        let la = self.solver.lookahead();
-        let last = prev + la;
-        // Fast path (no search): the newest pulse of any source with new data
-        // bounds the oldest new one from above, and usually already shows
-        // that no span is to be jumped.
+        // Fast path (no search): the newest pulse of each source with data
+        // after `prev` bounds its oldest such pulse from above; usually that
+        // already shows that no span is to be jumped.
         let newest_new = self
             .trackers
             .iter()
-            .filter_map(|t| t.history().back().map(|p| p.clock).filter(|&c| c > last))
+            .filter_map(|t| t.history().back().map(|p| p.clock).filter(|&c| c > prev))
             .min();
         match newest_new {
-            None => return Some(e),
-            Some(ub) if ub - la <= e + self.stale => return Some(e),
+            None => return None,
+            Some(ub) if ub <= e => return Some(e),
             Some(_) => {}
         }
         let oldest_new = self
@@ -559,25 +754,17 @@ impl Navigator {
             .iter()
             .filter_map(|t| {
                 let h = t.history();
-                let k = h.partition_point(|p| p.clock <= last);
+                let k = h.partition_point(|p| p.clock <= prev);
                 h.get(k).map(|p| p.clock)
             })
-            .min();
-        // No newer data: the usual grid (readiness and the end bound it).
-        let Some(oldest_new) = oldest_new else {
-            return Some(e);
-        };
-        let target = oldest_new - la;
-        // Only spans longer than the staleness limit are jumped, so the
-        // grid between arrivals is as before.
-        let stale = self.stale;
-        if target <= e + stale {
+            .min()?;
+        if oldest_new <= e {
             return Some(e);
         }
         let step = self.interval.attos().max(1);
-        let k = target.attos().div_euclid(step);
+        let k = oldest_new.attos().div_euclid(step);
         let mut g = ClockTime::from_attos(k.saturating_mul(step));
-        if g < target {
+        if g < oldest_new {
             g += self.interval;
         }
         Some(g.max(e))
@@ -766,10 +953,12 @@ impl Navigator {
     pub fn solve_at(&mut self, epoch: ClockTime) -> Result<Fix, SolveError> {
         let absolute = self.decide_mode();
         if !absolute && self.origin.is_none() {
+            self.restart_before_origin();
             self.determine_origin()?;
         }
         let n = self.frame.len();
         let offsets = self.origin.clone().unwrap_or_else(|| vec![(0.0, 0.0); n]);
+        self.resolve_clock_step(&offsets)?;
         let usable = self.usable(epoch);
         let result = self.solve_with(&usable, &offsets, absolute, epoch);
         let result = match result {
@@ -799,6 +988,12 @@ impl Navigator {
             (false, Some(clock)) => Origin::FirstReception { clock },
             _ => Origin::Absolute,
         };
+        if let Some((at, by_s)) = self.clock_step {
+            if fix.epoch - self.solver.lookback() <= at && at <= fix.epoch + self.solver.lookahead()
+            {
+                fix.status.add_clock_step(at, by_s);
+            }
+        }
         self.reanchor(&Prior::from_fix(&fix), &offsets);
         Ok(fix)
     }
@@ -820,6 +1015,7 @@ impl Navigator {
         (0..self.frame.len())
             .map(|i| {
                 self.trackers[i].is_anchored()
+                    && !self.raim[i].excluded
                     && self.stats[i]
                         .newest
                         .is_some_and(|t| newest_any - t <= stale)
@@ -850,9 +1046,10 @@ impl Navigator {
 
     /// After a slip, a counted source's new segment gets its integer offset
     /// from a fix (of the other sources, or the previous one carried
-    /// forward), when the prediction is sure to well under a cycle; until
-    /// then it stays out of the solution. Returns whether any source was
-    /// re-anchored.
+    /// forward), when the prediction is sure to well under a cycle and the
+    /// pulse lies within 3 sigma and 0.2 cycle of an integer count
+    /// ([`anchor_shift`]); until then it stays out of the solution. Returns
+    /// whether any source was re-anchored.
     fn reanchor(&mut self, prior: &Prior, offsets: &[(f64, f64)]) -> bool {
         let mut any = false;
         for i in 0..self.frame.len() {
@@ -863,30 +1060,66 @@ impl Navigator {
                 continue;
             };
             let id = crate::source::SourceId(i);
-            let ev = prior.propagate(p.clock);
-            let h = self.frame.unit_row(id);
-            let lam = self.frame.wavelength(id);
-            let rho = ev
-                .ct_m
-                .add_f64(h[1] * ev.pos_m.x + h[2] * ev.pos_m.y + h[3] * ev.pos_m.z);
-            let x_pred = (rho / lam).to_f64() + offsets[i].0;
-            let dt = (p.clock - prior.epoch).seconds_f64();
-            let hv = nalgebra::Vector4::new(h[0], h[1], h[2], h[3]);
-            let var_m = (hv.transpose() * prior.covariance * hv)[(0, 0)]
-                + (hv.transpose() * prior.velocity_covariance * hv)[(0, 0)] * dt * dt;
-            let sigma_cycles =
-                var_m.max(0.0).sqrt() / lam.to_f64() + p.sigma_s / self.frame.source(id).period_s();
-            if sigma_cycles < 0.1 {
-                let shift = (x_pred - p.count as f64).round() as i64;
+            let pred = PhasePrediction::new(&self.frame, id, prior, &p, offsets[i].0);
+            if let Ok(shift) = anchor_shift(&pred, 0.0) {
                 self.trackers[i].shift_counts(shift);
+                self.restarts[i] = None;
                 any = true;
             }
         }
         any
     }
 
+    /// Marks the sources RAIM kept out of `fix` (if there is one), then
+    /// counts each source's test: a source kept out is estimated by itself,
+    /// so it can come back even while there is no fix. A source is kept
+    /// out only while at least four others are in.
+    fn update_raim(&mut self, epoch: ClockTime, mut fix: Option<&mut Fix>) {
+        let cfg = self.cfg.raim;
+        let alpha = self.cfg.combine.chi2_alpha;
+        for i in 0..self.frame.len() {
+            let st = self.raim[i];
+            let failed = if st.excluded {
+                if let Some(r) = fix.as_deref_mut().and_then(|f| f.sources.get_mut(i)) {
+                    r.note = SourceNote::RaimExcluded {
+                        exclude_after: cfg.exclude_after,
+                        passes: st.passes,
+                        readmit_after: cfg.readmit_after,
+                    };
+                }
+                self.solver
+                    .estimate(self.trackers[i].history(), epoch)
+                    .ok()
+                    .map(|e| e.fit_chi2 > crate::solver::chi2::chi2_threshold(e.fit_dof, alpha))
+            } else {
+                fix.as_deref().and_then(|f| failed_in(f, i, alpha))
+            };
+            let Some(failed) = failed else {
+                continue;
+            };
+            let mut next = self.raim[i];
+            next.record(failed, &cfg);
+            let others_in = self
+                .raim
+                .iter()
+                .enumerate()
+                .filter(|(j, r)| *j != i && !r.excluded)
+                .count();
+            if next.excluded && !st.excluded {
+                if others_in < MIN_SOURCES {
+                    next.excluded = false;
+                } else {
+                    self.raim_exclusions += 1;
+                }
+            }
+            self.raim[i] = next;
+        }
+    }
+
     fn attempt(&mut self, epoch: ClockTime) -> FixAttempt {
-        let result = self.solve_at(epoch);
+        let mut result = self.solve_at(epoch);
+        let at = result.as_ref().map_or(epoch, |f| f.epoch);
+        self.update_raim(at, result.as_mut().ok());
         if let Ok(f) = &result {
             self.prior = Some(Prior::from_fix(f));
         }
@@ -900,6 +1133,20 @@ impl Navigator {
         }
         FixAttempt { epoch, result }
     }
+}
+
+/// The step on which numbered sources agree: every one of the `n` live
+/// sources' pulses came late by the same amount (the median, each within
+/// 1 ms + 1e-3 of it), and by more than 1 µs. `None`: a renumbering.
+fn agreed_step(late_s: &[f64], n: usize) -> Option<f64> {
+    if late_s.len() < n || n == 0 {
+        return None;
+    }
+    let mut v = late_s.to_vec();
+    v.sort_by(f64::total_cmp);
+    let m = v[v.len() / 2];
+    let tol = 1e-3 + 1e-3 * m.abs();
+    (m.abs() > 1e-6 && v.iter().all(|x| (x - m).abs() <= tol)).then_some(m)
 }
 
 #[cfg(test)]

@@ -205,7 +205,10 @@ fn an_arrival_at_1e15_s_is_quarantined() {
 
 #[test]
 fn data_that_really_jump_ahead_are_taken_after_four_sources_agree() {
-    // Counted pulses: the recording resumes 1e5 s later on every source.
+    // Counted pulses: the recording resumes ~1e5 s later on every source.
+    // At rest each source's pulses then come a whole number of its periods
+    // later (shifting every reading by 1e5 s instead would be a clock step
+    // of 1e5 s: see tests/clock_step.rs).
     let sim = rest(20.0);
     let t0 = sim.arrivals[0].clock;
     let mut arrivals: Vec<Arrival> = sim
@@ -215,7 +218,8 @@ fn data_that_really_jump_ahead_are_taken_after_four_sources_agree() {
         .collect();
     for a in arrivals.iter_mut() {
         if a.clock > t0 + secs(10.0) {
-            a.clock += secs(1e5);
+            let p = sim.frame.source(a.source).period_s();
+            a.clock += secs((1e5 / p).round() * p);
         }
     }
     let cfg = window(2.0, 1, 0.5, OriginMode::FirstReception);
@@ -225,11 +229,22 @@ fn data_that_really_jump_ahead_are_taken_after_four_sources_agree() {
     assert!((3..=12).contains(&c.far_ahead), "{c:?}");
     // Bounded work: no attempt for the 2e5 empty grid epochs.
     assert!(out.len() < 100, "{}", out.len());
-    let resumed = pipeline::fixes(out)
+    let resumed: Vec<Fix> = pipeline::fixes(out)
         .into_iter()
         .filter(|f| f.epoch > t0 + secs(1e5 + 10.0))
-        .count();
-    assert!(resumed >= 10, "{resumed} fixes after the jump");
+        .collect();
+    assert!(
+        resumed.len() >= 10,
+        "{} fixes after the jump",
+        resumed.len()
+    );
+    // At rest at the first reception's place: each within 5 sigma of it.
+    let origin = sim.truth.arrival(0).unwrap().event.pos_m;
+    for f in &resumed {
+        let truth = sim.truth.at_clock(t0).unwrap().event.pos_m - origin;
+        let e = (f.event.pos_m - truth).norm();
+        assert!(e < 5.0 * f.position_sigma().norm() + 1.0, "{e} m");
+    }
 }
 
 #[test]
@@ -270,4 +285,55 @@ fn relative_fixes_do_not_depend_on_the_pulse_numbers_magnitude() {
         .map(|(a, b)| (a.event.pos_m - b.event.pos_m).norm())
         .fold(0.0, f64::max);
     assert!(worst < 1e-3, "relative fixes differ by {worst} m");
+}
+
+#[test]
+fn a_microsecond_fix_interval_gives_at_most_one_output_per_arrival() {
+    // On main every microsecond of the grid was attempted: 3e6 attempts
+    // for these 3 s (725 MB in 60 s through `solve`).
+    let sim = Scenario::rest()
+        .duration_s(3.0)
+        .noise_s(1e-9)
+        .seed(95)
+        .build()
+        .unwrap();
+    let mut clocks: Vec<ClockTime> = sim.arrivals.iter().map(|a| a.clock).collect();
+    clocks.sort();
+    clocks.dedup();
+    for origin in [OriginMode::Absolute, OriginMode::FirstReception] {
+        let cfg = window(1.0, 1, 1e-6, origin);
+        let arrivals: Vec<Arrival> = sim
+            .arrivals
+            .iter()
+            .map(|a| Arrival {
+                pulse: a.pulse.filter(|_| origin == OriginMode::Absolute),
+                ..*a
+            })
+            .collect();
+        let (out, pipe) = run(&sim, cfg, &arrivals);
+        assert_eq!(pipe.counters().total(), 0, "{:?}", pipe.counters());
+        // Epochs with data: at most one per distinct arrival reading, and
+        // strictly increasing.
+        assert!(
+            out.len() <= clocks.len(),
+            "{} > {}",
+            out.len(),
+            clocks.len()
+        );
+        let epochs: Vec<ClockTime> = out
+            .iter()
+            .map(|o| match o {
+                Output::Fix(f) => f.epoch,
+                Output::NoFix { epoch, .. } => *epoch,
+            })
+            .collect();
+        assert!(epochs.windows(2).all(|w| w[0] < w[1]));
+        let fixes = pipeline::fixes(out);
+        // About one fix per arrival after the first window (~2/3 of them).
+        assert!(fixes.len() * 2 > clocks.len(), "{}", fixes.len());
+        if origin == OriginMode::Absolute {
+            let st = absolute_stats(&sim, &fixes);
+            assert!(st.max_3d_m < 6.0 * st.rms_sigma_3d_m, "{st:?}");
+        }
+    }
 }

@@ -46,6 +46,15 @@ pub enum Degradation {
         /// The GDOP.
         gdop: f64,
     },
+    /// The receiver clock stepped inside this fix's data span: every source
+    /// slipped (or was renumbered) together and was re-anchored from the
+    /// step (see [`crate::solver::reanchor::clock_step`]).
+    ClockStep {
+        /// The first reading after the step seen.
+        at: ClockTime,
+        /// The step, s (the clock reads this much more than before).
+        by_s: f64,
+    },
 }
 
 /// Why a fix must not be used.
@@ -90,6 +99,28 @@ impl FixStatus {
         }
     }
 
+    /// The clock step inside the fix's data span, if any.
+    pub fn clock_step(&self) -> Option<(ClockTime, f64)> {
+        match self {
+            FixStatus::Degraded(why) => why.iter().find_map(|d| match d {
+                Degradation::ClockStep { at, by_s } => Some((*at, *by_s)),
+                _ => None,
+            }),
+            _ => None,
+        }
+    }
+
+    /// Marks a fix whose data span holds a clock step (an invalid fix stays
+    /// invalid).
+    pub fn add_clock_step(&mut self, at: ClockTime, by_s: f64) {
+        let d = Degradation::ClockStep { at, by_s };
+        match self {
+            FixStatus::Ok => *self = FixStatus::Degraded(vec![d]),
+            FixStatus::Degraded(why) => why.push(d),
+            FixStatus::Invalid(_) => {}
+        }
+    }
+
     /// Whether a chi-square test failed: the whole fit's, or a source's
     /// that excluded it.
     pub fn failed_chi2(&self) -> bool {
@@ -128,6 +159,17 @@ pub enum SourceNote {
     /// Silent as expected: predicted hidden (set, behind a body, near the
     /// Sun). Not a degradation.
     Occulted(crate::visibility::OccultReason),
+    /// Kept out by RAIM hysteresis: it failed its chi-square test in
+    /// `exclude_after` consecutive fixes, and has passed `passes` of the
+    /// `readmit_after` in a row it needs to come back.
+    RaimExcluded {
+        /// solver.raim.exclude_after.
+        exclude_after: u32,
+        /// Passes in a row so far.
+        passes: u32,
+        /// solver.raim.readmit_after.
+        readmit_after: u32,
+    },
 }
 
 impl std::fmt::Display for SourceNote {
@@ -149,6 +191,14 @@ impl std::fmt::Display for SourceNote {
                 "excluded: leaving it out brings the geometric chi2 from {before:.1} to {after:.1}"
             ),
             SourceNote::Occulted(why) => write!(f, "occulted: {why}"),
+            SourceNote::RaimExcluded {
+                exclude_after,
+                passes,
+                readmit_after,
+            } => write!(
+                f,
+                "excluded by RAIM after {exclude_after} consecutive chi2 failures; {passes} of the {readmit_after} passes in a row that readmit it"
+            ),
         }
     }
 }
@@ -282,6 +332,10 @@ impl Fix {
                     Degradation::WeakGeometry { gdop } => {
                         format!("weak geometry: GDOP {gdop:.0}")
                     }
+                    Degradation::ClockStep { at, by_s } => format!(
+                        "receiver clock stepped by {by_s:+.9} s near clock {:.6} s; every source re-anchored from the step",
+                        at.seconds_f64()
+                    ),
                 })
                 .collect::<Vec<_>>()
                 .join("; "),
