@@ -286,7 +286,7 @@ fn fixes_flow_only_while_active_and_deactivate_keeps_the_navigator() {
         first.len()
     );
     let d = st.diagnostics(Time::default(), 1.0).unwrap();
-    assert_eq!(d.status.len(), 4);
+    assert_eq!(d.status.len(), 5, "input, sources, fix, clock, frame");
     assert!(d.status.iter().all(|s| s
         .values
         .iter()
