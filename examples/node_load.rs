@@ -1,0 +1,664 @@
+//! The node under load, measured against the transport, in one run (issue
+//! 10, item 4). Three phases, each on its own DDS domain so they cannot
+//! hear each other:
+//!
+//! 1. **transport**: this process publishes every `PulseArrival` of the bag
+//!    (Reliable, KeepAll, blocking when full, as `replay --fast` does) to a
+//!    child process that only subscribes with the node's input QoS
+//!    (Reliable, KeepLast `input.queue_depth`) and decodes them;
+//! 2. **node, fast**: the same stream into `pulsar-nav node`; the run ends at
+//!    the last fix, and every fix must equal the offline `solve` of the same
+//!    bag with the same parameters, while the node's `arrivals_total`
+//!    diagnostic must equal the number sent (no loss);
+//! 3. **node, paced** at `--rate` arrivals/s: the latency from the
+//!    publication of the arrival that completes a fix's input to the
+//!    reception of that fix. Which arrival that is comes from `solve`,
+//!    which logs each fix at the log time of the input that made it ready.
+//!
+//! Everything is loopback only, and the program refuses to run unless its
+//! network namespace has only `lo` (`scripts/bench_node.sh` makes one).
+//!
+//! Usage: `node_load --bag B.mcap --params P.yaml [--rate 10000]`.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use clap::Parser;
+use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
+use ros2_client::qos::{Durability, History, Reliability, WhenFull};
+use ros2_client::{
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
+    Subscription,
+};
+
+use pulsar_nav::bag::BagReader;
+use pulsar_nav::msg::{
+    to_cdr, ClockReading, DiagnosticArray, NavFix, PulseArrival, RosMessage, SourceSet,
+};
+use pulsar_nav::offline::solve::{solve_bag, SolveOptions};
+use pulsar_nav::params::{load_params_file, nav_setup, NODE_NAME};
+use pulsar_nav::ros::context::{
+    create_context, network_interfaces, only_loopback_interface, DdsOptions,
+};
+
+type Error = Box<dyn std::error::Error>;
+
+#[derive(Debug, Parser)]
+struct Args {
+    /// Arrivals bag (PulseArrival and its SourceSet).
+    #[arg(long)]
+    bag: Option<PathBuf>,
+    /// Parameter file for the node and for the offline solve.
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Arrival rate of the latency phase, per second.
+    #[arg(long, default_value_t = 10_000.0)]
+    rate: f64,
+    /// Length of the latency phase, s (its arrivals are the bag's first ones).
+    #[arg(long, default_value_t = 10.0)]
+    latency_s: f64,
+    /// The pulsar-nav binary.
+    #[arg(long, default_value = "target/release/pulsar-nav")]
+    bin: PathBuf,
+    /// First of the three DDS domains used.
+    #[arg(long, default_value_t = 91)]
+    domain: u16,
+    /// Work directory (logs, the offline fixes).
+    #[arg(long, default_value = "target/bench/node_load")]
+    work: PathBuf,
+    /// Internal: run as the transport phase's subscriber, expecting this
+    /// many messages.
+    #[arg(long, hide = true)]
+    sink: Option<u64>,
+    /// Internal: the sink's queue depth.
+    #[arg(long, hide = true, default_value_t = 100_000)]
+    depth: usize,
+}
+
+fn main() {
+    let args = Args::parse();
+    if !only_loopback_interface() {
+        eprintln!(
+            "node_load: refusing to open DDS sockets in a network namespace with {:?}; run it as \
+             `unshare -n sh -c 'ip link set lo up && ...'` (scripts/bench_node.sh does)",
+            network_interfaces()
+        );
+        std::process::exit(2);
+    }
+    let res = match args.sink {
+        Some(n) => sink(&args, n),
+        None => bench(&args),
+    };
+    if let Err(e) = res {
+        eprintln!("node_load: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn unix_ns() -> u128 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0)
+}
+
+fn dds(domain: u16) -> Result<Context, Error> {
+    Ok(create_context(DdsOptions {
+        domain_id: domain,
+        localhost_only: true,
+    })?)
+}
+
+fn new_node(ctx: &Context, name: &str) -> Result<Node, Error> {
+    let mut node = ctx
+        .new_node(
+            NodeName::new("/", name).map_err(|e| format!("{e:?}"))?,
+            NodeOptions::new()
+                .enable_rosout(false)
+                .start_parameter_services(false),
+        )
+        .map_err(|e| format!("node: {e:?}"))?;
+    let spinner = node.spinner().map_err(|e| format!("spinner: {e:?}"))?;
+    std::thread::spawn(move || {
+        let _ = futures::executor::block_on(spinner.spin());
+    });
+    Ok(node)
+}
+
+fn mtn<T: RosMessage>() -> MessageTypeName {
+    let mut it = T::TYPE_NAME.split('/');
+    let pkg = it.next().unwrap_or("");
+    let ty = it.next_back().unwrap_or("");
+    MessageTypeName::new(pkg, ty)
+}
+
+/// The node's input QoS (src/ros/node/endpoints.rs).
+fn input_qos(depth: usize) -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::DEFAULT,
+        })
+        .history(History::KeepLast { depth })
+}
+
+/// `replay --fast`'s publisher QoS.
+fn replay_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::Wait(Duration::from_secs(1)),
+        })
+        .history(History::KeepAll)
+}
+
+fn publisher<T: RosMessage + 'static>(
+    node: &mut Node,
+    topic: &str,
+    qos: &QosProfile,
+) -> Result<Publisher<T>, Error> {
+    let t = node
+        .create_topic(
+            &Name::parse(topic).map_err(|e| format!("{e:?}"))?,
+            mtn::<T>(),
+            qos,
+        )
+        .map_err(|e| format!("topic {topic}: {e:?}"))?;
+    Ok(node
+        .create_publisher::<T>(&t, Some(qos.clone()))
+        .map_err(|e| format!("publisher {topic}: {e:?}"))?)
+}
+
+fn subscription<T: RosMessage + 'static>(
+    node: &mut Node,
+    topic: &str,
+    qos: &QosProfile,
+) -> Result<Subscription<T>, Error> {
+    let t = node
+        .create_topic(
+            &Name::parse(topic).map_err(|e| format!("{e:?}"))?,
+            mtn::<T>(),
+            qos,
+        )
+        .map_err(|e| format!("topic {topic}: {e:?}"))?;
+    Ok(node
+        .create_subscription::<T>(&t, Some(qos.clone()))
+        .map_err(|e| format!("subscription {topic}: {e:?}"))?)
+}
+
+/// Publishes with Reliable back-pressure (as `replay` does).
+fn publish_blocking<T: RosMessage>(p: &Publisher<T>, mut m: T) -> Result<(), Error> {
+    for _ in 0..60 {
+        match p.publish(m) {
+            Ok(()) => return Ok(()),
+            Err(ros2_client::WriteError::WouldBlock { data }) => m = data,
+            Err(e) => return Err(format!("publish: {e}").into()),
+        }
+    }
+    Err("the subscriber acknowledged nothing for 60 s".into())
+}
+
+fn wait_matched<T: RosMessage>(p: &Publisher<T>, node: &Node, what: &str) -> Result<(), Error> {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while p.get_subscription_count(node) == 0 {
+        if Instant::now() > deadline {
+            return Err(format!("no subscriber for {what} within 30 s").into());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // The reader's side of discovery.
+    std::thread::sleep(Duration::from_millis(500));
+    Ok(())
+}
+
+/// The transport phase's subscriber: takes `n` arrivals, then prints
+/// `n first_unix_ns last_unix_ns` and exits.
+fn sink(args: &Args, n: u64) -> Result<(), Error> {
+    let ctx = dds(args.domain)?;
+    let mut node = new_node(&ctx, "node_load_sink")?;
+    let mut sub: Subscription<PulseArrival> =
+        subscription(&mut node, "/pulse_arrivals", &input_qos(args.depth))?;
+    let mut poll = Poll::new()?;
+    poll.registry()
+        .register(&mut sub, Token(0), Interest::READABLE)?;
+    let mut events = Events::with_capacity(8);
+    let (mut got, mut first, mut last) = (0u64, 0u128, 0u128);
+    let mut checksum = 0.0f64;
+    let deadline = Instant::now() + Duration::from_secs(600);
+    while got < n && Instant::now() < deadline {
+        poll.poll(&mut events, Some(Duration::from_millis(100)))?;
+        while let Ok(Some((m, _))) = sub.take() {
+            let now = unix_ns();
+            if got == 0 {
+                first = now;
+            }
+            last = now;
+            got += 1;
+            checksum += m.sigma_s;
+        }
+    }
+    println!("{got} {first} {last} {checksum}");
+    Ok(())
+}
+
+/// The bag's messages, for publishing.
+struct Input {
+    set: Option<SourceSet>,
+    arrivals: Vec<(u64, PulseArrival)>,
+}
+
+fn read_input(bag: &Path) -> Result<Input, Error> {
+    let r = BagReader::open(bag)?;
+    let mut set = None;
+    let mut arrivals = Vec::new();
+    for m in r.messages() {
+        let m = m?;
+        match m.channel.schema_name.as_str() {
+            SourceSet::TYPE_NAME if set.is_none() => set = Some(m.decode::<SourceSet>()?),
+            PulseArrival::TYPE_NAME => arrivals.push((m.log_time_ns, m.decode::<PulseArrival>()?)),
+            _ => {}
+        }
+    }
+    Ok(Input { set, arrivals })
+}
+
+/// `solve`'s fixes: by epoch, the fix and the log time of the input that
+/// made it ready.
+fn offline_fixes(
+    bag: &Path,
+    params: &Path,
+    out: &Path,
+) -> Result<BTreeMap<ClockReading, (NavFix, u64)>, Error> {
+    let setup = nav_setup(&load_params_file(params, NODE_NAME)?)?;
+    let opts = SolveOptions {
+        setup,
+        skip_unknown: true,
+    };
+    solve_bag(bag, out, &opts, &mut |_, _| {})?;
+    let mut fixes = BTreeMap::new();
+    for m in BagReader::open(out)?.messages() {
+        let m = m?;
+        if m.channel.schema_name == NavFix::TYPE_NAME {
+            let f: NavFix = m.decode()?;
+            fixes.insert(f.epoch, (f, m.log_time_ns));
+        }
+    }
+    Ok(fixes)
+}
+
+/// A percentile of sorted values (nearest rank).
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let k = ((p / 100.0) * sorted.len() as f64).ceil() as usize;
+    sorted[k.clamp(1, sorted.len()) - 1]
+}
+
+fn bench(args: &Args) -> Result<(), Error> {
+    let bag = args.bag.clone().ok_or("--bag is required")?;
+    let params = args.params.clone().ok_or("--params is required")?;
+    std::fs::create_dir_all(&args.work)?;
+    let input = read_input(&bag)?;
+    let n = input.arrivals.len() as u64;
+    if n == 0 {
+        return Err(format!("{} has no PulseArrival", bag.display()).into());
+    }
+    let depth = nav_setup(&load_params_file(&params, NODE_NAME)?)?
+        .node
+        .queue_depth
+        .max(1);
+    let offline = offline_fixes(&bag, &params, &args.work.join("offline.mcap"))?;
+    eprintln!(
+        "bag {}: {n} arrivals; solve: {} fixes; node input depth {depth}; load average {}",
+        bag.display(),
+        offline.len(),
+        std::fs::read_to_string("/proc/loadavg")
+            .unwrap_or_default()
+            .split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+
+    // 1. The transport alone.
+    let transport = transport_phase(args, &input, depth)?;
+    println!(
+        "transport  {:>10} arrivals in {:>7.3} s: {:>9.0} arrivals/s (subscriber got {})",
+        n,
+        transport.1,
+        n as f64 / transport.1,
+        transport.0
+    );
+
+    // 2. Through the node, as fast as it takes them.
+    let fast = node_phase(args, &input, &params, &offline, args.domain + 1, None)?;
+    let node_rate = n as f64 / fast.elapsed_s;
+    println!(
+        "node       {:>10} arrivals in {:>7.3} s: {:>9.0} arrivals/s, {:.2} x the transport; \
+         fixes {} of solve's {} (all equal: {}); node counted {} arrivals (lost {})",
+        n,
+        fast.elapsed_s,
+        node_rate,
+        node_rate / (n as f64 / transport.1),
+        fast.fixes,
+        offline.len(),
+        fast.mismatches == 0,
+        fast.node_arrivals,
+        n as i64 - fast.node_arrivals as i64,
+    );
+
+    // 3. Paced: latency.
+    let m = ((args.rate * args.latency_s) as usize).min(input.arrivals.len());
+    let paced = Input {
+        set: input.set.clone(),
+        arrivals: input.arrivals[..m].to_vec(),
+    };
+    let paced_bag_fixes: BTreeMap<ClockReading, (NavFix, u64)> = {
+        // The offline fixes of the first m arrivals: those of the whole bag
+        // whose trigger lies inside them (trailing: a fix only needs the past).
+        let last_log = paced.arrivals.last().map_or(0, |a| a.0);
+        offline
+            .iter()
+            .filter(|(_, (_, l))| *l <= last_log)
+            .map(|(k, v)| (*k, v.clone()))
+            .collect()
+    };
+    let lat = node_phase(
+        args,
+        &paced,
+        &params,
+        &paced_bag_fixes,
+        args.domain + 2,
+        Some(args.rate),
+    )?;
+    let mut ms = lat.latencies_ms.clone();
+    ms.sort_by(f64::total_cmp);
+    println!(
+        "latency at {:.0} arrivals/s (achieved {:.0}/s), {} fixes: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms; \
+         fixes equal to solve: {}; lost arrivals {}",
+        args.rate,
+        m as f64 / lat.publish_s,
+        ms.len(),
+        percentile(&ms, 50.0),
+        percentile(&ms, 99.0),
+        ms.last().copied().unwrap_or(f64::NAN),
+        lat.mismatches == 0,
+        m as i64 - lat.node_arrivals as i64,
+    );
+    let lost = (n as i64 - fast.node_arrivals as i64) + (m as i64 - lat.node_arrivals as i64);
+    if fast.mismatches + lat.mismatches > 0 || lost != 0 {
+        return Err(format!(
+            "the node lost {lost} arrival(s) or published {} fix(es) unlike solve's",
+            fast.mismatches + lat.mismatches
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// (messages the subscriber got, seconds from the first publication to the
+/// last reception).
+fn transport_phase(args: &Args, input: &Input, depth: usize) -> Result<(u64, f64), Error> {
+    let exe = std::env::current_exe()?;
+    let log = std::fs::File::create(args.work.join("sink.log"))?;
+    let child = Command::new(exe)
+        .args(["--sink", &input.arrivals.len().to_string()])
+        .args(["--depth", &depth.to_string()])
+        .args(["--domain", &args.domain.to_string()])
+        .stdout(Stdio::piped())
+        .stderr(log)
+        .spawn()?;
+    let ctx = dds(args.domain)?;
+    let mut node = new_node(&ctx, "node_load_pub")?;
+    let p: Publisher<PulseArrival> = publisher(&mut node, "/pulse_arrivals", &replay_qos())?;
+    wait_matched(&p, &node, "/pulse_arrivals (sink)")?;
+    let t0 = unix_ns();
+    for (_, a) in &input.arrivals {
+        publish_blocking(&p, a.clone())?;
+    }
+    let out = child.wait_with_output()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let f: Vec<&str> = text.split_whitespace().collect();
+    let got: u64 = f
+        .first()
+        .and_then(|s| s.parse().ok())
+        .ok_or("sink printed nothing")?;
+    let last: u128 = f.get(2).and_then(|s| s.parse().ok()).unwrap_or(0);
+    drop(p);
+    drop(node);
+    drop(ctx);
+    Ok((got, (last.saturating_sub(t0)) as f64 * 1e-9))
+}
+
+struct NodeRun {
+    elapsed_s: f64,
+    publish_s: f64,
+    fixes: usize,
+    mismatches: usize,
+    node_arrivals: u64,
+    latencies_ms: Vec<f64>,
+}
+
+struct Received {
+    fixes: Vec<(Instant, NavFix)>,
+    arrivals_total: u64,
+}
+
+fn spawn_node(args: &Args, params: &Path, domain: u16, tag: &str) -> Result<Child, Error> {
+    let log = std::fs::File::create(args.work.join(format!("node-{tag}.log")))?;
+    Ok(Command::new(&args.bin)
+        .args(["node", "--localhost-only", "--ros-args", "--params-file"])
+        .arg(params)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .stdout(Stdio::null())
+        .stderr(log)
+        .spawn()?)
+}
+
+fn arrivals_total(d: &DiagnosticArray) -> Option<u64> {
+    d.status
+        .iter()
+        .flat_map(|s| s.values.iter())
+        .find(|kv| kv.key == "arrivals_total")
+        .and_then(|kv| kv.value.parse().ok())
+}
+
+fn node_phase(
+    args: &Args,
+    input: &Input,
+    params: &Path,
+    offline: &BTreeMap<ClockReading, (NavFix, u64)>,
+    domain: u16,
+    rate: Option<f64>,
+) -> Result<NodeRun, Error> {
+    let tag = if rate.is_some() { "paced" } else { "fast" };
+    let mut child = spawn_node(args, params, domain, tag)?;
+    let res = drive_node(input, offline, domain, rate);
+    let _ = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status();
+    let _ = child.wait();
+    res
+}
+
+fn drive_node(
+    input: &Input,
+    offline: &BTreeMap<ClockReading, (NavFix, u64)>,
+    domain: u16,
+    rate: Option<f64>,
+) -> Result<NodeRun, Error> {
+    let ctx = dds(domain)?;
+    let mut node = new_node(&ctx, "node_load_driver")?;
+    let set_qos = QosProfile::publisher_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::Wait(Duration::from_secs(1)),
+        })
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 });
+    let set_pub: Publisher<SourceSet> = publisher(&mut node, "/source_set", &set_qos)?;
+    let p: Publisher<PulseArrival> = publisher(&mut node, "/pulse_arrivals", &replay_qos())?;
+    let out_qos = QosProfile::subscription_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::DEFAULT,
+        })
+        .history(History::KeepAll);
+    let mut fix_sub: Subscription<NavFix> =
+        subscription(&mut node, "/pulsar_nav/fix_detail", &out_qos)?;
+    let mut diag_sub: Subscription<DiagnosticArray> =
+        subscription(&mut node, "/diagnostics", &out_qos)?;
+
+    let expected = offline.len();
+    let stop = Arc::new(AtomicBool::new(false));
+    let got = Arc::new(AtomicU64::new(0));
+    let received = Arc::new(Mutex::new(Received {
+        fixes: Vec::with_capacity(expected),
+        arrivals_total: 0,
+    }));
+    let receiver = {
+        let (stop, got, received) = (stop.clone(), got.clone(), received.clone());
+        std::thread::spawn(move || -> Result<(), String> {
+            let mut poll = Poll::new().map_err(|e| e.to_string())?;
+            poll.registry()
+                .register(&mut fix_sub, Token(0), Interest::READABLE)
+                .map_err(|e| e.to_string())?;
+            poll.registry()
+                .register(&mut diag_sub, Token(1), Interest::READABLE)
+                .map_err(|e| e.to_string())?;
+            let mut events = Events::with_capacity(8);
+            while !stop.load(Ordering::Relaxed) {
+                let _ = poll.poll(&mut events, Some(Duration::from_millis(50)));
+                while let Ok(Some((f, _))) = fix_sub.take() {
+                    let now = Instant::now();
+                    if let Ok(mut r) = received.lock() {
+                        r.fixes.push((now, f));
+                    }
+                    got.fetch_add(1, Ordering::Relaxed);
+                }
+                while let Ok(Some((d, _))) = diag_sub.take() {
+                    if let (Some(n), Ok(mut r)) = (arrivals_total(&d), received.lock()) {
+                        r.arrivals_total = r.arrivals_total.max(n);
+                    }
+                }
+            }
+            Ok(())
+        })
+    };
+
+    if let Some(s) = &input.set {
+        publish_blocking(&set_pub, s.clone())?;
+    }
+    wait_matched(&p, &node, "/pulse_arrivals (node)")?;
+    // Publication instants of each log time (first message with it).
+    let mut published: HashMap<u64, Instant> = HashMap::with_capacity(input.arrivals.len());
+    let t0 = Instant::now();
+    for (i, (log, a)) in input.arrivals.iter().enumerate() {
+        if let Some(r) = rate {
+            let due = t0 + Duration::from_secs_f64(i as f64 / r);
+            // Sleep, not spin: a spinning publisher would take one of the
+            // node's two cores. Late wake-ups publish in small bursts; the
+            // latency counts from each arrival's actual publication.
+            let now = Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
+            }
+        }
+        published.entry(*log).or_insert_with(Instant::now);
+        publish_blocking(&p, a.clone())?;
+    }
+    let publish_s = t0.elapsed().as_secs_f64();
+    // Trailing alignment: all but the last one or two epochs come live.
+    let deadline = Instant::now() + Duration::from_secs(300);
+    let mut last_count = 0;
+    let mut last_change = Instant::now();
+    loop {
+        let c = got.load(Ordering::Relaxed) as usize;
+        if c != last_count {
+            last_count = c;
+            last_change = Instant::now();
+        }
+        if c >= expected
+            || last_change.elapsed() > Duration::from_secs(3)
+            || Instant::now() > deadline
+        {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // Let a diagnostics period pass for the final counters.
+    let settle = Instant::now() + Duration::from_millis(2500);
+    loop {
+        let done = received
+            .lock()
+            .map(|r| r.arrivals_total >= input.arrivals.len() as u64)
+            .unwrap_or(true);
+        if done || Instant::now() > settle {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    stop.store(true, Ordering::Relaxed);
+    receiver
+        .join()
+        .map_err(|_| "receiver thread panicked")?
+        .map_err(|e| format!("receiver: {e}"))?;
+    let r = received.lock().map_err(|_| "poisoned")?;
+    let end = r.fixes.last().map_or(t0, |f| f.0);
+    let mut mismatches = 0;
+    let mut latencies_ms = Vec::with_capacity(r.fixes.len());
+    for (at, f) in &r.fixes {
+        match offline.get(&f.epoch) {
+            Some((o, log)) => {
+                // Bytes, not `==`: unmeasured residuals are NaN.
+                if to_cdr(o)? != to_cdr(f)? {
+                    if mismatches == 0 {
+                        eprintln!(
+                            "node_load: first fix unlike solve's:\n node: {f:?}\nsolve: {o:?}"
+                        );
+                    }
+                    mismatches += 1;
+                }
+                if let Some(p) = published.get(log) {
+                    let ms = at.saturating_duration_since(*p).as_secs_f64() * 1e3;
+                    if std::env::var_os("NODE_LOAD_TRACE").is_some() && ms > 1.0 {
+                        eprintln!(
+                            "slow fix {:?}: {ms:.3} ms, published at {:.3} s",
+                            f.epoch,
+                            p.saturating_duration_since(t0).as_secs_f64()
+                        );
+                    }
+                    latencies_ms.push(ms);
+                }
+            }
+            None => {
+                eprintln!(
+                    "node_load: the node's fix at {:?} is not one of solve's",
+                    f.epoch
+                );
+                mismatches += 1
+            }
+        }
+    }
+    if r.fixes.len() + 2 < expected {
+        eprintln!(
+            "node_load: the node published {} fixes, solve {expected}",
+            r.fixes.len()
+        );
+        mismatches += expected - 2 - r.fixes.len();
+    }
+    drop(p);
+    drop(set_pub);
+    drop(node);
+    drop(ctx);
+    Ok(NodeRun {
+        elapsed_s: end.saturating_duration_since(t0).as_secs_f64(),
+        publish_s,
+        fixes: r.fixes.len(),
+        mismatches,
+        node_arrivals: r.arrivals_total,
+        latencies_ms,
+    })
+}
