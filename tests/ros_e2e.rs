@@ -13,44 +13,19 @@
 //! that has only `lo` (the test re-executes itself under `unshare -n`, which
 //! needs root), and in loopback-only mode. It refuses to run otherwise.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use common::netns::in_private_netns;
 use pulsar_nav::bag::{BagMessage, BagReader};
 use pulsar_nav::msg::{DiagnosticArray, NavFix, Odometry, PoseWithCovarianceStamped, RosMessage};
 use pulsar_nav::offline::solve::{solve_bag, SolveOptions};
 use pulsar_nav::params::{load_params_file, nav_setup, NODE_NAME};
-use pulsar_nav::ros::context::{network_interfaces, only_loopback_interface};
 
 const BIN: &str = env!("CARGO_BIN_EXE_pulsar-nav");
-
-/// True: run the test body here (a private namespace with only `lo`).
-/// False: the test was re-executed in one and passed there.
-fn in_private_netns(test: &str) -> bool {
-    if only_loopback_interface() {
-        return true;
-    }
-    if std::env::var("PULSAR_NAV_IN_NETNS").as_deref() == Ok("1") {
-        panic!(
-            "refusing to open DDS sockets: this network namespace has {:?}, not only lo",
-            network_interfaces()
-        );
-    }
-    let exe = std::env::current_exe().expect("test executable path");
-    let st = Command::new("unshare")
-        .args(["-n", "sh", "-c", "ip link set lo up && exec \"$0\" \"$@\""])
-        .arg(exe)
-        .args(["--exact", test, "--nocapture", "--test-threads=1"])
-        .env("PULSAR_NAV_IN_NETNS", "1")
-        .status()
-        .expect("running `unshare -n` (needs root and util-linux): DDS tests only run in a private network namespace");
-    assert!(
-        st.success(),
-        "the test failed inside its network namespace (see above)"
-    );
-    false
-}
 
 fn spawn(dir: &Path, domain: u16, log: &str, args: &[&str]) -> Child {
     let f = std::fs::File::create(dir.join(log)).unwrap();

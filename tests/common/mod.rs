@@ -2,5 +2,6 @@
 //! uses every helper.
 #![allow(dead_code)]
 
+pub mod netns;
 pub mod pint;
 pub mod sim;
