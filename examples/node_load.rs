@@ -74,6 +74,9 @@ struct Args {
     /// many messages.
     #[arg(long, hide = true)]
     sink: Option<u64>,
+    /// Internal: the sink measures latency from the header stamps.
+    #[arg(long, hide = true)]
+    stamped: bool,
     /// Internal: the sink's queue depth.
     #[arg(long, hide = true, default_value_t = 100_000)]
     depth: usize,
@@ -225,7 +228,9 @@ fn sink(args: &Args, n: u64) -> Result<(), Error> {
         .register(&mut sub, Token(0), Interest::READABLE)?;
     let mut events = Events::with_capacity(8);
     let (mut got, mut first, mut last) = (0u64, 0u128, 0u128);
-    let mut checksum = 0.0f64;
+    // Paced runs stamp each message with its publication time (same host,
+    // same clock): the one-way latency.
+    let mut lat_ms = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(600);
     while got < n && Instant::now() < deadline {
         poll.poll(&mut events, Some(Duration::from_millis(100)))?;
@@ -236,10 +241,20 @@ fn sink(args: &Args, n: u64) -> Result<(), Error> {
             }
             last = now;
             got += 1;
-            checksum += m.sigma_s;
+            if args.stamped {
+                let sent =
+                    m.header.stamp.sec as u128 * 1_000_000_000 + m.header.stamp.nanosec as u128;
+                lat_ms.push(now.saturating_sub(sent) as f64 * 1e-6);
+            }
         }
     }
-    println!("{got} {first} {last} {checksum}");
+    lat_ms.sort_by(f64::total_cmp);
+    println!(
+        "{got} {first} {last} {} {} {}",
+        percentile(&lat_ms, 50.0),
+        percentile(&lat_ms, 99.0),
+        lat_ms.last().copied().unwrap_or(f64::NAN)
+    );
     Ok(())
 }
 
@@ -324,13 +339,11 @@ fn bench(args: &Args) -> Result<(), Error> {
     );
 
     // 1. The transport alone.
-    let transport = transport_phase(args, &input, depth)?;
+    let transport = transport_phase(args, &input.arrivals, depth, args.domain, None)?;
+    let transport_rate = n as f64 / transport.elapsed_s;
     println!(
         "transport  {:>10} arrivals in {:>7.3} s: {:>9.0} arrivals/s (subscriber got {})",
-        n,
-        transport.1,
-        n as f64 / transport.1,
-        transport.0
+        n, transport.elapsed_s, transport_rate, transport.got
     );
 
     // 2. Through the node, as fast as it takes them.
@@ -342,7 +355,7 @@ fn bench(args: &Args) -> Result<(), Error> {
         n,
         fast.elapsed_s,
         node_rate,
-        node_rate / (n as f64 / transport.1),
+        node_rate / transport_rate,
         fast.fixes,
         offline.len(),
         fast.mismatches == 0,
@@ -366,6 +379,17 @@ fn bench(args: &Args) -> Result<(), Error> {
             .map(|(k, v)| (*k, v.clone()))
             .collect()
     };
+    let floor = transport_phase(
+        args,
+        &paced.arrivals,
+        depth,
+        args.domain + 3,
+        Some(args.rate),
+    )?;
+    println!(
+        "transport at {:.0} arrivals/s, {} messages: one-way p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
+        args.rate, floor.got, floor.latency_ms[0], floor.latency_ms[1], floor.latency_ms[2]
+    );
     let lat = node_phase(
         args,
         &paced,
@@ -399,38 +423,79 @@ fn bench(args: &Args) -> Result<(), Error> {
     Ok(())
 }
 
-/// (messages the subscriber got, seconds from the first publication to the
-/// last reception).
-fn transport_phase(args: &Args, input: &Input, depth: usize) -> Result<(u64, f64), Error> {
+/// What the transport phase measured.
+struct TransportRun {
+    /// Messages the subscriber got.
+    got: u64,
+    /// Seconds from the first publication to the last reception.
+    elapsed_s: f64,
+    /// One-way latency p50, p99, max, ms (paced runs).
+    latency_ms: [f64; 3],
+}
+
+fn transport_phase(
+    args: &Args,
+    arrivals: &[(u64, PulseArrival)],
+    depth: usize,
+    domain: u16,
+    rate: Option<f64>,
+) -> Result<TransportRun, Error> {
     let exe = std::env::current_exe()?;
-    let log = std::fs::File::create(args.work.join("sink.log"))?;
-    let child = Command::new(exe)
-        .args(["--sink", &input.arrivals.len().to_string()])
+    let log = std::fs::File::create(args.work.join(format!("sink-{domain}.log")))?;
+    let mut cmd = Command::new(exe);
+    cmd.args(["--sink", &arrivals.len().to_string()])
         .args(["--depth", &depth.to_string()])
-        .args(["--domain", &args.domain.to_string()])
-        .stdout(Stdio::piped())
-        .stderr(log)
-        .spawn()?;
-    let ctx = dds(args.domain)?;
+        .args(["--domain", &domain.to_string()]);
+    if rate.is_some() {
+        cmd.arg("--stamped");
+    }
+    let child = cmd.stdout(Stdio::piped()).stderr(log).spawn()?;
+    let ctx = dds(domain)?;
     let mut node = new_node(&ctx, "node_load_pub")?;
     let p: Publisher<PulseArrival> = publisher(&mut node, "/pulse_arrivals", &replay_qos())?;
     wait_matched(&p, &node, "/pulse_arrivals (sink)")?;
     let t0 = unix_ns();
-    for (_, a) in &input.arrivals {
-        publish_blocking(&p, a.clone())?;
+    let start = Instant::now();
+    for (i, (_, a)) in arrivals.iter().enumerate() {
+        let mut a = a.clone();
+        if let Some(r) = rate {
+            pace(start, i, r);
+            let now = unix_ns();
+            a.header.stamp.sec = (now / 1_000_000_000) as i32;
+            a.header.stamp.nanosec = (now % 1_000_000_000) as u32;
+        }
+        publish_blocking(&p, a)?;
     }
     let out = child.wait_with_output()?;
     let text = String::from_utf8_lossy(&out.stdout);
     let f: Vec<&str> = text.split_whitespace().collect();
-    let got: u64 = f
-        .first()
-        .and_then(|s| s.parse().ok())
-        .ok_or("sink printed nothing")?;
+    let num = |k: usize| f.get(k).and_then(|s| s.parse::<f64>().ok());
+    let got = num(0).ok_or("sink printed nothing")? as u64;
     let last: u128 = f.get(2).and_then(|s| s.parse().ok()).unwrap_or(0);
     drop(p);
     drop(node);
     drop(ctx);
-    Ok((got, (last.saturating_sub(t0)) as f64 * 1e-9))
+    Ok(TransportRun {
+        got,
+        elapsed_s: (last.saturating_sub(t0)) as f64 * 1e-9,
+        latency_ms: [
+            num(3).unwrap_or(f64::NAN),
+            num(4).unwrap_or(f64::NAN),
+            num(5).unwrap_or(f64::NAN),
+        ],
+    })
+}
+
+/// Waits until message `i` of a stream paced at `rate` per second is due.
+/// Sleeps rather than spins: a spinning publisher would take one of the
+/// machine's two cores from the node. Late wake-ups publish in small
+/// bursts; latencies count from each message's actual publication.
+fn pace(start: Instant, i: usize, rate: f64) {
+    let due = start + Duration::from_secs_f64(i as f64 / rate);
+    let now = Instant::now();
+    if due > now {
+        std::thread::sleep(due - now);
+    }
 }
 
 struct NodeRun {
@@ -557,14 +622,7 @@ fn drive_node(
     let t0 = Instant::now();
     for (i, (log, a)) in input.arrivals.iter().enumerate() {
         if let Some(r) = rate {
-            let due = t0 + Duration::from_secs_f64(i as f64 / r);
-            // Sleep, not spin: a spinning publisher would take one of the
-            // node's two cores. Late wake-ups publish in small bursts; the
-            // latency counts from each arrival's actual publication.
-            let now = Instant::now();
-            if due > now {
-                std::thread::sleep(due - now);
-            }
+            pace(t0, i, r);
         }
         published.entry(*log).or_insert_with(Instant::now);
         publish_blocking(&p, a.clone())?;
