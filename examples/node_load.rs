@@ -25,15 +25,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use clap::Parser;
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
-use ros2_client::{
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
-    Subscription,
-};
+use ros2_client::{Publisher, QosProfile, Subscription};
 
 use pulsar_nav::bag::BagReader;
 use pulsar_nav::msg::{
@@ -41,11 +38,11 @@ use pulsar_nav::msg::{
 };
 use pulsar_nav::offline::solve::{solve_bag, SolveOptions};
 use pulsar_nav::params::{load_params_file, nav_setup, NODE_NAME};
-use pulsar_nav::ros::context::{
-    create_context, network_interfaces, only_loopback_interface, DdsOptions,
-};
 
-type Error = Box<dyn std::error::Error>;
+#[path = "common/dds.rs"]
+mod dds;
+
+use dds::*;
 
 #[derive(Debug, Parser)]
 struct Args {
@@ -84,14 +81,7 @@ struct Args {
 
 fn main() {
     let args = Args::parse();
-    if !only_loopback_interface() {
-        eprintln!(
-            "node_load: refusing to open DDS sockets in a network namespace with {:?}; run it as \
-             `unshare -n sh -c 'ip link set lo up && ...'` (scripts/bench_node.sh does)",
-            network_interfaces()
-        );
-        std::process::exit(2);
-    }
+    dds::require_private_netns("node_load");
     let res = match args.sink {
         Some(n) => sink(&args, n),
         None => bench(&args),
@@ -100,120 +90,6 @@ fn main() {
         eprintln!("node_load: {e}");
         std::process::exit(1);
     }
-}
-
-fn unix_ns() -> u128 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0)
-}
-
-fn dds(domain: u16) -> Result<Context, Error> {
-    Ok(create_context(DdsOptions {
-        domain_id: domain,
-        localhost_only: true,
-    })?)
-}
-
-fn new_node(ctx: &Context, name: &str) -> Result<Node, Error> {
-    let mut node = ctx
-        .new_node(
-            NodeName::new("/", name).map_err(|e| format!("{e:?}"))?,
-            NodeOptions::new()
-                .enable_rosout(false)
-                .start_parameter_services(false),
-        )
-        .map_err(|e| format!("node: {e:?}"))?;
-    let spinner = node.spinner().map_err(|e| format!("spinner: {e:?}"))?;
-    std::thread::spawn(move || {
-        let _ = futures::executor::block_on(spinner.spin());
-    });
-    Ok(node)
-}
-
-fn mtn<T: RosMessage>() -> MessageTypeName {
-    let mut it = T::TYPE_NAME.split('/');
-    let pkg = it.next().unwrap_or("");
-    let ty = it.next_back().unwrap_or("");
-    MessageTypeName::new(pkg, ty)
-}
-
-/// The node's input QoS (src/ros/node/endpoints.rs).
-fn input_qos(depth: usize) -> QosProfile {
-    QosProfile::subscription_default()
-        .reliability(Reliability::Reliable {
-            when_full: WhenFull::DEFAULT,
-        })
-        .history(History::KeepLast { depth })
-}
-
-/// `replay --fast`'s publisher QoS.
-fn replay_qos() -> QosProfile {
-    QosProfile::publisher_default()
-        .reliability(Reliability::Reliable {
-            when_full: WhenFull::Wait(Duration::from_secs(1)),
-        })
-        .history(History::KeepAll)
-}
-
-fn publisher<T: RosMessage + 'static>(
-    node: &mut Node,
-    topic: &str,
-    qos: &QosProfile,
-) -> Result<Publisher<T>, Error> {
-    let t = node
-        .create_topic(
-            &Name::parse(topic).map_err(|e| format!("{e:?}"))?,
-            mtn::<T>(),
-            qos,
-        )
-        .map_err(|e| format!("topic {topic}: {e:?}"))?;
-    Ok(node
-        .create_publisher::<T>(&t, Some(qos.clone()))
-        .map_err(|e| format!("publisher {topic}: {e:?}"))?)
-}
-
-fn subscription<T: RosMessage + 'static>(
-    node: &mut Node,
-    topic: &str,
-    qos: &QosProfile,
-) -> Result<Subscription<T>, Error> {
-    let t = node
-        .create_topic(
-            &Name::parse(topic).map_err(|e| format!("{e:?}"))?,
-            mtn::<T>(),
-            qos,
-        )
-        .map_err(|e| format!("topic {topic}: {e:?}"))?;
-    Ok(node
-        .create_subscription::<T>(&t, Some(qos.clone()))
-        .map_err(|e| format!("subscription {topic}: {e:?}"))?)
-}
-
-/// Publishes with Reliable back-pressure (as `replay` does).
-fn publish_blocking<T: RosMessage>(p: &Publisher<T>, mut m: T) -> Result<(), Error> {
-    for _ in 0..60 {
-        match p.publish(m) {
-            Ok(()) => return Ok(()),
-            Err(ros2_client::WriteError::WouldBlock { data }) => m = data,
-            Err(e) => return Err(format!("publish: {e}").into()),
-        }
-    }
-    Err("the subscriber acknowledged nothing for 60 s".into())
-}
-
-fn wait_matched<T: RosMessage>(p: &Publisher<T>, node: &Node, what: &str) -> Result<(), Error> {
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while p.get_subscription_count(node) == 0 {
-        if Instant::now() > deadline {
-            return Err(format!("no subscriber for {what} within 30 s").into());
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    // The reader's side of discovery.
-    std::thread::sleep(Duration::from_millis(500));
-    Ok(())
 }
 
 /// The transport phase's subscriber: takes `n` arrivals, then prints
@@ -301,15 +177,6 @@ fn offline_fixes(
         }
     }
     Ok(fixes)
-}
-
-/// A percentile of sorted values (nearest rank).
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let k = ((p / 100.0) * sorted.len() as f64).ceil() as usize;
-    sorted[k.clamp(1, sorted.len()) - 1]
 }
 
 fn bench(args: &Args) -> Result<(), Error> {
@@ -484,18 +351,6 @@ fn transport_phase(
             num(5).unwrap_or(f64::NAN),
         ],
     })
-}
-
-/// Waits until message `i` of a stream paced at `rate` per second is due.
-/// Sleeps rather than spins: a spinning publisher would take one of the
-/// machine's two cores from the node. Late wake-ups publish in small
-/// bursts; latencies count from each message's actual publication.
-fn pace(start: Instant, i: usize, rate: f64) {
-    let due = start + Duration::from_secs_f64(i as f64 / rate);
-    let now = Instant::now();
-    if due > now {
-        std::thread::sleep(due - now);
-    }
 }
 
 struct NodeRun {
