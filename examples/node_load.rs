@@ -421,11 +421,7 @@ fn drive_node(
         .history(History::KeepLast { depth: 1 });
     let set_pub: Publisher<SourceSet> = publisher(&mut node, "/source_set", &set_qos)?;
     let p: Publisher<PulseArrival> = publisher(&mut node, "/pulse_arrivals", &replay_qos())?;
-    let out_qos = QosProfile::subscription_default()
-        .reliability(Reliability::Reliable {
-            when_full: WhenFull::DEFAULT,
-        })
-        .history(History::KeepAll);
+    let out_qos = output_reader_qos();
     let mut fix_sub: Subscription<NavFix> =
         subscription(&mut node, "/pulsar_nav/fix_detail", &out_qos)?;
     let mut diag_sub: Subscription<DiagnosticArray> =

@@ -39,7 +39,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
 use ros2_client::parameters::raw::Parameter;
-use ros2_client::qos::{Durability, History, Reliability, WhenFull};
+use ros2_client::qos::{Durability, History};
 use ros2_client::rcl_interfaces::{SetParametersRequest, SetParametersResponse};
 use ros2_client::service::ServiceMapping;
 use ros2_client::{Name, QosProfile, ServiceTypeName, Subscription};
@@ -250,11 +250,7 @@ fn drive(
     let ctx = dds(args.domain)?;
     let mut node = new_node(&ctx, "soak_driver")?;
     let input = publisher::<PulseArrival>(&mut node, "/pulse_arrivals", &replay_qos())?;
-    let reliable_all = QosProfile::subscription_default()
-        .reliability(Reliability::Reliable {
-            when_full: WhenFull::DEFAULT,
-        })
-        .history(History::KeepAll);
+    let reliable_all = output_reader_qos();
     let mut fix_sub: Subscription<NavFix> =
         subscription(&mut node, "/pulsar_nav/fix_detail", &reliable_all)?;
     let mut diag_sub: Subscription<DiagnosticArray> =

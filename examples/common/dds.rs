@@ -86,6 +86,15 @@ pub fn input_qos(depth: usize) -> QosProfile {
         .history(History::KeepLast { depth })
 }
 
+/// A reader of the node's outputs that misses nothing: Reliable, KeepAll.
+pub fn output_reader_qos() -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::DEFAULT,
+        })
+        .history(History::KeepAll)
+}
+
 /// `replay --fast`'s publisher QoS.
 pub fn replay_qos() -> QosProfile {
     QosProfile::publisher_default()
@@ -95,38 +104,40 @@ pub fn replay_qos() -> QosProfile {
         .history(History::KeepAll)
 }
 
-pub fn publisher<T: RosMessage + 'static>(
+/// The DDS topic of message type `T` named `name`.
+fn topic<T: RosMessage>(
     node: &mut Node,
-    topic: &str,
+    name: &str,
     qos: &QosProfile,
-) -> Result<Publisher<T>, Error> {
-    let t = node
-        .create_topic(
-            &Name::parse(topic).map_err(|e| format!("{e:?}"))?,
-            mtn::<T>(),
-            qos,
-        )
-        .map_err(|e| format!("topic {topic}: {e:?}"))?;
+) -> Result<ros2_client::dds::rustdds::Topic, Error> {
+    let n = Name::parse(name).map_err(|e| format!("{name}: {e:?}"))?;
     Ok(node
-        .create_publisher::<T>(&t, Some(qos.clone()))
-        .map_err(|e| format!("publisher {topic}: {e:?}"))?)
+        .create_topic(&n, mtn::<T>(), qos)
+        .map_err(|e| format!("topic {name}: {e:?}"))?)
 }
 
+/// A publisher of `T` on `name`.
+pub fn publisher<T: RosMessage + 'static>(
+    node: &mut Node,
+    name: &str,
+    qos: &QosProfile,
+) -> Result<Publisher<T>, Error> {
+    let t = topic::<T>(node, name, qos)?;
+    Ok(node
+        .create_publisher::<T>(&t, Some(qos.clone()))
+        .map_err(|e| format!("publisher {name}: {e:?}"))?)
+}
+
+/// A subscription to `T` on `name`.
 pub fn subscription<T: RosMessage + 'static>(
     node: &mut Node,
-    topic: &str,
+    name: &str,
     qos: &QosProfile,
 ) -> Result<Subscription<T>, Error> {
-    let t = node
-        .create_topic(
-            &Name::parse(topic).map_err(|e| format!("{e:?}"))?,
-            mtn::<T>(),
-            qos,
-        )
-        .map_err(|e| format!("topic {topic}: {e:?}"))?;
+    let t = topic::<T>(node, name, qos)?;
     Ok(node
         .create_subscription::<T>(&t, Some(qos.clone()))
-        .map_err(|e| format!("subscription {topic}: {e:?}"))?)
+        .map_err(|e| format!("subscription {name}: {e:?}"))?)
 }
 
 /// Publishes with Reliable back-pressure (as `replay` does).
