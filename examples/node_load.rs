@@ -365,6 +365,7 @@ struct NodeRun {
 struct Received {
     fixes: Vec<(Instant, NavFix)>,
     arrivals_total: u64,
+    diagnostics: u64,
 }
 
 fn spawn_node(args: &Args, params: &Path, domain: u16, tag: &str) -> Result<Child, Error> {
@@ -433,6 +434,7 @@ fn drive_node(
     let received = Arc::new(Mutex::new(Received {
         fixes: Vec::with_capacity(expected),
         arrivals_total: 0,
+        diagnostics: 0,
     }));
     let receiver = {
         let (stop, got, received) = (stop.clone(), got.clone(), received.clone());
@@ -455,8 +457,11 @@ fn drive_node(
                     got.fetch_add(1, Ordering::Relaxed);
                 }
                 while let Ok(Some((d, _))) = diag_sub.take() {
-                    if let (Some(n), Ok(mut r)) = (arrivals_total(&d), received.lock()) {
-                        r.arrivals_total = r.arrivals_total.max(n);
+                    if let Ok(mut r) = received.lock() {
+                        r.diagnostics += 1;
+                        if let Some(n) = arrivals_total(&d) {
+                            r.arrivals_total = r.arrivals_total.max(n);
+                        }
                     }
                 }
             }
@@ -468,6 +473,16 @@ fn drive_node(
         publish_blocking(&set_pub, s.clone())?;
     }
     wait_matched(&p, &node, "/pulse_arrivals (node)")?;
+    // The node's writers are matched with our readers once its
+    // /diagnostics (made with the fix writers, published every second)
+    // reach us: fixes published before that would be lost (Volatile).
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while received.lock().map(|r| r.diagnostics == 0).unwrap_or(false) {
+        if Instant::now() > deadline {
+            return Err("no /diagnostics from the node within 30 s".into());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
     // Publication instants of each log time (first message with it).
     let mut published: HashMap<u64, Instant> = HashMap::with_capacity(input.arrivals.len());
     let t0 = Instant::now();
