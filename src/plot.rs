@@ -138,6 +138,24 @@ pub fn xy_chart_with_bands(
                 Rectangle::new([(x, y - 4), (x + 20, y + 4)], color.mix(0.18).filled())
             });
     }
+    draw_all(&mut chart, series, &palette, path)?;
+    draw_legend(&mut chart).map_err(|e| perr(path, e))?;
+    root.present().map_err(|e| perr(path, e))?;
+    Ok(())
+}
+
+/// Draws each series, dots or a line, in the palette's colours in turn,
+/// with its legend entry; non-finite points are left out.
+fn draw_all(
+    chart: &mut ChartContext<
+        '_,
+        SVGBackend<'_>,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    series: &[Series],
+    palette: &[RGBColor],
+    path: &Path,
+) -> Result<(), PlotError> {
     for (i, s) in series.iter().enumerate() {
         let color = palette[i % palette.len()];
         let pts = s
@@ -159,8 +177,6 @@ pub fn xy_chart_with_bands(
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
         }
     }
-    draw_legend(&mut chart).map_err(|e| perr(path, e))?;
-    root.present().map_err(|e| perr(path, e))?;
     Ok(())
 }
 
@@ -242,27 +258,7 @@ pub fn panels_chart(
             .y_desc(panel.y_label)
             .draw()
             .map_err(|e| perr(path, e))?;
-        for (i, s) in panel.series.iter().enumerate() {
-            let color = palette[i % palette.len()];
-            let pts = s
-                .points
-                .iter()
-                .copied()
-                .filter(|p| p.0.is_finite() && p.1.is_finite());
-            if s.dots {
-                chart
-                    .draw_series(pts.map(|p| Circle::new(p, 2, color.filled())))
-                    .map_err(|e| perr(path, e))?
-                    .label(s.label)
-                    .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
-            } else {
-                chart
-                    .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-                    .map_err(|e| perr(path, e))?
-                    .label(s.label)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
-            }
-        }
+        draw_all(&mut chart, &panel.series, &palette, path)?;
         draw_legend(&mut chart).map_err(|e| perr(path, e))?;
     }
     root.present().map_err(|e| perr(path, e))?;
