@@ -3,13 +3,16 @@
 //! with a typed reason, within one window of the step; none may give a
 //! wrong fix with status OK.
 
+mod common;
+
+use common::sim::{run, trailing_window};
 use nalgebra::Vector3;
 use pulsar_nav::arrival::Arrival;
-use pulsar_nav::engine::{Method, NavConfig, OriginMode};
-use pulsar_nav::pipeline::{Output, Pipeline, PipelineConfig};
+use pulsar_nav::engine::{NavConfig, OriginMode};
+use pulsar_nav::pipeline::{Output, Pipeline};
 use pulsar_nav::sim::faults::ClockStep;
 use pulsar_nav::sim::scenario::{Scenario, Simulation};
-use pulsar_nav::solver::{Alignment, Fix, FixStatus, Origin};
+use pulsar_nav::solver::{Fix, FixStatus, Origin};
 use pulsar_nav::source::six_msp_set;
 use pulsar_nav::time::{ClockDuration, ClockTime};
 
@@ -17,26 +20,9 @@ fn secs(s: f64) -> ClockDuration {
     ClockDuration::from_seconds_f64(s).unwrap()
 }
 
+/// A trailing window of degree 1.
 fn window(width_s: f64, interval_s: f64, origin: OriginMode) -> NavConfig {
-    NavConfig {
-        method: Method::Window {
-            width_s,
-            degree: 1,
-            alignment: Alignment::Trailing,
-        },
-        fix_interval_s: interval_s,
-        origin,
-        ..NavConfig::default()
-    }
-}
-
-fn run(sim: &Simulation, cfg: NavConfig, arrivals: &[Arrival]) -> (Vec<Output>, Pipeline) {
-    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
-        cfg,
-        sim.frame.sources().to_vec(),
-    ))
-    .unwrap();
-    (pipe.run(arrivals, |_| {}), pipe)
+    trailing_window(width_s, 1, interval_s, origin)
 }
 
 /// A fix's 3-D position error against the truth at the unstepped reading

@@ -2,37 +2,18 @@
 //! acquired late, far-future arrivals and a too-fine fix grid, each driven
 //! through the [`Pipeline`] from the simulator and checked against its truth.
 
+mod common;
+
+use common::sim::{run, trailing_window};
 use pulsar_nav::arrival::Arrival;
 use pulsar_nav::engine::{Method, NavConfig, OriginMode};
 use pulsar_nav::evaluate::{compare, summarize, ErrorStats};
-use pulsar_nav::pipeline::{self, Output, Pipeline, PipelineConfig};
+use pulsar_nav::pipeline::{self, Output};
 use pulsar_nav::sim::scenario::{Scenario, Simulation};
-use pulsar_nav::solver::{Alignment, Fix, FixStatus};
+use pulsar_nav::solver::{Fix, FixStatus};
 use pulsar_nav::source::SourceId;
 use pulsar_nav::time::{ClockDuration, ClockTime};
 use pulsar_nav::tracker::{RejectReason, SourceTracker, TrackOutcome, TrackerConfig};
-
-fn window(width_s: f64, degree: usize, interval_s: f64, origin: OriginMode) -> NavConfig {
-    NavConfig {
-        method: Method::Window {
-            width_s,
-            degree,
-            alignment: Alignment::Trailing,
-        },
-        fix_interval_s: interval_s,
-        origin,
-        ..NavConfig::default()
-    }
-}
-
-fn run(sim: &Simulation, cfg: NavConfig, arrivals: &[Arrival]) -> (Vec<Output>, Pipeline) {
-    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
-        cfg,
-        sim.frame.sources().to_vec(),
-    ))
-    .unwrap();
-    (pipe.run(arrivals, |_| {}), pipe)
-}
 
 fn absolute_stats(sim: &Simulation, fixes: &[Fix]) -> ErrorStats {
     summarize(&compare(fixes, |t| {
@@ -57,7 +38,7 @@ fn rest(duration_s: f64) -> Simulation {
 #[test]
 fn one_pulse_number_far_off_is_quarantined_and_its_source_lives_on() {
     let sim = rest(30.0);
-    let cfg = window(2.0, 1, 0.5, OriginMode::Auto);
+    let cfg = trailing_window(2.0, 1, 0.5, OriginMode::Auto);
     let (clean, _) = run(&sim, cfg.clone(), &sim.arrivals);
     let clean = pipeline::fixes(clean);
     let mut bad = sim.arrivals.clone();
@@ -170,7 +151,7 @@ fn a_source_acquired_late_is_used_in_auto_mode() {
 
 fn one_far_ahead(lead_s: f64) {
     let sim = rest(20.0);
-    let cfg = window(2.0, 1, 0.5, OriginMode::Auto);
+    let cfg = trailing_window(2.0, 1, 0.5, OriginMode::Auto);
     let (clean, _) = run(&sim, cfg.clone(), &sim.arrivals);
     let clean = pipeline::fixes(clean);
     let mut bad = sim.arrivals.clone();
@@ -222,7 +203,7 @@ fn data_that_really_jump_ahead_are_taken_after_four_sources_agree() {
             a.clock += secs((1e5 / p).round() * p);
         }
     }
-    let cfg = window(2.0, 1, 0.5, OriginMode::FirstReception);
+    let cfg = trailing_window(2.0, 1, 0.5, OriginMode::FirstReception);
     let (out, pipe) = run(&sim, cfg, &arrivals);
     let c = pipe.counters();
     // Quarantined until four distinct sources agree (a few arrivals).
@@ -301,7 +282,7 @@ fn a_microsecond_fix_interval_gives_at_most_one_output_per_arrival() {
     clocks.sort();
     clocks.dedup();
     for origin in [OriginMode::Absolute, OriginMode::FirstReception] {
-        let cfg = window(1.0, 1, 1e-6, origin);
+        let cfg = trailing_window(1.0, 1, 1e-6, origin);
         let arrivals: Vec<Arrival> = sim
             .arrivals
             .iter()

@@ -6,7 +6,7 @@ use pulsar_nav::engine::{Method, NavConfig, OriginMode};
 use pulsar_nav::evaluate::{compare, summarize, ErrorStats};
 use pulsar_nav::pipeline::{fixes, Output, Pipeline, PipelineConfig};
 use pulsar_nav::sim::scenario::Simulation;
-use pulsar_nav::solver::Fix;
+use pulsar_nav::solver::{Alignment, Fix};
 
 /// The fixes of `sim` with absolute pulse numbers, `method` and a fix every
 /// `interval_s`, and their error statistics against the truth. No arrival
@@ -40,4 +40,24 @@ pub fn run(sim: &Simulation, cfg: NavConfig, arrivals: &[Arrival]) -> (Vec<Outpu
     ))
     .unwrap();
     (pipe.run(arrivals, |_| {}), pipe)
+}
+
+/// The window solver of `width_s` and `degree`, trailing (as the node),
+/// a fix every `interval_s`, with `origin`.
+pub fn trailing_window(
+    width_s: f64,
+    degree: usize,
+    interval_s: f64,
+    origin: OriginMode,
+) -> NavConfig {
+    NavConfig {
+        method: Method::Window {
+            width_s,
+            degree,
+            alignment: Alignment::Trailing,
+        },
+        fix_interval_s: interval_s,
+        origin,
+        ..NavConfig::default()
+    }
 }
