@@ -565,7 +565,8 @@ impl Navigator {
             return;
         };
         let late_s = before.filter(|_| t.is_explicit()).map(|b| {
-            (first.clock - b.clock).seconds_f64() - (first.count - b.count) as f64 * period
+            (first.clock - b.clock).seconds_f64()
+                - (i128::from(first.count) - i128::from(b.count)) as f64 * period
         });
         self.restarts[i] = Some(Restart {
             at: first.clock,
@@ -615,6 +616,10 @@ impl Navigator {
                 *r = None;
             }
         }
+        // The usual case, at every attempt: no restart pending.
+        if self.restarts.iter().all(Option::is_none) {
+            return Ok(());
+        }
         let live: Vec<usize> = (0..self.frame.len())
             .filter(|&i| self.stats[i].newest.is_some_and(|t| newest - t <= stale))
             .collect();
@@ -651,26 +656,30 @@ impl Navigator {
                 why: crate::solver::reanchor::ClockStepError::NoPrior,
             });
         };
-        let preds: Vec<PhasePrediction> = unanchored
+        // Shifts come back in the order of `preds`: keep each one's source.
+        let (ids, preds): (Vec<usize>, Vec<PhasePrediction>) = unanchored
             .iter()
             .filter_map(|&i| {
                 let p = self.trackers[i].history().back()?;
-                Some(PhasePrediction::new(
-                    &self.frame,
-                    crate::source::SourceId(i),
-                    &prior,
-                    p,
-                    offsets[i].0,
+                Some((
+                    i,
+                    PhasePrediction::new(
+                        &self.frame,
+                        crate::source::SourceId(i),
+                        &prior,
+                        p,
+                        offsets[i].0,
+                    ),
                 ))
             })
-            .collect();
-        let sol = clock_step(&preds, self.cfg.max_lead().seconds_f64()).map_err(|why| {
+            .unzip();
+        let sol = clock_step(&preds, self.max_lead.seconds_f64()).map_err(|why| {
             SolveError::ClockStep {
                 sources: unanchored.len(),
                 why,
             }
         })?;
-        for (&i, &shift) in unanchored.iter().zip(&sol.shifts) {
+        for (&i, &shift) in ids.iter().zip(&sol.shifts) {
             self.trackers[i].shift_counts(shift);
         }
         for &i in &live {

@@ -153,7 +153,7 @@ fn surely_within_half_a_cycle(from: &TrackedPulse, clock: ClockTime, k: i64, p: 
     let Ok(attos) = i64::try_from((clock - from.clock).attos()) else {
         return false;
     };
-    if !(from.count.abs() < SMALL && k.abs() < SMALL) {
+    if !(from.count.unsigned_abs() < SMALL as u64 && k.unsigned_abs() < SMALL as u64) {
         return false;
     }
     // With counts and |n| below 2^36 the estimate (3 roundings) is within

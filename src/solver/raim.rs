@@ -55,10 +55,10 @@ impl RaimState {
     /// Counts one test outcome; returns true when it changed `excluded`.
     pub fn record(&mut self, failed: bool, cfg: &RaimConfig) -> bool {
         if failed {
-            self.failures += 1;
+            self.failures = self.failures.saturating_add(1);
             self.passes = 0;
         } else {
-            self.passes += 1;
+            self.passes = self.passes.saturating_add(1);
             self.failures = 0;
         }
         let was = self.excluded;

@@ -79,6 +79,9 @@ impl Inner {
             self.store = nav.store().clone();
         }
         self.active = false;
+        // A new configuration takes its frame from a SourceSet it receives
+        // itself (the topic is latched), not from the old navigator's.
+        self.last_source_set = None;
     }
 }
 
