@@ -189,13 +189,8 @@ pub fn octet_crb(sim: &Simulation, fixes: &[Fix]) -> Option<f64> {
     for l in by_source.iter_mut() {
         l.sort_by_key(|p| p.0);
     }
-    let sources = sim.frame.sources();
-    let reference = (0..n).max_by(|&a, &b| {
-        sources[a]
-            .period_s()
-            .partial_cmp(&sources[b].period_s())
-            .unwrap_or(std::cmp::Ordering::Equal)
-    })?;
+    // The octet's own choice, so that the bound and the fixes agree.
+    let reference = crate::solver::octet::OctetSolver::reference(&sim.frame, &vec![true; n])?;
     let first_after = |l: &[(ClockTime, f64)], t: ClockTime| {
         let i = l.partition_point(|p| p.0 <= t);
         l.get(i).copied()
@@ -238,7 +233,7 @@ pub fn octet_crb(sim: &Simulation, fixes: &[Fix]) -> Option<f64> {
             epoch: f.epoch,
             per_source,
         };
-        if let Ok(c) = spec.event_covariance(sources, &w, Origin::Absolute) {
+        if let Ok(c) = spec.event_covariance(sim.frame.sources(), &w, Origin::Absolute) {
             acc += rms_position(&c).powi(2);
             k += 1;
         }
