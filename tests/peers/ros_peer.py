@@ -438,7 +438,7 @@ def cmd_check(a):
     ok(len(diags) > 0, f"received {len(diags)} /diagnostics arrays")
     if diags:
         last = {s["name"]: s for s in diags[-1]}
-        ok(set(last) == {"pulsar_nav: fix", "pulsar_nav: sources", "pulsar_nav: input", "pulsar_nav: frame"},
+        ok(set(last) == {"pulsar_nav: fix", "pulsar_nav: sources", "pulsar_nav: input", "pulsar_nav: frame", "pulsar_nav: clock"},
            f"diagnostic tasks {sorted(last)}")
         fx = last.get("pulsar_nav: fix", {"values": {}})["values"]
         keys = {"gdop", "pdop", "sources_used", "residual_rms_m", "chi2", "clock_rate"}
