@@ -11,13 +11,13 @@ use ros2_client::ParameterValue as RclValue;
 use super::lifecycle::{CallbackResult, Callbacks, Lifecycle, LifecycleError, State, GRAPH};
 use super::lifecycle_services::{available_states, event, transition_graph};
 use super::managed::{ManagedNode, NoEndpoints};
-use super::state::{build, Effect, Names};
+use super::state::{build, Effect};
 use crate::msg::convert::{fix_messages, header_at, source_set, SourceSetInfo};
 use crate::msg::{DiagnosticStatus, NavFix, PulseArrival, Time};
 use crate::params::{ParamMap, ParamValue};
 use crate::pipeline::Output;
 use crate::ros::params::ParamStore;
-use crate::sim::scenario::{Scenario, Simulation};
+use crate::sim::scenario::Simulation;
 
 /// Callbacks answering from a script, recording what was called.
 struct Script {
@@ -171,16 +171,19 @@ fn failure_goes_back_error_goes_through_errorprocessing() {
     );
 }
 
-fn sim() -> Simulation {
-    Scenario::leo().duration_s(60.0).seed(4).build().unwrap()
-}
+use super::state_tests::{names, sim};
 
-fn names() -> Names {
-    Names {
-        node: "pulsar_nav".into(),
-        input_topic: "/pulse_arrivals".into(),
-        source_set_topic: "/source_set".into(),
-    }
+/// The simulation's arrivals as messages, in clock order.
+fn messages(sim: &Simulation) -> Vec<PulseArrival> {
+    let mut sorted = sim.arrivals.clone();
+    sorted.sort_by_key(|a| a.clock);
+    sorted
+        .iter()
+        .map(|a| {
+            let name = &sim.frame.source(a.source).name;
+            PulseArrival::from_arrival(a, name, header_at(a.clock, "")).unwrap()
+        })
+        .collect()
 }
 
 /// The simulation's sources as `sources.*` parameters (as the peers'
@@ -240,15 +243,10 @@ fn key(f: &NavFix) -> (i64, u64, f64, f64, f64, f64) {
 fn fixes_flow_only_while_active_and_deactivate_keeps_the_navigator() {
     let sim = sim();
     let p = params(&sim);
+    let msgs = messages(&sim);
+    // The same arrivals, for the offline comparison.
     let mut sorted = sim.arrivals.clone();
     sorted.sort_by_key(|a| a.clock);
-    let msgs: Vec<PulseArrival> = sorted
-        .iter()
-        .map(|a| {
-            let name = &sim.frame.source(a.source).name;
-            PulseArrival::from_arrival(a, name, header_at(a.clock, "")).unwrap()
-        })
-        .collect();
     let n = msgs.len();
     // Phases by arrival index: unconfigured, inactive, active, inactive
     // (a short one: the trailing window spans it), active.
@@ -430,15 +428,7 @@ fn autostart_goes_straight_to_active() {
 #[test]
 fn a_time_jump_back_resets_the_navigator_and_a_replay_gives_the_same_fixes() {
     let sim = sim();
-    let mut sorted = sim.arrivals.clone();
-    sorted.sort_by_key(|a| a.clock);
-    let msgs: Vec<PulseArrival> = sorted
-        .iter()
-        .map(|a| {
-            let name = &sim.frame.source(a.source).name;
-            PulseArrival::from_arrival(a, name, header_at(a.clock, "")).unwrap()
-        })
-        .collect();
+    let msgs = messages(&sim);
     let set = source_set(
         &sim.frame,
         &SourceSetInfo::default(),

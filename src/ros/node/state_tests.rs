@@ -14,11 +14,13 @@ use crate::ros::params::ParamStore;
 use crate::sim::scenario::{Scenario, Simulation};
 use crate::solver::Alignment;
 
-fn sim() -> Simulation {
+/// A short LEO run (shared with the lifecycle tests).
+pub(super) fn sim() -> Simulation {
     Scenario::leo().duration_s(60.0).seed(4).build().unwrap()
 }
 
-fn names() -> Names {
+/// The default node's names (shared with the lifecycle tests).
+pub(super) fn names() -> Names {
     Names {
         node: "pulsar_nav".into(),
         input_topic: "/pulse_arrivals".into(),
