@@ -369,6 +369,8 @@ pub struct Navigator {
 struct Restart {
     /// The first pulse of the new segment.
     at: ClockTime,
+    /// The last pulse of the old one (a step lies between the two).
+    before: Option<ClockTime>,
     /// Numbered pulses: how much later the new segment's pulses came than
     /// their numbers predict from the old segment, s.
     late_s: Option<f64>,
@@ -570,8 +572,58 @@ impl Navigator {
         });
         self.restarts[i] = Some(Restart {
             at: first.clock,
+            before: before.map(|b| b.clock),
             late_s,
         });
+    }
+
+    /// A clock step inside a gap that a counted source counted across
+    /// slips every source but that one, whose counts after the gap are then
+    /// off by the step (or, for a step of whole periods of it, by a whole
+    /// number of cycles its tracker cannot see). When every live source
+    /// without a pending restart counted across a gap overlapping the span
+    /// of the others' restarts, each is restarted at that gap, so the step
+    /// is resolved with all of them ([`clock_step`]). Otherwise nothing
+    /// changes (a source is never restarted alone on a guess).
+    fn restart_at_bridges(&mut self, live: &[usize]) {
+        if live.len() < MIN_SOURCES {
+            return;
+        }
+        let spans: Vec<(ClockTime, ClockTime)> = live
+            .iter()
+            .filter_map(|&i| self.restarts[i])
+            .map(|r| {
+                let b = r.before.unwrap_or(r.at);
+                (b.min(r.at), b.max(r.at))
+            })
+            .collect();
+        let (Some(lo), Some(hi)) = (
+            spans.iter().map(|s| s.0).min(),
+            spans.iter().map(|s| s.1).max(),
+        ) else {
+            return;
+        };
+        let quiet: Vec<usize> = live
+            .iter()
+            .copied()
+            .filter(|&i| self.restarts[i].is_none())
+            .collect();
+        let bridged = |t: &SourceTracker| {
+            !t.is_explicit() && t.bridges().iter().any(|b| b.from < hi && b.to > lo)
+        };
+        if quiet.is_empty() || !quiet.iter().all(|&i| bridged(&self.trackers[i])) {
+            return;
+        }
+        for i in quiet {
+            if let Some(b) = self.trackers[i].restart_at_bridge(lo, hi) {
+                self.stats[i].slips += 1;
+                self.restarts[i] = Some(Restart {
+                    at: b.to,
+                    before: Some(b.from),
+                    late_s: None,
+                });
+            }
+        }
     }
 
     /// A clock step before the relative origin was determined: the data
@@ -585,6 +637,7 @@ impl Navigator {
         let live: Vec<usize> = (0..self.frame.len())
             .filter(|&i| self.stats[i].newest.is_some_and(|t| newest - t <= stale))
             .collect();
+        self.restart_at_bridges(&live);
         let at = live
             .iter()
             .map(|&i| self.restarts[i].map(|r| r.at))
@@ -623,6 +676,7 @@ impl Navigator {
         let live: Vec<usize> = (0..self.frame.len())
             .filter(|&i| self.stats[i].newest.is_some_and(|t| newest - t <= stale))
             .collect();
+        self.restart_at_bridges(&live);
         if live.len() < MIN_SOURCES || live.iter().any(|&i| self.restarts[i].is_none()) {
             return Ok(());
         }

@@ -9,6 +9,13 @@
 //! Doppler prediction cannot bridge with confidence is never guessed: it is
 //! reported as a cycle slip and the source restarts a new segment whose
 //! integer offset is unknown until the engine re-anchors it.
+//!
+//! A gap the prediction can bridge may still hide a receiver clock step
+//! (a leap second, or a step of a whole number of this source's periods):
+//! the tracker alone cannot tell, so it remembers every gap it counted
+//! across ([`Bridge`]), and the engine restarts the source at one
+//! ([`SourceTracker::restart_at_bridge`]) when the other sources show a
+//! step there.
 
 use std::collections::VecDeque;
 
@@ -23,6 +30,18 @@ pub struct TrackedPulse {
     pub count: i64,
     /// Timing sigma, s.
     pub sigma_s: f64,
+}
+
+/// A gap counted across: the pulses either side of it. Counting assumed
+/// the clock ran on through it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bridge {
+    /// The last pulse before the gap.
+    pub from: ClockTime,
+    /// The first pulse after it.
+    pub to: ClockTime,
+    /// Pulses counted as missing in it.
+    pub missing: i64,
 }
 
 /// Settings of the pulse counter.
@@ -181,6 +200,9 @@ pub struct SourceTracker {
     quarantine: Vec<TrackedPulse>,
     /// Added to every incoming pulse number (see [`SourceTracker::rebase`]).
     bias: i64,
+    /// The gaps counted across in the current segment, oldest first; pruned
+    /// with the history (each ends at a pulse still in it), so bounded by it.
+    bridges: VecDeque<Bridge>,
 }
 
 impl SourceTracker {
@@ -196,6 +218,7 @@ impl SourceTracker {
             consecutive_rejects: 0,
             quarantine: Vec::new(),
             bias: 0,
+            bridges: VecDeque::new(),
         }
     }
 
@@ -248,6 +271,40 @@ impl SourceTracker {
         {
             self.history.pop_front();
         }
+        let first = self.history.front().map(|p| p.clock);
+        while self
+            .bridges
+            .front()
+            .is_some_and(|b| first.is_none_or(|f| b.to < f))
+        {
+            self.bridges.pop_front();
+        }
+    }
+
+    /// The gaps counted across in the current segment, oldest first.
+    pub fn bridges(&self) -> &VecDeque<Bridge> {
+        &self.bridges
+    }
+
+    /// Restarts the source at the newest gap it counted across that overlaps
+    /// `[lo, hi]` (where the other sources show a clock step): the pulses
+    /// from that gap on become a new, unanchored segment (their counts kept
+    /// relative to each other), the pulses before it are dropped. Returns
+    /// the gap, or `None` (nothing changed) when no gap overlaps.
+    pub fn restart_at_bridge(&mut self, lo: ClockTime, hi: ClockTime) -> Option<Bridge> {
+        let b = *self
+            .bridges
+            .iter()
+            .rev()
+            .find(|b| b.from < hi && b.to > lo)?;
+        let keep_from = self.history.partition_point(|p| p.clock < b.to);
+        self.history.drain(..keep_from);
+        self.bridges.clear();
+        self.quarantine.clear();
+        self.consecutive_rejects = 0;
+        self.segment += 1;
+        self.anchored = false;
+        Some(b)
     }
 
     /// The observed period (s) and its 1-sigma uncertainty from the recent
@@ -291,6 +348,7 @@ impl SourceTracker {
         self.explicit = explicit;
         self.consecutive_rejects = 0;
         self.quarantine.clear();
+        self.bridges.clear();
     }
 
     /// Processes one arrival of this source.
@@ -366,6 +424,13 @@ impl SourceTracker {
             count,
             sigma_s,
         });
+        if m_i > 1 {
+            self.bridges.push_back(Bridge {
+                from: last.clock,
+                to: clock,
+                missing: m_i - 1,
+            });
+        }
         TrackOutcome::Accepted {
             count,
             missing: m_i - 1,
@@ -610,6 +675,44 @@ mod tests {
             tr.push(t(1.0), Some(i64::MAX), 1e-9),
             TrackOutcome::Rejected(RejectReason::Inconsistent { .. })
         ));
+    }
+
+    #[test]
+    fn a_gap_counted_across_is_remembered_and_can_restart_the_source() {
+        let mut tr = SourceTracker::new(P, TrackerConfig::default());
+        for k in [0i64, 1, 2, 3, 10, 11, 12] {
+            tr.push(t(k as f64 * P), None, 1e-9);
+        }
+        let gap = Bridge {
+            from: t(3.0 * P),
+            to: t(10.0 * P),
+            missing: 6,
+        };
+        assert_eq!(tr.bridges().iter().copied().collect::<Vec<_>>(), vec![gap]);
+        // A span after the gap leaves the source alone.
+        assert_eq!(tr.restart_at_bridge(t(10.5 * P), t(20.0 * P)), None);
+        assert!(tr.is_anchored());
+        assert_eq!(tr.history().len(), 7);
+        // One overlapping it restarts the source there, unanchored, with
+        // the counts after the gap kept.
+        assert_eq!(tr.restart_at_bridge(t(5.0 * P), t(6.0 * P)), Some(gap));
+        assert!(!tr.is_anchored());
+        assert_eq!(tr.segment(), 1);
+        let counts: Vec<i64> = tr.history().iter().map(|p| p.count).collect();
+        assert_eq!(counts, vec![10, 11, 12]);
+        assert!(tr.bridges().is_empty());
+    }
+
+    #[test]
+    fn bridges_are_pruned_with_the_history() {
+        let mut tr = SourceTracker::new(P, TrackerConfig::default());
+        for k in [0i64, 2, 3, 5, 6, 7] {
+            tr.push(t(k as f64 * P), None, 1e-9);
+        }
+        assert_eq!(tr.bridges().len(), 2);
+        tr.prune_before(t(2.5 * P), 1);
+        let left: Vec<_> = tr.bridges().iter().map(|b| b.to).collect();
+        assert_eq!(left, vec![t(5.0 * P)]);
     }
 
     #[test]

@@ -13,7 +13,7 @@ use pulsar_nav::pipeline::{Output, Pipeline};
 use pulsar_nav::sim::faults::ClockStep;
 use pulsar_nav::sim::scenario::{Scenario, Simulation};
 use pulsar_nav::solver::{Fix, FixStatus, Origin};
-use pulsar_nav::source::six_msp_set;
+use pulsar_nav::source::{six_msp_set, SourceId};
 use pulsar_nav::time::{ClockDuration, ClockTime};
 
 fn secs(s: f64) -> ClockDuration {
@@ -237,5 +237,72 @@ fn a_clock_step_on_numbered_pulses_of_a_moving_receiver_is_reported_and_never_wr
             assert!((by - by_s).abs() < 1e-4, "{every_s} {by_s}: {by}");
         }
         assert_eq!(pipe.navigator().unwrap().clock_steps().1, 1);
+    }
+}
+
+/// J2322+2057's period (the quartet's source 1), s.
+const P_J2322: f64 = 4.808e-3;
+
+/// The counted leap-second case with source 1 (J2322+2057) silent
+/// from `before_s` before the step until `after_s` after it (unstepped):
+/// its tracker counts across the gap, which hides the step.
+fn counted_step_across_a_gap(noise_s: f64, before_s: f64, after_s: f64, by_s: f64) -> Outcome {
+    let sim = Scenario::rest()
+        .duration_s(30.0)
+        .noise_s(noise_s)
+        .seed(1)
+        .build()
+        .unwrap();
+    let step = ClockStep {
+        at: sim.arrivals[0].clock + secs(15.0),
+        by: secs(by_s),
+    };
+    let (g0, g1) = (step.at - secs(before_s), step.at + secs(after_s));
+    let mut arrivals: Vec<Arrival> = sim
+        .arrivals
+        .iter()
+        .filter(|a| !(a.source == SourceId(1) && a.clock > g0 && a.clock < g1))
+        .map(|a| Arrival { pulse: None, ..*a })
+        .collect();
+    step.apply(&mut arrivals);
+    let (out, pipe) = run(&sim, window(2.0, 0.5, OriginMode::Auto), &arrivals);
+    let o = outcome(&sim, &step, &out, 2.0);
+    assert_eq!(pipe.navigator().unwrap().clock_steps().1, 1, "{by_s}");
+    o
+}
+
+#[test]
+fn a_clock_step_inside_a_gap_counted_across_restarts_that_source_with_the_others() {
+    // (noise, gap before and after the step, step). Before the fix the
+    // first three bridged J2322+2057's gap by the clock difference (208
+    // cycles too many or too few, or 208 with -0.013 cycle left, inside the
+    // 6 sigma of a 1 µs count), the step was never resolved and no fix came
+    // for the rest of the run (25 or 23 epochs).
+    let cases = [
+        (1e-9, 0.5, 1.0, 208.0 * P_J2322),
+        (1e-9, 0.5, 1.0, -208.0 * P_J2322),
+        (1e-6, 2.0, 1.0, 1.0),
+        // A sub-period step: off J2322's grid, a slip of its own.
+        (1e-9, 2.0, 1.0, 0.3 * P_J2322),
+    ];
+    for (noise_s, before_s, after_s, by_s) in cases {
+        let o = counted_step_across_a_gap(noise_s, before_s, after_s, by_s);
+        let what = format!(
+            "noise {noise_s} step {by_s}: {} fixes, worst error/sigma {}",
+            o.fixes, o.worst_ratio
+        );
+        eprintln!("{what}, steps reported {:?}", o.reported);
+        assert_eq!(o.wrong, 0, "{what}");
+        assert!(o.worst_ratio < 5.0, "{what}");
+        assert_eq!(o.late_no_fix, 0, "{what}");
+        assert!((45..=57).contains(&o.fixes), "{what}");
+        assert!(
+            (2..=5).contains(&o.reported.len()),
+            "{what}: {:?}",
+            o.reported
+        );
+        for by in &o.reported {
+            assert!((by - by_s).abs() < 20.0 * noise_s, "{what}: {by}");
+        }
     }
 }
