@@ -2,7 +2,8 @@
 //! state machine without DDS: a SourceSet whose time origin lies outside
 //! the ephemeris' span gives an ERROR `frame` status naming the span and no
 //! fix; with the Sun's delay each source's `delay_us` and `visibility`
-//! match the published NavFix.
+//! match the published NavFix; a receiver clock step is counted and kept by
+//! the `clock` task, at WARN only while it is recent.
 
 use pulsar_nav::cli::demo::sun_propagation;
 use pulsar_nav::gravity::PropagationModel;
@@ -162,4 +163,146 @@ fn unreadable_ephemeris_stops_the_node_naming_the_file() {
     );
     // (ephemeris.files is read-only at run time: it cannot change under a
     // running node.)
+}
+
+/// A value of the `clock` task.
+fn clock_values(d: &DiagnosticArray) -> (u8, u64, String, String) {
+    let c = task(d, "clock");
+    (
+        c.level,
+        value(c, "clock_steps").parse().unwrap(),
+        value(c, "last_step_s").to_string(),
+        value(c, "last_step_at_s").to_string(),
+    )
+}
+
+#[test]
+fn the_clock_task_counts_clock_steps_and_keeps_the_last_one() {
+    use pulsar_nav::arrival::Arrival;
+    use pulsar_nav::sim::faults::ClockStep;
+    use pulsar_nav::time::ClockDuration;
+    // The leap second (tests/clock_step.rs): the quartet at rest,
+    // counted pulses, +1 s at 15 s, a 2-s window of degree 1, a fix every
+    // 0.5 s.
+    let sim = Scenario::rest()
+        .duration_s(30.0)
+        .noise_s(1e-9)
+        .seed(1)
+        .build()
+        .unwrap();
+    let secs = |s: f64| ClockDuration::from_seconds_f64(s).unwrap();
+    let step = ClockStep {
+        at: sim.arrivals[0].clock + secs(15.0),
+        by: secs(1.0),
+    };
+    let mut arrivals: Vec<Arrival> = sim
+        .arrivals
+        .iter()
+        .map(|a| Arrival { pulse: None, ..*a })
+        .collect();
+    step.apply(&mut arrivals);
+    let mut m = ParamMap::new();
+    m.insert("solver.window_s".into(), ParamValue::Double(2.0));
+    m.insert("solver.degree".into(), ParamValue::Integer(1));
+    m.insert("solver.fix_interval_s".into(), ParamValue::Double(0.5));
+    let names = Names {
+        node: "pulsar_nav".into(),
+        input_topic: "/pulse_arrivals".into(),
+        source_set_topic: "/source_set".into(),
+    };
+    let mut st = NodeState::new(names, ParamStore::new(&m).unwrap()).unwrap();
+    st.on_source_set(source_set(
+        &sim.frame,
+        &SourceSetInfo::default(),
+        sim.arrivals[0].clock,
+        "icrs",
+    ));
+    // The clock task after each fix published, with the fix's epoch.
+    let mut seen = Vec::new();
+    for a in &arrivals {
+        let name = &sim.frame.source(a.source).name;
+        let msg = PulseArrival::from_arrival(a, name, header_at(a.clock, "")).unwrap();
+        st.on_arrival(msg, 0);
+        let fixes = st
+            .take_effects()
+            .into_iter()
+            .filter(|e| matches!(e, Effect::Fix(_)))
+            .count();
+        if fixes > 0 {
+            let d = st.diagnostics(stamp(), 1.0);
+            let epoch = st.pipeline().navigator().unwrap().clock_steps();
+            seen.push((clock_values(&d), epoch));
+        }
+    }
+    let stepped_at = (step.at + step.by).seconds_f64();
+    let before: Vec<_> = seen
+        .iter()
+        .filter(|(_, (_, n))| *n == 0)
+        .map(|(c, _)| c)
+        .collect();
+    let after: Vec<_> = seen
+        .iter()
+        .filter(|(_, (_, n))| *n == 1)
+        .map(|(c, _)| c)
+        .collect();
+    eprintln!(
+        "clock task at {} fixes before the step; after it {} WARN then {} OK",
+        before.len(),
+        after
+            .iter()
+            .take_while(|c| c.0 == DiagnosticStatus::LEVEL_WARN)
+            .count(),
+        after
+            .iter()
+            .filter(|c| c.0 == DiagnosticStatus::LEVEL_OK)
+            .count()
+    );
+    assert_eq!(before.len() + after.len(), seen.len());
+    assert!(
+        before.len() >= 20 && after.len() >= 20,
+        "{} {}",
+        before.len(),
+        after.len()
+    );
+    for c in &before {
+        assert_eq!(
+            **c,
+            (DiagnosticStatus::LEVEL_OK, 0, String::new(), String::new())
+        );
+    }
+    // After the step: WARN on the fixes whose window holds it (2 s at
+    // 0.5 s), then OK, the count and the step kept.
+    let warn = after
+        .iter()
+        .take_while(|c| c.0 == DiagnosticStatus::LEVEL_WARN)
+        .count();
+    assert!((3..=5).contains(&warn), "{warn} WARN of {after:?}");
+    for (level, n, by, at) in &after {
+        assert!(
+            *level == DiagnosticStatus::LEVEL_WARN || *level == DiagnosticStatus::LEVEL_OK,
+            "{level}"
+        );
+        assert_eq!(*n, 1);
+        let by: f64 = by.parse().unwrap();
+        let at: f64 = at.parse().unwrap();
+        assert!((by - 1.0).abs() < 1e-6, "{by}");
+        // The first reading after the step, within a window of it.
+        assert!(
+            at >= stepped_at && at < stepped_at + 2.0,
+            "{at} vs {stepped_at}"
+        );
+    }
+    assert!(after[warn..]
+        .iter()
+        .all(|c| c.0 == DiagnosticStatus::LEVEL_OK));
+    assert!(after.len() - warn >= 20, "{}", after.len() - warn);
+    // At the end of the data, 15 s later: OK, saying how many and which.
+    let d = st.diagnostics(stamp(), 1.0);
+    let c = task(&d, "clock");
+    assert_eq!(c.level, DiagnosticStatus::LEVEL_OK, "{c:?}");
+    assert!(
+        c.message.contains("1 so far") && c.message.contains("+1.000000"),
+        "{}",
+        c.message
+    );
 }

@@ -20,6 +20,11 @@
 //!   `last_rejected`, `ephemeris_error`. While the ephemeris cannot answer
 //!   (an instant outside the loaded kernels' span, a body they lack) the
 //!   task is at ERROR with the span named, and no fix is published.
+//! * `clock`: `clock_steps` (receiver clock steps resolved so far),
+//!   `last_step_s`, `last_step_at_s` (the newest one: its size and the
+//!   first clock reading after it; empty before any). WARN while the step is
+//!   recent (the newest fix's window holds it, or no fix came since), OK
+//!   after, the count kept.
 
 use crate::engine::SourceStats;
 use crate::frame::NullFrame;
@@ -96,6 +101,9 @@ pub struct DiagInput<'a> {
     /// Why the ephemeris could not answer at the newest attempt (cleared by
     /// the next fix).
     pub ephemeris_error: Option<&'a str>,
+    /// Receiver clock steps resolved so far, and the newest (first reading
+    /// after it, step s): the navigator's `clock_steps()`.
+    pub clock_steps: (Option<(ClockTime, f64)>, u64),
 }
 
 fn kv(k: impl Into<String>, v: impl ToString) -> KeyValue {
@@ -120,22 +128,44 @@ pub fn statuses(d: &DiagInput) -> Vec<DiagnosticStatus> {
     ]
 }
 
-/// `clock`: WARN while the newest fix's data span holds a receiver clock
-/// step (every source was re-anchored from it), else OK.
+/// `clock`: the steps resolved so far and the newest one, always; WARN
+/// while that one is recent (the newest fix's window holds it, or no fix
+/// came after it), then OK with the count kept (a transient fault, as
+/// `diagnostic_updater` reports one).
 fn clock_status(d: &DiagInput) -> DiagnosticStatus {
-    match d.last_fix.and_then(|f| f.status.clock_step()) {
-        Some((at, by_s)) => status(
-            d,
-            "clock",
+    let (last, n) = d.clock_steps;
+    let (by, at) = last.map_or((String::new(), String::new()), |(at, by_s)| {
+        (g(by_s), g(at.seconds_f64()))
+    });
+    let values = vec![
+        kv("clock_steps", n),
+        kv("last_step_s", by),
+        kv("last_step_at_s", at),
+    ];
+    let Some((at, by_s)) = last else {
+        return status(d, "clock", OK, "no clock step".to_string(), values);
+    };
+    let in_window = d.last_fix.and_then(|f| f.status.clock_step());
+    let recent = in_window.is_some() || d.last_fix.is_none_or(|f| f.epoch < at);
+    let (at, by_s) = in_window.unwrap_or((at, by_s));
+    let (level, msg) = if recent {
+        (
             WARN,
             format!(
-                "receiver clock stepped by {by_s:+.9} s near clock {:.6} s; every source re-anchored from the step",
+                "receiver clock stepped by {by_s:+.9} s near clock {:.6} s; every source re-anchored from the step ({n} so far)",
                 at.seconds_f64()
             ),
-            vec![kv("step_s", g(by_s)), kv("step_at_s", g(at.seconds_f64()))],
-        ),
-        None => status(d, "clock", OK, "no clock step".to_string(), Vec::new()),
-    }
+        )
+    } else {
+        (
+            OK,
+            format!(
+                "no clock step in the newest fix's window; {n} so far, the last {by_s:+.9} s near clock {:.6} s",
+                at.seconds_f64()
+            ),
+        )
+    };
+    status(d, "clock", level, msg, values)
 }
 
 /// The statuses while no null frame is known (no `sources.*` parameters

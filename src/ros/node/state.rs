@@ -423,6 +423,7 @@ impl NodeState {
             last_change: &self.last_change,
             last_rejected: &self.last_rejected,
             ephemeris_error: self.ephemeris_error.as_deref(),
+            clock_steps: nav.clock_steps(),
         };
         DiagnosticArray {
             header,
