@@ -580,11 +580,14 @@ impl Navigator {
     /// A clock step inside a gap that a counted source counted across
     /// slips every source but that one, whose counts after the gap are then
     /// off by the step (or, for a step of whole periods of it, by a whole
-    /// number of cycles its tracker cannot see). When every live source
-    /// without a pending restart counted across a gap overlapping the span
-    /// of the others' restarts, each is restarted at that gap, so the step
-    /// is resolved with all of them ([`clock_step`]). Otherwise nothing
-    /// changes (a source is never restarted alone on a guess).
+    /// number of cycles its tracker cannot see). The step lies in every
+    /// slipped source's span (its last pulse before the restart to its
+    /// first after), so in their intersection. When most live sources
+    /// (two at least) restarted with spans that intersect, and every other
+    /// live source counted across a gap overlapping the intersection, each
+    /// of those is restarted at its gap, so the step is resolved with all of
+    /// them ([`clock_step`]). Otherwise nothing changes: one source's slip
+    /// never restarts the others at their dropouts.
     fn restart_at_bridges(&mut self, live: &[usize]) {
         if live.len() < MIN_SOURCES {
             return;
@@ -597,21 +600,27 @@ impl Navigator {
                 (b.min(r.at), b.max(r.at))
             })
             .collect();
-        let (Some(lo), Some(hi)) = (
-            spans.iter().map(|s| s.0).min(),
-            spans.iter().map(|s| s.1).max(),
-        ) else {
-            return;
-        };
         let quiet: Vec<usize> = live
             .iter()
             .copied()
             .filter(|&i| self.restarts[i].is_none())
             .collect();
+        if quiet.is_empty() || spans.len() < 2 || spans.len() <= quiet.len() {
+            return;
+        }
+        let (Some(lo), Some(hi)) = (
+            spans.iter().map(|s| s.0).max(),
+            spans.iter().map(|s| s.1).min(),
+        ) else {
+            return;
+        };
+        if lo > hi {
+            return;
+        }
         let bridged = |t: &SourceTracker| {
             !t.is_explicit() && t.bridges().iter().any(|b| b.from < hi && b.to > lo)
         };
-        if quiet.is_empty() || !quiet.iter().all(|&i| bridged(&self.trackers[i])) {
+        if !quiet.iter().all(|&i| bridged(&self.trackers[i])) {
             return;
         }
         for i in quiet {

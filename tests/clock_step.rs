@@ -306,3 +306,46 @@ fn a_clock_step_inside_a_gap_counted_across_restarts_that_source_with_the_others
         }
     }
 }
+
+#[test]
+fn one_sources_slip_does_not_restart_the_others_at_their_dropouts() {
+    use pulsar_nav::sim::faults::FaultConfig;
+    // No clock step: 5 % dropouts everywhere, and B1937+21 silent for 8 s,
+    // too long to count at 1 µs (a slip of its own). The others counted
+    // across dropouts inside that gap, and must not be restarted there.
+    let sim = Scenario::rest()
+        .duration_s(30.0)
+        .noise_s(1e-6)
+        .faults(FaultConfig {
+            dropout_prob: 0.05,
+            ..FaultConfig::NONE
+        })
+        .seed(5)
+        .build()
+        .unwrap();
+    let t0 = sim.arrivals[0].clock;
+    let (g0, g1) = (t0 + secs(10.0), t0 + secs(18.0));
+    let arrivals: Vec<Arrival> = sim
+        .arrivals
+        .iter()
+        .filter(|a| !(a.source == SourceId(3) && a.clock > g0 && a.clock < g1))
+        .map(|a| Arrival { pulse: None, ..*a })
+        .collect();
+    let (out, pipe) = run(&sim, window(2.0, 0.5, OriginMode::Auto), &arrivals);
+    let nav = pipe.navigator().unwrap();
+    let slips: Vec<u64> = nav.stats().iter().map(|s| s.slips).collect();
+    assert_eq!(slips, vec![0, 0, 0, 1]);
+    assert_eq!(nav.clock_steps().1, 0);
+    // No step: measured against the truth as is, the gap's end as the
+    // event. No fix while only three sources are heard (16 epochs of 57),
+    // fixes again within a window of B1937+21's return.
+    let gap_end = ClockStep {
+        at: g1,
+        by: ClockDuration::ZERO,
+    };
+    let o = outcome(&sim, &gap_end, &out, 2.0);
+    assert_eq!(o.wrong, 0, "worst error/sigma {}", o.worst_ratio);
+    assert_eq!(o.late_no_fix, 0);
+    assert!(o.reported.is_empty(), "{:?}", o.reported);
+    assert!((36..=41).contains(&o.fixes), "{}", o.fixes);
+}
