@@ -13,7 +13,7 @@ use crate::gravity::Propagation;
 use crate::solver::octet::OctetSolver;
 use crate::solver::octet_grid::GridOctetSolver;
 use crate::solver::raim::{failed_in, RaimConfig, RaimState};
-use crate::solver::reanchor::{anchor_shift, clock_step, PhasePrediction};
+use crate::solver::reanchor::{anchor_shift, clock_step, step_span, PhasePrediction};
 use crate::solver::running::RunningWindowSolver;
 use crate::solver::window::WindowSolver;
 use crate::solver::{
@@ -578,49 +578,28 @@ impl Navigator {
     }
 
     /// A clock step inside a gap that a counted source counted across
-    /// slips every source but that one, whose counts after the gap are then
-    /// off by the step (or, for a step of whole periods of it, by a whole
-    /// number of cycles its tracker cannot see). The step lies in every
-    /// slipped source's span (its last pulse before the restart to its
-    /// first after), so in their intersection. When most live sources
-    /// (two at least) restarted with spans that intersect, and every other
-    /// live source counted across a gap overlapping the intersection, each
-    /// of those is restarted at its gap, so the step is resolved with all of
-    /// them ([`clock_step`]). Otherwise nothing changes: one source's slip
-    /// never restarts the others at their dropouts.
+    /// slips every other source; that one's counts after the gap are off by
+    /// the step. When the slips show a step ([`step_span`]) and every live
+    /// source that did not slip counted across a gap there, each of those
+    /// restarts at its gap, so the step is resolved with all of them.
     fn restart_at_bridges(&mut self, live: &[usize]) {
-        if live.len() < MIN_SOURCES {
-            return;
-        }
         let spans: Vec<(ClockTime, ClockTime)> = live
             .iter()
             .filter_map(|&i| self.restarts[i])
-            .map(|r| {
-                let b = r.before.unwrap_or(r.at);
-                (b.min(r.at), b.max(r.at))
-            })
+            .map(|r| (r.before.unwrap_or(r.at), r.at))
             .collect();
         let quiet: Vec<usize> = live
             .iter()
             .copied()
             .filter(|&i| self.restarts[i].is_none())
             .collect();
-        if quiet.is_empty() || spans.len() < 2 || spans.len() <= quiet.len() {
-            return;
-        }
-        let (Some(lo), Some(hi)) = (
-            spans.iter().map(|s| s.0).max(),
-            spans.iter().map(|s| s.1).min(),
-        ) else {
+        let Some((lo, hi)) = step_span(&spans, quiet.len()) else {
             return;
         };
-        if lo > hi {
-            return;
-        }
-        let bridged = |t: &SourceTracker| {
-            !t.is_explicit() && t.bridges().iter().any(|b| b.from < hi && b.to > lo)
-        };
-        if !quiet.iter().all(|&i| bridged(&self.trackers[i])) {
+        if !quiet
+            .iter()
+            .all(|&i| self.trackers[i].counted_across(lo, hi))
+        {
             return;
         }
         for i in quiet {

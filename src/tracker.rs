@@ -286,6 +286,12 @@ impl SourceTracker {
         &self.bridges
     }
 
+    /// Whether this counted source counted across a gap overlapping
+    /// `[lo, hi]`.
+    pub fn counted_across(&self, lo: ClockTime, hi: ClockTime) -> bool {
+        !self.explicit && self.bridges.iter().any(|b| b.from < hi && b.to > lo)
+    }
+
     /// Restarts the source at the newest gap it counted across that overlaps
     /// `[lo, hi]` (where the other sources show a clock step): the pulses
     /// from that gap on become a new, unanchored segment (their counts kept
@@ -689,6 +695,8 @@ mod tests {
             missing: 6,
         };
         assert_eq!(tr.bridges().iter().copied().collect::<Vec<_>>(), vec![gap]);
+        assert!(tr.counted_across(t(5.0 * P), t(6.0 * P)));
+        assert!(!tr.counted_across(t(10.5 * P), t(20.0 * P)));
         // A span after the gap leaves the source alone.
         assert_eq!(tr.restart_at_bridge(t(10.5 * P), t(20.0 * P)), None);
         assert!(tr.is_anchored());

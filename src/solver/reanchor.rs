@@ -8,13 +8,17 @@
 //! A clock step (a leap second on a UTC clock) slips every source at once,
 //! and no single source can be re-anchored: its phase at the stepped
 //! reading is off by the step times its frequency. [`clock_step`] finds the
-//! one step that puts every source on an integer count at once.
+//! one step that puts every source on an integer count at once. A source
+//! that counted across a gap holding the step does not slip; [`step_span`]
+//! says where the others' slips put the step, so the engine restarts that
+//! source at its gap there and resolves the step with it.
 
 use thiserror::Error;
 
 use super::Prior;
 use crate::frame::NullFrame;
 use crate::source::SourceId;
+use crate::time::ClockTime;
 use crate::tracker::TrackedPulse;
 
 /// A prediction must be better than this (1 sigma, cycles) to re-anchor.
@@ -124,6 +128,22 @@ pub fn anchor_shift(p: &PhasePrediction, step_s: f64) -> Result<i64, AnchorRefus
         return Err(AnchorRefusal::Residual { residual, sigma });
     }
     Ok(shift as i64)
+}
+
+/// Where a clock step lies, from the spans of the sources that restarted
+/// (each from its last pulse before the restart to its first after, either
+/// order: a backward step puts the second first): a step lies in every one,
+/// so in their intersection. `None` unless they show a step: most of the
+/// live sources (more than the `quiet` ones that did not restart, and two
+/// at least) with spans that intersect. One source's slip is not a step.
+pub fn step_span(spans: &[(ClockTime, ClockTime)], quiet: usize) -> Option<(ClockTime, ClockTime)> {
+    if spans.len() < 2 || spans.len() <= quiet {
+        return None;
+    }
+    let ordered = || spans.iter().map(|&(a, b)| (a.min(b), a.max(b)));
+    let lo = ordered().map(|s| s.0).max()?;
+    let hi = ordered().map(|s| s.1).min()?;
+    (lo <= hi).then_some((lo, hi))
 }
 
 /// A clock step that re-anchors every source at once.
@@ -277,6 +297,31 @@ mod tests {
             Err(AnchorRefusal::Residual { .. })
         ));
         assert_eq!(anchor_shift(&off, 1.0), Ok(0));
+    }
+
+    #[test]
+    fn a_step_lies_where_most_sources_slipped_together() {
+        let t = |s: f64| ClockTime::from_seconds_f64(s).unwrap();
+        // Three slips across a +1 s step at 15 s (last pulse before, first
+        // after), and one the other way round (a backward step).
+        let fwd = [
+            (t(14.99), t(16.02)),
+            (t(14.995), t(16.05)),
+            (t(14.98), t(16.01)),
+        ];
+        assert_eq!(step_span(&fwd, 1), Some((t(14.995), t(16.01))));
+        let back = [
+            (t(14.99), t(14.02)),
+            (t(14.995), t(14.05)),
+            (t(14.98), t(14.01)),
+        ];
+        assert_eq!(step_span(&back, 1), Some((t(14.05), t(14.98))));
+        // One slip, or as many quiet sources as slipped ones: no step.
+        assert_eq!(step_span(&fwd[..1], 3), None);
+        assert_eq!(step_span(&fwd[..2], 2), None);
+        // Slips at different times: no common instant.
+        let apart = [(t(1.0), t(2.0)), (t(5.0), t(6.0)), (t(5.5), t(6.5))];
+        assert_eq!(step_span(&apart, 1), None);
     }
 
     #[test]
