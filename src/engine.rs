@@ -13,7 +13,7 @@ use crate::gravity::Propagation;
 use crate::solver::octet::OctetSolver;
 use crate::solver::octet_grid::GridOctetSolver;
 use crate::solver::raim::{failed_in, RaimConfig, RaimState};
-use crate::solver::reanchor::{anchor_shift, clock_step, PhasePrediction};
+use crate::solver::reanchor::{anchor_shift, clock_step, step_span, PhasePrediction};
 use crate::solver::running::RunningWindowSolver;
 use crate::solver::window::WindowSolver;
 use crate::solver::{
@@ -369,6 +369,8 @@ pub struct Navigator {
 struct Restart {
     /// The first pulse of the new segment.
     at: ClockTime,
+    /// The last pulse of the old one (a step lies between the two).
+    before: Option<ClockTime>,
     /// Numbered pulses: how much later the new segment's pulses came than
     /// their numbers predict from the old segment, s.
     late_s: Option<f64>,
@@ -570,8 +572,46 @@ impl Navigator {
         });
         self.restarts[i] = Some(Restart {
             at: first.clock,
+            before: before.map(|b| b.clock),
             late_s,
         });
+    }
+
+    /// A clock step inside a gap that a counted source counted across
+    /// slips every other source; that one's counts after the gap are off by
+    /// the step. When the slips show a step ([`step_span`]) and every live
+    /// source that did not slip counted across a gap there, each of those
+    /// restarts at its gap, so the step is resolved with all of them.
+    fn restart_at_bridges(&mut self, live: &[usize]) {
+        let spans: Vec<(ClockTime, ClockTime)> = live
+            .iter()
+            .filter_map(|&i| self.restarts[i])
+            .map(|r| (r.before.unwrap_or(r.at), r.at))
+            .collect();
+        let quiet: Vec<usize> = live
+            .iter()
+            .copied()
+            .filter(|&i| self.restarts[i].is_none())
+            .collect();
+        let Some((lo, hi)) = step_span(&spans, quiet.len()) else {
+            return;
+        };
+        if !quiet
+            .iter()
+            .all(|&i| self.trackers[i].counted_across(lo, hi))
+        {
+            return;
+        }
+        for i in quiet {
+            if let Some(b) = self.trackers[i].restart_at_bridge(lo, hi) {
+                self.stats[i].slips += 1;
+                self.restarts[i] = Some(Restart {
+                    at: b.to,
+                    before: Some(b.from),
+                    late_s: None,
+                });
+            }
+        }
     }
 
     /// A clock step before the relative origin was determined: the data
@@ -585,6 +625,7 @@ impl Navigator {
         let live: Vec<usize> = (0..self.frame.len())
             .filter(|&i| self.stats[i].newest.is_some_and(|t| newest - t <= stale))
             .collect();
+        self.restart_at_bridges(&live);
         let at = live
             .iter()
             .map(|&i| self.restarts[i].map(|r| r.at))
@@ -623,6 +664,7 @@ impl Navigator {
         let live: Vec<usize> = (0..self.frame.len())
             .filter(|&i| self.stats[i].newest.is_some_and(|t| newest - t <= stale))
             .collect();
+        self.restart_at_bridges(&live);
         if live.len() < MIN_SOURCES || live.iter().any(|&i| self.restarts[i].is_none()) {
             return Ok(());
         }
