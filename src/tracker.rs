@@ -248,7 +248,7 @@ impl SourceTracker {
     /// after a slip) and marks it anchored.
     pub fn shift_counts(&mut self, by: i64) {
         for p in self.history.iter_mut() {
-            p.count += by;
+            p.count = p.count.saturating_add(by);
         }
         self.anchored = true;
     }
@@ -327,7 +327,8 @@ impl SourceTracker {
         let k = self.cfg.period_fit_pulses.max(2).min(n);
         let first = self.history[n - k];
         let last = self.history[n - 1];
-        let dk = (last.count - first.count) as f64;
+        // i128: explicit pulse numbers may span the whole i64 range.
+        let dk = (last.count as i128 - first.count as i128) as f64;
         if dk <= 0.0 {
             return nominal;
         }
@@ -406,7 +407,12 @@ impl SourceTracker {
             if self.consecutive_rejects >= self.cfg.max_consecutive_rejects {
                 self.segment += 1;
                 self.anchored = false;
-                self.restart(clock, last.count + m.max(1.0) as i64, sigma_s, false);
+                self.restart(
+                    clock,
+                    last.count.saturating_add(m.max(1.0) as i64),
+                    sigma_s,
+                    false,
+                );
                 return TrackOutcome::Slip(SlipReason::LostGrid);
             }
             return TrackOutcome::Rejected(RejectReason::OffGrid {
@@ -417,14 +423,16 @@ impl SourceTracker {
         if count_sigma > self.cfg.max_count_sigma {
             self.segment += 1;
             self.anchored = false;
-            self.restart(clock, last.count + m_i, sigma_s, false);
+            self.restart(clock, last.count.saturating_add(m_i), sigma_s, false);
             return TrackOutcome::Slip(SlipReason::GapTooLong {
                 gap_s: dt,
                 count_sigma,
             });
         }
         self.consecutive_rejects = 0;
-        let count = last.count + m_i;
+        // Saturates (then later pulses are duplicates) rather than wrap
+        // when an explicit pulse number near i64::MAX started the count.
+        let count = last.count.saturating_add(m_i);
         self.history.push_back(TrackedPulse {
             clock,
             count,
@@ -579,6 +587,27 @@ mod tests {
 
     fn t(s: f64) -> ClockTime {
         ClockTime::from_seconds_f64(s).unwrap()
+    }
+
+    /// Found by the pipeline fuzz target once wild pulse numbers spanned
+    /// the whole i64 range: counts at both ends of i64 overflowed the
+    /// period estimate and the counted path. Now nothing panics, and the
+    /// count saturates instead of wrapping to the other end.
+    #[test]
+    fn pulse_numbers_at_the_ends_of_i64_neither_panic_nor_wrap() {
+        let mut tr = SourceTracker::new(P, TrackerConfig::default());
+        tr.push(t(0.0), Some(i64::MIN + 1), 1e-9);
+        tr.push(t(P), Some(i64::MIN + 2), 1e-9);
+        assert_eq!(tr.observed_period().0, P);
+        let mut tr = SourceTracker::new(P, TrackerConfig::default());
+        tr.push(t(0.0), Some(i64::MAX - 1), 1e-9);
+        for k in 1..5 {
+            tr.push(t(k as f64 * P), None, 1e-9);
+            let _ = tr.observed_period();
+        }
+        let counts: Vec<i64> = tr.history().iter().map(|p| p.count).collect();
+        assert_eq!(counts[..2], [i64::MAX - 1, i64::MAX]);
+        assert!(counts.iter().all(|&c| c >= i64::MAX - 1), "{counts:?}");
     }
 
     #[test]

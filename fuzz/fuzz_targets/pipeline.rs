@@ -17,20 +17,32 @@ use pulsar_nav::time::{ClockTime, AS_PER_S};
 
 /// Longest arrival sequence tried (keeps one input well under a second).
 const MAX_ARRIVALS: usize = 1024;
-/// Clocks are kept in [0, MAX_CLOCK_S]. A far-future clock makes the
-/// navigator enumerate every empty grid epoch up to it (the known memory
-/// blow-up of issue 9, part 1, being fixed in src/engine.rs); until that
-/// lands the target bounds its clocks so CI stays green. Widen this (e.g.
-/// to 1e12) once epochs without data are skipped in O(1).
-const MAX_CLOCK_S: i128 = 600;
+/// Clocks are kept in [0, MAX_CLOCK_S] (1e15 s: the far-future clock of
+/// issue 9, which the navigator's bounded admission quarantines; epochs
+/// without data are skipped in O(1), so the span costs nothing).
+const MAX_CLOCK_S: i128 = 1_000_000_000_000_000;
 const FIX_INTERVAL_S: f64 = 0.5;
-/// Wild pulse numbers are kept within ±2^40. Counts near i64::MAX overflow
-/// `b.count - a.count` in src/solver/octet.rs (`through`), found by this
-/// target (fuzz/findings/pipeline-octet-count-overflow.bin); such numbers
-/// are inconsistent with the source's period and clock, which the bounded
-/// admission of issue 9 part 1 will quarantine. Widen this to the whole
-/// i64 range once that lands.
-const MAX_WILD_PULSE: i64 = 1 << 40;
+
+/// The unit of one clock step, so that one input can both jitter by
+/// microseconds and leap by years.
+#[derive(Arbitrary, Debug, Clone, Copy)]
+enum Unit {
+    Micro,
+    Milli,
+    Second,
+    Mega,
+}
+
+impl Unit {
+    fn attos(self) -> i128 {
+        match self {
+            Unit::Micro => 1_000_000_000_000,
+            Unit::Milli => 1_000_000_000_000_000,
+            Unit::Second => AS_PER_S,
+            Unit::Mega => 1_000_000 * AS_PER_S,
+        }
+    }
+}
 
 #[derive(Arbitrary, Debug)]
 enum Sigma {
@@ -53,8 +65,9 @@ enum Pulse {
 struct Step {
     /// 0..=3 the quartet, 4 an unknown name.
     source: u8,
-    /// Clock step, µs (negative: backwards).
-    dt_us: i32,
+    /// Clock step in `unit`s (negative: backwards).
+    dt: i32,
+    unit: Unit,
     pulse: Pulse,
     sigma: Sigma,
 }
@@ -87,9 +100,12 @@ fuzz_target!(|input: Input| {
     let names: Vec<String> = sources.iter().map(|s| s.name.clone()).collect();
     let max_attos = MAX_CLOCK_S * AS_PER_S;
     let mut clock: i128 = 0;
+    let (mut first, mut last) = (i128::MAX, i128::MIN);
     let mut out = Vec::new();
     for s in input.steps.iter().take(MAX_ARRIVALS) {
-        clock = (clock + s.dt_us as i128 * 1_000_000_000_000).clamp(0, max_attos);
+        clock = (clock + s.dt as i128 * s.unit.attos()).clamp(0, max_attos);
+        first = first.min(clock);
+        last = last.max(clock);
         let k = (s.source % 5) as usize;
         let name = if k < 4 {
             names[k].as_str()
@@ -102,7 +118,7 @@ fuzz_target!(|input: Input| {
             Pulse::Near(d) => {
                 Some((clock as f64 / AS_PER_S as f64 / period).round() as i64 + d as i64)
             }
-            Pulse::Wild(p) => Some(p.clamp(-MAX_WILD_PULSE, MAX_WILD_PULSE)),
+            Pulse::Wild(p) => Some(p),
         };
         let sigma_s = match s.sigma {
             Sigma::Good(x) => 1e-9 * (1.0 + x as f64),
@@ -122,8 +138,11 @@ fuzz_target!(|input: Input| {
         );
     }
     pipe.finish(&mut out);
-    // Bounded: one output per grid epoch of [0, MAX_CLOCK_S] at most.
-    let epochs = (MAX_CLOCK_S as f64 / FIX_INTERVAL_S) as usize + 2;
+    // Bounded: one output per grid epoch of the clock span seen at most
+    // (memory and time beyond that are libFuzzer's -rss_limit_mb and
+    // -timeout findings).
+    let span_s = last.saturating_sub(first).max(0) as f64 / AS_PER_S as f64;
+    let epochs = (span_s / FIX_INTERVAL_S) as usize + 2;
     assert!(
         out.len() <= epochs,
         "{} outputs for at most {epochs} epochs",
