@@ -64,6 +64,19 @@ pub enum FrameError {
     /// The directions do not span spacetime.
     #[error("the source geometry is singular (the rows (1, nhat) do not span 4-D); choose sources in other sky directions")]
     Singular,
+    /// A beacon's model could not be evaluated at the estimate (light time,
+    /// ephemeris span): no fix rather than a wrong one.
+    #[error("beacon model: {0}")]
+    Beacon(Box<crate::beacon::BeaconError>),
+    /// The Gauss–Newton iteration over the beacons' time-varying frame did
+    /// not settle.
+    #[error("the fix did not converge over the beacons' time-varying frame in {iterations} Gauss–Newton steps (last step {step_m:.3e} m); the geometry is too weak or the estimate too far off")]
+    NotConverged {
+        /// Steps made.
+        iterations: usize,
+        /// Length of the last step, m.
+        step_m: f64,
+    },
     /// A weight is negative or not finite.
     #[error("weight {weight} for source {source_name} is not a finite non-negative number")]
     BadWeight {
@@ -72,6 +85,12 @@ pub enum FrameError {
         /// The weight.
         weight: f64,
     },
+}
+
+impl From<crate::beacon::BeaconError> for FrameError {
+    fn from(e: crate::beacon::BeaconError) -> FrameError {
+        FrameError::Beacon(Box::new(e))
+    }
 }
 
 /// Dilution of precision, for unit range errors on rows (1, n_N) in units of
@@ -123,8 +142,28 @@ impl NullFrame {
             rows,
             wavelengths,
         };
-        frame.dops(&vec![true; frame.len()])?;
+        // A beacon's row depends on the event: the geometry is checked at
+        // each fix, not here.
+        if !frame.has_beacons() {
+            frame.dops(&vec![true; frame.len()])?;
+        }
         Ok(frame)
+    }
+
+    /// Whether any source is a beacon (its row varies with the event).
+    pub fn has_beacons(&self) -> bool {
+        self.sources.iter().any(|s| s.as_beacon().is_some())
+    }
+
+    /// The same sources with other unit rows: the frame linearised about an
+    /// event (a beacon's row is its gradient there). Rows must be finite.
+    pub fn with_rows(&self, rows: Vec<[f64; 4]>) -> NullFrame {
+        debug_assert_eq!(rows.len(), self.sources.len());
+        NullFrame {
+            sources: self.sources.clone(),
+            rows,
+            wavelengths: self.wavelengths.clone(),
+        }
     }
 
     /// Number of sources.

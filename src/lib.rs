@@ -6,7 +6,7 @@
 //! [`dd`], [`dd_matrix`], [`time`], [`source`], [`frame`],
 //! [`tracker`], [`solver`], [`engine`], [`pipeline`], [`sim`], [`crb`],
 //! [`evaluate`], [`ephemeris`] (SPK kernels as bytes), [`timescale`],
-//! [`gravity`].
+//! [`gravity`], [`beacon`] (emitters on known world-lines).
 //!
 //! Thin adapters around it: [`msg`] (ROS 2 wire types, and in
 //! [`msg::convert`] the conversions at the border), [`bag`] (rosbag2 MCAP),
@@ -16,6 +16,7 @@
 
 pub mod arrival;
 pub mod bag;
+pub mod beacon;
 pub mod cli;
 pub mod crb;
 pub mod dd;

@@ -9,6 +9,9 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use std::sync::Arc;
+
+use crate::beacon::{Beacon, BeaconError};
 use crate::dd::Dd;
 
 /// Speed of light in vacuum, m/s (exact by definition of the metre).
@@ -55,6 +58,16 @@ pub struct SpinModel {
     pub f1_hz_per_s: f64,
 }
 
+/// What emits: a pulsar (a plane wave from a fixed direction) or a beacon
+/// on a known world-line.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SourceKind {
+    /// Fixed direction at infinity: f_N is constant.
+    Pulsar,
+    /// A beacon: f_N depends on the reception event.
+    Beacon(Arc<Beacon>),
+}
+
 /// A pulse source.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Source {
@@ -62,7 +75,9 @@ pub struct Source {
     pub name: String,
     /// Frequency model.
     pub spin: SpinModel,
-    /// Unit vector towards the source, ICRS.
+    /// Pulsar or beacon.
+    pub kind: SourceKind,
+    /// Unit vector towards the source, ICRS (a beacon's nominal direction).
     nhat: Vector3<f64>,
     /// `period_s()` for the `spin` it was made from.
     period: PeriodCache,
@@ -123,6 +138,15 @@ pub enum SourceError {
     /// Empty name.
     #[error("a source needs a non-empty name")]
     EmptyName,
+    /// A beacon that could not be configured.
+    #[error(transparent)]
+    Beacon(Box<BeaconError>),
+}
+
+impl From<BeaconError> for SourceError {
+    fn from(e: BeaconError) -> SourceError {
+        SourceError::Beacon(Box::new(e))
+    }
 }
 
 impl Direction {
@@ -205,6 +229,7 @@ impl Source {
         Ok(Source {
             name,
             spin,
+            kind: SourceKind::Pulsar,
             nhat,
             period: PeriodCache::of(spin.f0_hz),
         })
@@ -232,6 +257,27 @@ impl Source {
             },
             direction,
         )
+    }
+
+    /// A beacon source: its frequency is 1/period (its proper-time
+    /// period), its direction the beacon's nominal one.
+    pub fn beacon(beacon: Beacon) -> Result<Source, SourceError> {
+        let dir = beacon.nominal_direction()?;
+        let mut s = Source::with_period(
+            beacon.name.clone(),
+            beacon.period_s(),
+            Direction::Icrs(dir.into()),
+        )?;
+        s.kind = SourceKind::Beacon(Arc::new(beacon));
+        Ok(s)
+    }
+
+    /// The beacon, if this source is one.
+    pub fn as_beacon(&self) -> Option<&Beacon> {
+        match &self.kind {
+            SourceKind::Beacon(b) => Some(b),
+            SourceKind::Pulsar => None,
+        }
     }
 
     /// Unit vector from the origin towards the source (ICRS).

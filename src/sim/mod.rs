@@ -48,6 +48,7 @@ use crate::ephemeris::EphemerisError;
 use crate::frame::FrameError;
 use crate::time::TimeError;
 
+pub mod beacons;
 pub mod clock;
 pub mod faults;
 pub mod kepler;

@@ -344,6 +344,9 @@ pub fn combine_propagated(
     method: SolverKind,
     propagation: &Propagation,
 ) -> Result<Fix, SolveError> {
+    if frame.has_beacons() {
+        return combine_beacons(frame, ests, notes, epoch, prior, cfg, method, propagation);
+    }
     let mut fix = combine(frame, ests, notes, epoch, prior, cfg, method)?;
     if propagation.is_flat() {
         return Ok(fix);
@@ -390,4 +393,160 @@ pub fn combine_propagated(
         change_s: change,
     }
     .into())
+}
+
+/// The Gauss–Newton iteration over a frame with beacons stops when the
+/// event moves by less than this, m (the linearisation error is then
+/// ~step²/range, far below a nanometre).
+pub const GAUSS_NEWTON_TOLERANCE_M: f64 = 1e-6;
+
+/// Oldest prior a beacon fix starts from, s of receiver clock.
+pub const MAX_PRIOR_AGE_S: f64 = 30.0;
+
+/// Gauss–Newton steps before a beacon fix is declared not converged.
+pub const MAX_GAUSS_NEWTON_STEPS: usize = 30;
+
+/// [`combine_propagated`] for a frame with beacons, whose rows depend on
+/// the event: linearise each beacon about the estimate (its row is its
+/// gradient there, its phase is moved to the linear model through the
+/// estimate), combine as for pulsars (exclusion, residuals, χ², DOPs), and
+/// iterate to convergence. Pulsars keep their rows; with a delay model
+/// they get their delay at the estimate, as in [`combine_propagated`].
+#[allow(clippy::too_many_arguments)]
+fn combine_beacons(
+    frame: &NullFrame,
+    ests: &[Option<PhaseEstimate>],
+    notes: &[SourceNote],
+    epoch: ClockTime,
+    prior: Option<&Prior>,
+    cfg: &CombineConfig,
+    method: SolverKind,
+    propagation: &Propagation,
+) -> Result<Fix, SolveError> {
+    // A prior older than this is a poor start on a curved orbit (with four
+    // beacons Gauss–Newton may then find the mirror solution).
+    let fresh = prior.filter(|p| (epoch - p.epoch).seconds_f64().abs() <= MAX_PRIOR_AGE_S);
+    let (mut event, mut u) = match fresh {
+        Some(p) => (p.propagate(epoch), p.four_velocity),
+        None => (
+            initial_guess(frame, ests, epoch, cfg, method)?,
+            Vector4::new(C_M_PER_S, 0.0, 0.0, 0.0),
+        ),
+    };
+    let nhats: Vec<Vector3<f64>> = frame.sources().iter().map(|s| s.nhat()).collect();
+    let mut step = f64::INFINITY;
+    for _ in 0..MAX_GAUSS_NEWTON_STEPS {
+        let delays = if propagation.is_flat() {
+            vec![(0.0, 0.0); frame.len()]
+        } else {
+            propagation
+                .delays(&nhats, &event, &u)
+                .map_err(PropagationError::from)?
+        };
+        let mut rows = Vec::with_capacity(frame.len());
+        let mut lin = Vec::with_capacity(frame.len());
+        let mut beacon_delay = vec![0.0; frame.len()];
+        for (i, src) in frame.sources().iter().enumerate() {
+            let id = SourceId(i);
+            match src.as_beacon() {
+                None => {
+                    rows.push(frame.unit_row(id));
+                    let f0 = src.spin.f0_hz.to_f64();
+                    lin.push(ests[i].map(|mut e| {
+                        e.phase = e.phase.add_f64(delays[i].0 * f0);
+                        e.rate += delays[i].1 * f0;
+                        e
+                    }));
+                    beacon_delay[i] = delays[i].0;
+                }
+                Some(b) => {
+                    let bp = b.phase_at(&event).map_err(crate::frame::FrameError::from)?;
+                    rows.push(bp.row);
+                    beacon_delay[i] = bp.emission.delay_s;
+                    let h = bp.row;
+                    let hr = event.ct_m.mul_f64(h[0])
+                        + Dd::prod(h[1], event.pos_m.x)
+                        + Dd::prod(h[2], event.pos_m.y)
+                        + Dd::prod(h[3], event.pos_m.z);
+                    let lam = frame.wavelength(id);
+                    lin.push(ests[i].map(|mut e| {
+                        e.phase = e.phase - bp.phase + hr / lam;
+                        e
+                    }));
+                }
+            }
+        }
+        let lf = frame.with_rows(rows);
+        let mut fix = combine(&lf, &lin, notes, epoch, prior, cfg, method)?;
+        step = fix.event.minus(&event).norm();
+        event = fix.event;
+        u = fix.four_velocity;
+        if step < GAUSS_NEWTON_TOLERANCE_M {
+            for (r, d) in fix.sources.iter_mut().zip(&beacon_delay) {
+                r.delay_s = *d;
+            }
+            return Ok(fix);
+        }
+    }
+    Err(crate::frame::FrameError::NotConverged {
+        iterations: MAX_GAUSS_NEWTON_STEPS,
+        step_m: step,
+    }
+    .into())
+}
+
+/// A starting event for a frame with beacons and no prior: the central
+/// body of the first beacon that has one (else the plane-wave solution
+/// with the nominal directions), at the time that fits that beacon's phase.
+fn initial_guess(
+    frame: &NullFrame,
+    ests: &[Option<PhaseEstimate>],
+    epoch: ClockTime,
+    cfg: &CombineConfig,
+    method: SolverKind,
+) -> Result<Event, SolveError> {
+    let t0 = epoch.seconds_dd();
+    let mut start: Option<Event> = None;
+    let mut timing: Option<(usize, &crate::beacon::Beacon)> = None;
+    for (i, s) in frame.sources().iter().enumerate() {
+        if let (Some(b), Some(_)) = (s.as_beacon(), &ests[i]) {
+            if timing.is_none() {
+                timing = Some((i, b));
+            }
+            if start.is_none() {
+                if let Some(p) = b
+                    .central_point(t0)
+                    .map_err(crate::frame::FrameError::from)?
+                {
+                    start = Some(Event {
+                        ct_m: t0.mul_f64(C_M_PER_S),
+                        pos_m: p,
+                    });
+                }
+            }
+        }
+    }
+    let Some(mut ev) = start else {
+        let flat = combine(
+            frame,
+            ests,
+            &vec![SourceNote::Used; frame.len()],
+            epoch,
+            None,
+            cfg,
+            method,
+        )?;
+        return Ok(flat.event);
+    };
+    // Slide the time until the first beacon's phase fits (its phase grows
+    // at ~1/T per second).
+    if let Some((i, b)) = timing {
+        let want = ests[i].map_or(Dd::ZERO, |e| e.phase);
+        for _ in 0..4 {
+            let bp = b.phase_at(&ev).map_err(crate::frame::FrameError::from)?;
+            let dt = (want - bp.phase).to_f64() * b.period_s() / bp.doppler;
+            ev.ct_m = ev.ct_m.add_f64(dt * C_M_PER_S);
+        }
+    }
+    Ok(ev)
 }
