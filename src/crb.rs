@@ -37,10 +37,36 @@ use nalgebra::{DMatrix, Matrix4, Vector4};
 use thiserror::Error;
 
 use crate::arrival::Arrival;
+use crate::beacon::{Beacon, BeaconError};
+use crate::frame::Event;
 use crate::frame::NullFrame;
 use crate::solver::Alignment;
 use crate::source::{Source, C_M_PER_S};
 use crate::time::ClockTime;
+
+/// A beacon's phase gradient ∂X/∂(ct, x, y, z) at `event`, cycles/m, by
+/// central differences of its phase (±`step_m` along each axis): from the
+/// measurement model alone, not from its analytic row nor from the solver.
+pub fn beacon_gradient(
+    beacon: &Beacon,
+    event: &Event,
+    step_m: f64,
+) -> Result<Vector4<f64>, BeaconError> {
+    let mut g = Vector4::zeros();
+    for mu in 0..4 {
+        let shifted = |h: f64| {
+            let mut e = *event;
+            if mu == 0 {
+                e.ct_m = e.ct_m.add_f64(h);
+            } else {
+                e.pos_m[mu - 1] += h;
+            }
+            beacon.phase_at(&e).map(|p| p.phase)
+        };
+        g[mu] = (shifted(step_m)? - shifted(-step_m)?).to_f64() / (2.0 * step_m);
+    }
+    Ok(g)
+}
 
 /// Highest polynomial degree accepted (monomials beyond it are ill
 /// conditioned even on a scaled abscissa).
@@ -332,7 +358,39 @@ impl CrbSpec {
         window: &WindowPulses,
         origin: Origin,
     ) -> Result<Matrix4<f64>, CrbError> {
-        let a = self.assemble(sources, window, origin)?;
+        self.covariance_of(sources, None, window, origin)
+    }
+
+    /// [`CrbSpec::event_covariance`] for sources whose null covector
+    /// depends on the event (beacons): `gradients[N]` = ∂X_N/∂(ct, x, y, z)
+    /// at the epoch's true event, cycles/m (for a pulsar (f0/c)(1, n̂); for
+    /// a beacon see [`beacon_gradient`]). The per-source phase polynomials
+    /// are tied to the event only at the epoch, so only the epoch's
+    /// gradient enters.
+    pub fn event_covariance_with_gradients(
+        &self,
+        sources: &[Source],
+        gradients: &[Vector4<f64>],
+        window: &WindowPulses,
+        origin: Origin,
+    ) -> Result<Matrix4<f64>, CrbError> {
+        if gradients.len() != sources.len() {
+            return Err(CrbError::SourceCount {
+                got: gradients.len(),
+                want: sources.len(),
+            });
+        }
+        self.covariance_of(sources, Some(gradients), window, origin)
+    }
+
+    fn covariance_of(
+        &self,
+        sources: &[Source],
+        gradients: Option<&[Vector4<f64>]>,
+        window: &WindowPulses,
+        origin: Origin,
+    ) -> Result<Matrix4<f64>, CrbError> {
+        let a = self.assemble(sources, gradients, window, origin)?;
         let f = &a.scaled;
         // Equilibrate (the columns mix metres, scaled coefficients and
         // cycles), then a plain Cholesky inverse.
@@ -361,7 +419,7 @@ impl CrbSpec {
         window: &WindowPulses,
         origin: Origin,
     ) -> Result<DMatrix<f64>, CrbError> {
-        let a = self.assemble(sources, window, origin)?;
+        let a = self.assemble(sources, None, window, origin)?;
         let n_epoch = 4 + a.layout.block();
         let scale = |c: usize| {
             let s = if c < n_epoch {
@@ -380,6 +438,7 @@ impl CrbSpec {
     fn assemble(
         &self,
         sources: &[Source],
+        gradients: Option<&[Vector4<f64>]>,
         window: &WindowPulses,
         origin: Origin,
     ) -> Result<Assembled, CrbError> {
@@ -471,8 +530,11 @@ impl CrbSpec {
                 // eta f_N = (f0 / c)(1, nhat); f_N . u = (f0 / c)(u0 + nhat . u).
                 let k = src.spin.f0_hz.to_f64() / C_M_PER_S;
                 let nhat = src.nhat();
-                let v = Vector4::new(k, k * nhat.x, k * nhat.y, k * nhat.z);
-                let fu = k * (u[0] + nhat.x * u[1] + nhat.y * u[2] + nhat.z * u[3]);
+                let v = match gradients {
+                    Some(g) => g[i],
+                    None => Vector4::new(k, k * nhat.x, k * nhat.y, k * nhat.z),
+                };
+                let fu = v.dot(&u);
                 for p in &w.per_source[i] {
                     let sigma_x = fu * p.sigma_s;
                     let wgt = 1.0 / (sigma_x * sigma_x);
