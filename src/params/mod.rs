@@ -24,6 +24,7 @@
 //! assert!(setup.sources.is_empty()); // the frame then comes from the bag
 //! ```
 
+pub mod beacons;
 pub mod propagation;
 pub mod setup;
 pub mod table;

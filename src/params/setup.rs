@@ -473,17 +473,101 @@ fn sources(g: &Get, prop: &PropagationSetup) -> Result<Vec<Source>, ParamError> 
     let f1 = g.doubles("sources.f1_hz_per_s")?.unwrap_or(vec![0.0; n]);
     check_len("sources.f1_hz_per_s", &f1, n, "sources.names")?;
     let dirs = directions(g, n)?;
+    let beacons = if dirs.iter().any(Option::is_none) {
+        Some(BeaconParams::read(g, n, prop)?)
+    } else {
+        None
+    };
     let mut list = Vec::with_capacity(n);
     for k in 0..n {
         let spin = SpinModel {
             f1_hz_per_s: f1[k],
             ..spins[k]
         };
-        let s = Source::new(names[k].clone(), spin, dirs[k])
-            .map_err(|e| ParamError::Source(format!("sources[{k}] ({}): {e}", names[k])))?;
+        let s = match (dirs[k], &beacons) {
+            (Some(dir), _) => Source::new(names[k].clone(), spin, dir)
+                .map_err(|e| ParamError::Source(format!("sources[{k}] ({}): {e}", names[k])))?,
+            (None, None) => {
+                return Err(ParamError::Inconsistent("beacon parameters missing".into()))
+            }
+            (None, Some(b)) => {
+                let period = (Dd::ONE / spin.f0_hz).to_f64();
+                super::beacons::beacon_source(
+                    k,
+                    &names[k],
+                    period,
+                    &b.orbit[k],
+                    &b.elements[6 * k..6 * k + 6],
+                    &b.clock[2 * k..2 * k + 2],
+                    &b.context,
+                    &b.kernels,
+                )?
+            }
+        };
         list.push(s);
     }
     finish(list)
+}
+
+/// The beacon arrays of a parameter file, checked for length.
+struct BeaconParams {
+    orbit: Vec<String>,
+    elements: Vec<f64>,
+    clock: Vec<f64>,
+    context: std::sync::Arc<crate::beacon::BeaconContext>,
+    kernels: Vec<Vec<u8>>,
+}
+
+impl BeaconParams {
+    fn read(g: &Get, n: usize, prop: &PropagationSetup) -> Result<BeaconParams, ParamError> {
+        let need = |name: &str| {
+            ParamError::Inconsistent(format!(
+                "a beacon source (direction_frame beacon) needs {name}"
+            ))
+        };
+        let orbit = g
+            .strings("sources.beacon_orbit")
+            .ok_or_else(|| need("sources.beacon_orbit"))?;
+        check_len("sources.beacon_orbit", &orbit, n, "sources.names")?;
+        let elements = g
+            .doubles("sources.beacon_elements")?
+            .ok_or_else(|| need("sources.beacon_elements (6 per source)"))?;
+        check_len(
+            "sources.beacon_elements",
+            &elements,
+            6 * n,
+            "6 x sources.names",
+        )?;
+        let clock = g
+            .doubles("sources.beacon_clock")?
+            .unwrap_or(vec![0.0; 2 * n]);
+        check_len("sources.beacon_clock", &clock, 2 * n, "2 x sources.names")?;
+        let origin = match g.value("sources.time_origin_mjd") {
+            Some(ParamValue::String(s)) => s,
+            _ => return Err(need("sources.time_origin_mjd (TDB MJD as text)")),
+        };
+        let context = super::beacons::context(&origin, prop.ephemeris().clone())?;
+        let mut kernels = Vec::new();
+        if orbit.iter().any(|o| o.starts_with("spk:")) {
+            if prop.files.is_empty() {
+                return Err(need(
+                    "ephemeris.files (the kernels an spk:<NAIF id> beacon is read from)",
+                ));
+            }
+            for f in &prop.files {
+                kernels.push(std::fs::read(f).map_err(|e| {
+                    ParamError::Source(format!("cannot read kernel {f} for an spk beacon: {e}"))
+                })?);
+            }
+        }
+        Ok(BeaconParams {
+            orbit,
+            elements,
+            clock,
+            context,
+            kernels,
+        })
+    }
 }
 
 fn finish(list: Vec<Source>) -> Result<Vec<Source>, ParamError> {
@@ -492,7 +576,8 @@ fn finish(list: Vec<Source>) -> Result<Vec<Source>, ParamError> {
     Ok(list)
 }
 
-fn directions(g: &Get, n: usize) -> Result<Vec<Direction>, ParamError> {
+/// Each source's direction; `None` for a beacon (its direction varies).
+fn directions(g: &Get, n: usize) -> Result<Vec<Option<Direction>>, ParamError> {
     let frames = g.strings("sources.direction_frame").ok_or_else(|| {
         ParamError::Inconsistent(format!(
             "sources.direction_frame is missing: say for each source how its direction is given ({})",
@@ -508,7 +593,7 @@ fn directions(g: &Get, n: usize) -> Result<Vec<Direction>, ParamError> {
     let lon = g.doubles("sources.lon_deg")?;
     let lat = g.doubles("sources.lat_deg")?;
     let icrs = g.doubles("sources.direction_icrs")?;
-    let need_angles = frames.iter().any(|f| f != "icrs");
+    let need_angles = frames.iter().any(|f| f != "icrs" && f != "beacon");
     let need_icrs = frames.iter().any(|f| f == "icrs");
     if need_angles {
         match (&lon, &lat) {
@@ -543,12 +628,17 @@ fn directions(g: &Get, n: usize) -> Result<Vec<Direction>, ParamError> {
                 lat.as_ref().map_or(0.0, |v| v[k]),
             );
             match f.as_str() {
-                "ecliptic" => Ok(Direction::ecliptic_deg(lo, la)),
-                "equatorial" => Ok(Direction::radec_deg(lo, la)),
+                "ecliptic" => Ok(Some(Direction::ecliptic_deg(lo, la))),
+                "equatorial" => Ok(Some(Direction::radec_deg(lo, la))),
                 "icrs" => {
                     let v = icrs.as_ref().expect("checked above");
-                    Ok(Direction::Icrs([v[3 * k], v[3 * k + 1], v[3 * k + 2]]))
+                    Ok(Some(Direction::Icrs([
+                        v[3 * k],
+                        v[3 * k + 1],
+                        v[3 * k + 2],
+                    ])))
                 }
+                "beacon" => Ok(None),
                 other => Err(invalid(
                     &format!("sources.direction_frame[{k}]"),
                     format!("{other:?}"),

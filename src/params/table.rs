@@ -144,7 +144,7 @@ impl ParamDescriptor {
 pub const PROPAGATION_MODELS: &[&str] = &["declared", "flat", "sun", "planets"];
 
 /// Allowed direction frames of `sources.direction_frame`.
-pub const DIRECTION_FRAMES: &[&str] = &["ecliptic", "equatorial", "icrs"];
+pub const DIRECTION_FRAMES: &[&str] = &["ecliptic", "equatorial", "icrs", "beacon"];
 
 fn src(
     name: &'static str,
@@ -221,7 +221,7 @@ pub fn describe() -> Vec<ParamDescriptor> {
             "Frequency derivative, Hz/s (finite); default 0 for every source.",
             d(-1.0, 1.0), &[]),
         src("sources.direction_frame", StringArray,
-            "How each direction is given: ecliptic (sources.lon_deg/lat_deg = ELONG/ELAT, IERS2010 obliquity), equatorial (lon_deg/lat_deg = RA/Dec, ICRS), or icrs (sources.direction_icrs). One entry per source, or a single entry for all.",
+            "How each direction is given: ecliptic (sources.lon_deg/lat_deg = ELONG/ELAT, IERS2010 obliquity), equatorial (lon_deg/lat_deg = RA/Dec, ICRS), icrs (sources.direction_icrs), or beacon (no fixed direction: a beacon on the world-line of sources.beacon_orbit/beacon_elements). One entry per source, or a single entry for all.",
             None, DIRECTION_FRAMES),
         src("sources.lon_deg", DoubleArray,
             "Ecliptic longitude or right ascension, degrees, one per source (entries of icrs sources are ignored).",
@@ -232,6 +232,18 @@ pub fn describe() -> Vec<ParamDescriptor> {
         src("sources.direction_icrs", DoubleArray,
             "Unit vectors towards the sources, ICRS axes, flattened: x0 y0 z0 x1 y1 z1 ... (3 per source; entries of non-icrs sources are ignored; normalised on use).",
             d(-1.5, 1.5), &[]),
+        src("sources.beacon_orbit", StringArray,
+            "World-line of each beacon (direction_frame beacon), one entry per source (ignored for the others): earth, moon, mars or sun (Keplerian elements about that ephemeris body, two-body + J2), earth-site (fixed on the rotating Earth), or spk:<NAIF id> (a segment of the kernels of ephemeris.files).",
+            None, &[]),
+        src("sources.beacon_elements", DoubleArray,
+            "Six numbers per source, flattened: a_m, e, i_deg, raan_deg, argp_deg, mean_anomaly_deg at sources.time_origin_mjd (Keplerian; 0 <= e < 1, a > 0); for earth-site the Earth-fixed x, y, z in m, then three ignored; ignored for spk and for non-beacons.",
+            None, &[]),
+        src("sources.beacon_clock", DoubleArray,
+            "Two numbers per source, flattened: the beacon clock's reading at t = 0 (s) and its fractional rate error; default 0, 0. A beacon pulses every sources.period_s of its own proper time.",
+            d(-1e12, 1e12), &[]),
+        src("sources.time_origin_mjd", String,
+            "TDB MJD (decimal text) of coordinate time 0 for beacons, and the epoch of their elements; needed when any source is a beacon.",
+            None, &[]),
         solver("solver.method", V::String("window".into()),
             "octet: the paper's recipe (fixes at reception events of the largest-period source, every other source linear through its two receptions after those of the reference); octet-grid: linear interpolation of every source between its bracketing receptions at grid epochs (not the paper's recipe); window: sliding-window polynomial least squares (reaches the Cramér-Rao bound).",
             None, SolverKind::NAMES),
