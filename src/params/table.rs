@@ -428,7 +428,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(t.len(), 41);
+        assert_eq!(t.len(), 45);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(
             m.constraints(),
