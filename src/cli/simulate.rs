@@ -10,7 +10,8 @@ use crate::gravity::{Propagation, PropagationModel, ReceiverSite};
 use crate::offline::simulate::{default_truth_interval_s, write_simulation, SimBagOptions};
 use crate::params::propagation::embedded;
 use crate::params::{load_params_file, nav_setup, NODE_NAME};
-use crate::sim::{FaultConfig, Scenario};
+use crate::sim::xnav::{sextant_pulsars, SEXTANT_DURATION_S, SEXTANT_VISITS};
+use crate::sim::{FaultConfig, Scenario, Schedule};
 use crate::timescale::Tdb;
 
 /// The presets.
@@ -38,6 +39,29 @@ pub enum ScenarioName {
     /// Earth's own delay is real), 100 ns, every 1 s, 6000 s.
     #[value(name = "leo-ephem")]
     LeoEphem,
+    /// ISS-like orbit (400 km, 51.6°) under the truth dynamics (J2..J4,
+    /// drag ±20 %, Sun, Moon) about the ephemeris' Earth, the five X-ray
+    /// navigation pulsars, 1 day; needs --schedule.
+    #[value(name = "xnav-iss")]
+    XnavIss,
+    /// The SEXTANT-like data set: xnav-iss with the four SEXTANT pulsars,
+    /// 2.2 days, 78 TOAs (33, 30, 13, 2) with σ drawn in [1, 5] µs
+    /// (the `sextant` schedule unless --schedule is given).
+    #[value(name = "xnav-sextant")]
+    XnavSextant,
+}
+
+/// `--schedule`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ScheduleArg {
+    /// The sources in turn, one dwell each.
+    #[value(name = "round-robin")]
+    RoundRobin,
+    /// Dwells in proportion to --visits (one count per source).
+    Weighted,
+    /// SEXTANT's 33, 30, 13, 2 TOAs of its four pulsars, 78 dwells over the
+    /// run (dwell = duration / 78 unless --dwell-s is given).
+    Sextant,
 }
 
 /// `--gravity`.
@@ -122,9 +146,75 @@ pub struct SimulateArgs {
     /// node apply it.
     #[arg(long, value_enum, default_value_t = GravityArg::None)]
     pub gravity: GravityArg,
+    /// Observe one source at a time: each dwell of --dwell-s gives one TOA
+    /// (--toa-per-dwell) with its own σ; replaces the sampling and the noise.
+    #[arg(long, value_enum, conflicts_with_all = ["every_pulse", "sample_s", "noise_s"])]
+    pub schedule: Option<ScheduleArg>,
+    /// Length of one dwell of the schedule, s.
+    #[arg(long, value_name = "S")]
+    pub dwell_s: Option<f64>,
+    /// One time of arrival per dwell (the only mode of --schedule; say it).
+    #[arg(long)]
+    pub toa_per_dwell: bool,
+    /// Dwells per cycle of each source for --schedule weighted, in the
+    /// sources' order (e.g. 33,30,13,2).
+    #[arg(long, value_delimiter = ',', value_name = "N,N,...")]
+    pub visits: Vec<u32>,
+    /// Smallest per-observation σ of a schedule, s (σ is drawn uniformly).
+    #[arg(long, default_value_t = 1e-6, value_name = "S")]
+    pub sigma_min_s: f64,
+    /// Largest per-observation σ of a schedule, s.
+    #[arg(long, default_value_t = 5e-6, value_name = "S")]
+    pub sigma_max_s: f64,
     /// Output bag (.mcap).
     #[arg(short = 'o', long = "output", value_name = "OUT.mcap")]
     pub output: PathBuf,
+}
+
+/// The schedule the options ask for (None: the scenario's own sampling).
+fn schedule_of(a: &SimulateArgs, duration_s: f64) -> Result<Option<Schedule>, String> {
+    let kind = match (a.schedule, a.scenario) {
+        (Some(k), _) => k,
+        (None, ScenarioName::XnavSextant) => ScheduleArg::Sextant,
+        (None, ScenarioName::XnavIss) => {
+            return Err("--scenario xnav-iss observes one pulsar at a time: give --schedule round-robin --dwell-s S --toa-per-dwell (or --schedule sextant)".into())
+        }
+        (None, _) => {
+            if a.dwell_s.is_some() || a.toa_per_dwell || !a.visits.is_empty() {
+                return Err("--dwell-s, --toa-per-dwell and --visits need --schedule".into());
+            }
+            return Ok(None);
+        }
+    };
+    if a.schedule.is_some() && !a.toa_per_dwell {
+        return Err(
+            "--schedule needs --toa-per-dwell: one time of arrival per dwell is the only mode"
+                .into(),
+        );
+    }
+    if kind != ScheduleArg::Weighted && !a.visits.is_empty() {
+        return Err("--visits is for --schedule weighted only".into());
+    }
+    let dwell = |a: &SimulateArgs| {
+        a.dwell_s
+            .ok_or_else(|| "--schedule round-robin and weighted need --dwell-s S".to_string())
+    };
+    let s = match kind {
+        ScheduleArg::RoundRobin => Schedule::round_robin(dwell(a)?),
+        ScheduleArg::Weighted => {
+            if a.visits.is_empty() {
+                return Err(
+                    "--schedule weighted needs --visits N,N,... (one count per source)".into(),
+                );
+            }
+            Schedule::weighted(a.visits.clone(), dwell(a)?)
+        }
+        ScheduleArg::Sextant => Schedule::weighted(
+            SEXTANT_VISITS.to_vec(),
+            a.dwell_s.unwrap_or(duration_s / 78.0),
+        ),
+    };
+    Ok(Some(s.sigma_range_s(a.sigma_min_s, a.sigma_max_s)))
 }
 
 /// Runs `simulate`.
@@ -143,7 +233,19 @@ pub fn run(a: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
         ScenarioName::LeoOcculted => Scenario::leo_occulted(),
         ScenarioName::Parkes8Msp => Scenario::parkes8(),
         ScenarioName::LeoEphem => Scenario::leo_ephemeris(gravity.clone())?,
+        ScenarioName::XnavIss => {
+            let d = a.duration_s.unwrap_or(86_400.0);
+            Scenario::xnav_iss(embedded(), origin, d, a.seed)?
+        }
+        ScenarioName::XnavSextant => {
+            let d = a.duration_s.unwrap_or(SEXTANT_DURATION_S);
+            let mut sc =
+                Scenario::xnav_iss(embedded(), origin, d, a.seed)?.sources(sextant_pulsars());
+            sc.name = "xnav-sextant".into();
+            sc
+        }
     };
+
     if a.gravity != GravityArg::None {
         sc = sc.gravity(gravity);
     }
@@ -184,9 +286,13 @@ pub fn run(a: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
             spurious_rate_hz: a.spurious_hz,
         })
         .seed(a.seed);
+    let schedule = schedule_of(a, sc.duration_s)?;
     let pb = bar("simulating");
     pb.tick();
-    let sim = sc.build()?;
+    let sim = match &schedule {
+        Some(s) => s.simulate(&sc)?,
+        None => sc.build()?,
+    };
     pb.set_message("writing the bag");
     let opts = SimBagOptions {
         truth_interval_s: a

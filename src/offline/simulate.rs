@@ -126,12 +126,22 @@ pub fn write_simulation(
 }
 
 /// What the `SourceSet` says of a simulation: with a gravitational delay,
-/// the model, coordinate time 0 (TDB MJD) and the clock's scale (TDB: the
-/// simulator's coordinate time is TDB, and its clock reads the receiver's
-/// proper time from it); flat simulations have no date.
+/// or with a receiver about a body of the ephemeris (its world-line has a
+/// central body, e.g. `xnav-iss`: a filter needs the date to place the
+/// Earth), the model, coordinate time 0 (TDB MJD) and the clock's scale
+/// (TDB: the simulator's coordinate time is TDB, and its clock reads the
+/// receiver's proper time from it); other flat simulations have no date.
 fn set_info(sim: &Simulation) -> SourceSetInfo {
     let g = &sim.gravity;
-    match g.tdb_at(crate::dd::Dd::ZERO).filter(|_| !g.is_flat()) {
+    let about_a_body = sim
+        .truth
+        .worldline()
+        .central_body(crate::dd::Dd::ZERO)
+        .is_some();
+    match g
+        .tdb_at(crate::dd::Dd::ZERO)
+        .filter(|_| !g.is_flat() || about_a_body)
+    {
         None => SourceSetInfo::default(),
         Some(origin) => SourceSetInfo {
             clock_timescale: Some(TimeScale::Tdb),

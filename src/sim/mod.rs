@@ -23,7 +23,10 @@
 //!   clock reading; [`Truth::arrival`] for one arrival;
 //! - building blocks: [`WorldLine`] ([`AtRest`], [`Uniform`],
 //!   [`KeplerOrbit`], [`Observatory`], [`EarthOrbiter`]), [`ProperTime`],
-//!   [`ClockModel`], [`Beam`] (exact reception solver), [`FaultConfig`].
+//!   [`ClockModel`], [`Beam`] (exact reception solver), [`FaultConfig`];
+//! - X-ray navigation: [`Schedule`] (one pulsar at a time, one TOA per
+//!   dwell), [`DynamicsOrbit`] (truth orbit: J2..J4, drag, Sun, Moon) and
+//!   [`xnav`] (the ISS-like case and the SEXTANT-like data set).
 //!
 //! ```
 //! use pulsar_nav::sim::{FaultConfig, Scenario};
@@ -49,6 +52,7 @@ use crate::frame::FrameError;
 use crate::time::TimeError;
 
 pub mod clock;
+pub mod dynamics;
 pub mod faults;
 pub mod kepler;
 pub mod near_earth;
@@ -56,19 +60,23 @@ pub mod observatory;
 pub mod proper_time;
 pub mod receptions;
 pub mod scenario;
+pub mod schedule;
 pub mod sun_pass;
 mod trig;
 pub mod truth;
 pub mod visibility;
 pub mod worldline;
+pub mod xnav;
 
 pub use clock::ClockModel;
+pub use dynamics::{DynamicsOrbit, TruthForces};
 pub use faults::{Fault, FaultConfig, FaultKind, FaultLog};
 pub use kepler::{KeplerElements, KeplerOrbit, ReferencePlane, AU_M, GM_EARTH, GM_SUN};
 pub use observatory::{EarthOrbiter, EarthRotation, GeodeticSite, Observatory};
 pub use proper_time::ProperTime;
 pub use receptions::{Beam, Reception};
 pub use scenario::{Sampling, Scenario, Simulation};
+pub use schedule::{Schedule, ScheduleKind};
 pub use truth::{Truth, TruthState};
 pub use worldline::{AtRest, State, Uniform, WorldLine};
 

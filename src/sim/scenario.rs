@@ -259,7 +259,7 @@ impl Scenario {
         self
     }
 
-    fn validate(&self) -> Result<(), SimError> {
+    pub(crate) fn validate(&self) -> Result<(), SimError> {
         if !(self.duration_s.is_finite()
             && self.duration_s > 0.0
             && self.duration_s <= MAX_DURATION_S)

@@ -98,6 +98,17 @@ impl Truth {
         self.at_t(self.arrival_t_s(index)?).ok()
     }
 
+    /// The receiver's state relative to the body it orbits or stands on
+    /// ([`WorldLine::central_body`]) at coordinate time t: position (m) and
+    /// velocity (m/s), ICRS axes. None when the world-line has no central
+    /// body.
+    pub fn relative_to_central_at_t(&self, t_s: Dd) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let c = self.worldline.central_body(t_s)?;
+        let s = self.worldline.state(t_s);
+        let pos = Vector3::from_fn(|i, _| (s.pos_m[i] - c.pos_m[i]).to_f64());
+        Some((pos, s.vel_m_s - c.vel_m_s))
+    }
+
     /// The receiver's world-line.
     pub fn worldline(&self) -> &dyn WorldLine {
         &*self.worldline

@@ -78,6 +78,14 @@ pub trait WorldLine: Send + Sync + Debug {
     /// The state at coordinate time `t_s` (seconds since the start).
     fn state(&self, t_s: Dd) -> State;
 
+    /// The state of the body the receiver orbits or stands on, in the same
+    /// coordinates as [`WorldLine::state`], when the world-line knows it
+    /// (radial / in-track / cross-track and east / north / up frames are
+    /// about it). None by default.
+    fn central_body(&self, _t_s: Dd) -> Option<State> {
+        None
+    }
+
     /// A short human-readable description for logs.
     fn describe(&self) -> String {
         format!("{self:?}")
