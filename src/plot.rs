@@ -23,6 +23,19 @@ fn perr(path: &Path, e: impl std::fmt::Display) -> PlotError {
     }
 }
 
+/// The series colours, in turn (eight, so that a per-source plot of up to
+/// seven sources and an "excluded" series never repeat a colour).
+const PALETTE: [RGBColor; 8] = [
+    RED,
+    BLUE,
+    GREEN,
+    MAGENTA,
+    CYAN,
+    BLACK,
+    RGBColor(255, 140, 0),
+    RGBColor(128, 128, 128),
+];
+
 /// A named series of (x, y) points.
 pub struct Series<'a> {
     /// Legend label.
@@ -110,7 +123,28 @@ pub fn xy_chart_with_bands(
         .y_desc(y_label)
         .draw()
         .map_err(|e| perr(path, e))?;
-    let palette = [RED, BLUE, GREEN, MAGENTA, CYAN, BLACK];
+    let palette = PALETTE;
+    draw_bands(&mut chart, bands, &palette, path)?;
+    draw_all(&mut chart, series, &palette, path)?;
+    draw_legend(&mut chart).map_err(|e| perr(path, e))?;
+    root.present().map_err(|e| perr(path, e))?;
+    Ok(())
+}
+
+type Chart2d<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// Draws each band as a light polygon in the palette's colours in turn,
+/// with its legend entry; non-finite points are left out.
+fn draw_bands(
+    chart: &mut Chart2d<'_, '_>,
+    bands: &[Band],
+    palette: &[RGBColor],
+    path: &Path,
+) -> Result<(), PlotError> {
     for (i, b) in bands.iter().enumerate() {
         let color = palette[i % palette.len()];
         let pts: Vec<(f64, f64, f64)> = b
@@ -138,6 +172,50 @@ pub fn xy_chart_with_bands(
                 Rectangle::new([(x, y - 4), (x + 20, y + 4)], color.mix(0.18).filled())
             });
     }
+    Ok(())
+}
+
+/// Writes an x-y chart with equal scales on both axes (a map, an orbit
+/// seen from above) to an SVG file; the legend has its own strip on top.
+pub fn map_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+) -> Result<(), PlotError> {
+    const W: u32 = 800;
+    const H: u32 = 800;
+    let root = SVGBackend::new(path, (W, H)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| perr(path, e))?;
+    let all = || series.iter().flat_map(|s| s.points.iter());
+    let (x0, x1) = bounds(all(), |p| p.0);
+    let (y0, y1) = bounds(all(), |p| p.1);
+    // The plotting area is about (W - 115) x (H - 105) px: pad the shorter
+    // span so that one unit is as long on both axes, then add the legend's
+    // strip on top (the x span grows with it to keep the scales equal).
+    let (pw, ph) = ((W - 115) as f64, (H - 105) as f64);
+    let per_px = ((x1 - x0) / pw).max((y1 - y0) / ph);
+    let (xc, yc) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let (ya, mut yb) = (yc - 0.5 * per_px * ph, yc + 0.5 * per_px * ph);
+    let top = with_legend_headroom(ya, yb, series.len(), ph);
+    let grow = (top - yb) / (yb - ya);
+    yb = top;
+    let half_x = 0.5 * per_px * pw * (1.0 + grow);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(xc - half_x..xc + half_x, ya..yb)
+        .map_err(|e| perr(path, e))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .draw()
+        .map_err(|e| perr(path, e))?;
+    let palette = PALETTE;
     draw_all(&mut chart, series, &palette, path)?;
     draw_legend(&mut chart).map_err(|e| perr(path, e))?;
     root.present().map_err(|e| perr(path, e))?;
@@ -147,11 +225,7 @@ pub fn xy_chart_with_bands(
 /// Draws each series, dots or a line, in the palette's colours in turn,
 /// with its legend entry; non-finite points are left out.
 fn draw_all(
-    chart: &mut ChartContext<
-        '_,
-        SVGBackend<'_>,
-        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
-    >,
+    chart: &mut Chart2d<'_, '_>,
     series: &[Series],
     palette: &[RGBColor],
     path: &Path,
@@ -222,6 +296,17 @@ pub struct Panel<'a> {
     pub series: Vec<Series<'a>>,
 }
 
+/// One panel of [`band_panels_chart`]: a y label, its series and its
+/// shaded bands (band `i` in the colour of series `i`).
+pub struct BandPanel<'a> {
+    /// The y axis label.
+    pub y_label: &'a str,
+    /// The series.
+    pub series: Vec<Series<'a>>,
+    /// The bands (e.g. ±3σ), drawn under the series.
+    pub bands: Vec<Band<'a>>,
+}
+
 /// Writes panels stacked vertically that share the x axis label (the
 /// paper's Fig. 2 layout: one coordinate per panel) to an SVG file.
 pub fn panels_chart(
@@ -229,6 +314,35 @@ pub fn panels_chart(
     title: &str,
     x_label: &str,
     panels: &[Panel],
+) -> Result<(), PlotError> {
+    let views: Vec<(&str, &[Series], &[Band])> = panels
+        .iter()
+        .map(|p| (p.y_label, p.series.as_slice(), &[][..]))
+        .collect();
+    stacked(path, title, x_label, &views)
+}
+
+/// [`panels_chart`] with shaded bands in each panel (errors and their ±kσ
+/// in radial / in-track / cross-track, say).
+pub fn band_panels_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    panels: &[BandPanel],
+) -> Result<(), PlotError> {
+    let views: Vec<(&str, &[Series], &[Band])> = panels
+        .iter()
+        .map(|p| (p.y_label, p.series.as_slice(), p.bands.as_slice()))
+        .collect();
+    stacked(path, title, x_label, &views)
+}
+
+/// The panels of [`panels_chart`] and [`band_panels_chart`].
+fn stacked(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    panels: &[(&str, &[Series], &[Band])],
 ) -> Result<(), PlotError> {
     const PANEL_PX: u32 = 230;
     let height = 40 + PANEL_PX * panels.len().max(1) as u32;
@@ -238,14 +352,23 @@ pub fn panels_chart(
         .titled(title, ("sans-serif", 22))
         .map_err(|e| perr(path, e))?;
     let areas = root.split_evenly((panels.len().max(1), 1));
-    let palette = [RED, BLUE, GREEN, MAGENTA, CYAN, BLACK];
+    let palette = PALETTE;
     // Plotting height of one panel: less margins and the x label area.
     let plot_px = PANEL_PX as f64 - 2.0 * 8.0 - 40.0;
-    for (panel, area) in panels.iter().zip(&areas) {
-        let pts = || panel.series.iter().flat_map(|s| s.points.iter());
+    for (&(y_label, series, bands), area) in panels.iter().zip(&areas) {
+        let band_pts: Vec<(f64, f64)> = bands
+            .iter()
+            .flat_map(|b| b.points.iter().flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)]))
+            .collect();
+        let pts = || {
+            series
+                .iter()
+                .flat_map(|s| s.points.iter())
+                .chain(band_pts.iter())
+        };
         let (x0, x1) = bounds(pts(), |p| p.0);
         let (y0, y1) = bounds(pts(), |p| p.1);
-        let y1 = with_legend_headroom(y0, y1, panel.series.len(), plot_px);
+        let y1 = with_legend_headroom(y0, y1, series.len() + bands.len(), plot_px);
         let mut chart = ChartBuilder::on(area)
             .margin(8)
             .x_label_area_size(40)
@@ -255,10 +378,11 @@ pub fn panels_chart(
         chart
             .configure_mesh()
             .x_desc(x_label)
-            .y_desc(panel.y_label)
+            .y_desc(y_label)
             .draw()
             .map_err(|e| perr(path, e))?;
-        draw_all(&mut chart, &panel.series, &palette, path)?;
+        draw_bands(&mut chart, bands, &palette, path)?;
+        draw_all(&mut chart, series, &palette, path)?;
         draw_legend(&mut chart).map_err(|e| perr(path, e))?;
     }
     root.present().map_err(|e| perr(path, e))?;

@@ -538,3 +538,109 @@ fn simulate_cli_writes_the_sextant_bag_and_refuses_bad_values() {
     }
     std::fs::remove_dir_all(d).ok();
 }
+
+/// Synthetic fixes about the SEXTANT truth with known errors in radial /
+/// in-track / cross-track: the report reads them back in that frame.
+#[test]
+fn report_reads_errors_in_ric_about_the_earth() {
+    use pulsar_nav::bag::{BagWriter, Qos};
+    use pulsar_nav::msg::{ClockReading, CoordinateTime, NavFix};
+    use pulsar_nav::offline::report::{make_report, LocalFrame};
+    use pulsar_nav::offline::simulate::{write_simulation, SimBagOptions};
+    use pulsar_nav::source::C_M_PER_S;
+    use pulsar_nav::time::{ClockTime, AS_PER_S};
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    let d = std::env::temp_dir().join(format!("pulsar-nav-xnav-report-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let sim = simulate_sextant(1).unwrap();
+    let arrivals = d.join("arrivals.mcap");
+    // Truth every 2 s, as `simulate` writes a 2.2-day run.
+    let opts = SimBagOptions {
+        truth_interval_s: 2.0,
+        ..SimBagOptions::default()
+    };
+    write_simulation(&sim, &arrivals, &opts, &mut |_, _| {}).unwrap();
+    // σ radial 100 m, in-track 1 km, cross-track 300 m.
+    let sig = Vector3::new(100.0, 1000.0, 300.0);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let fixes = d.join("fixes.mcap");
+    let mut w = BagWriter::create(&fixes).unwrap();
+    let tf = w.add_topic::<NavFix>("/fix", Qos::DEFAULT).unwrap();
+    let n = 104;
+    for k in 1..=n {
+        let c = ClockTime::from_attos(i128::from(k) * 1800 * AS_PER_S);
+        let tr = sim.truth.at_clock(c).unwrap();
+        let (r, v) = sim.truth.relative_to_central_at_t(tr.t_s).unwrap();
+        // The RIC axes by their definition, rows R, I, C.
+        let rr = r.normalize();
+        let cc = r.cross(&v).normalize();
+        let ii = cc.cross(&rr);
+        let a = nalgebra::Matrix3::from_rows(&[rr.transpose(), ii.transpose(), cc.transpose()]);
+        let local = Vector3::from_fn(|i, _| {
+            let z: f64 = StandardNormal.sample(&mut rng);
+            z * sig[i]
+        });
+        let e = a.transpose() * local;
+        let p = a.transpose() * nalgebra::Matrix3::from_diagonal(&sig.component_mul(&sig)) * a;
+        let mut cov = [0.0; 16];
+        cov[0] = 1.0;
+        for i in 0..3 {
+            for j in 0..3 {
+                cov[4 * (i + 1) + j + 1] = p[(i, j)];
+            }
+        }
+        let x = tr.event.pos_m + e;
+        let fix = NavFix {
+            epoch: ClockReading::from_clock_time(c).unwrap(),
+            t: CoordinateTime::from_seconds_dd(tr.event.ct_m / Dd::from_f64(C_M_PER_S)).unwrap(),
+            x: x.x,
+            y: x.y,
+            z: x.z,
+            vx: tr.vel_m_s.x,
+            vy: tr.vel_m_s.y,
+            vz: tr.vel_m_s.z,
+            covariance: cov,
+            status: NavFix::OK,
+            ..Default::default()
+        };
+        let ns = (i128::from(k) * 1800 * 1_000_000_000) as u64;
+        w.write(&tf, ns, ns, &fix).unwrap();
+    }
+    w.finish().unwrap();
+    let rep = make_report(&fixes, Some(&arrivals), &d.join("report")).unwrap();
+    let (frame, stats) = rep.local.expect("about the Earth");
+    assert_eq!(frame, LocalFrame::Ric);
+    let s3 = rep.stats.unwrap();
+    assert_eq!(s3.n, n as usize);
+    for k in 0..3 {
+        let (rms, rms_sigma) = stats[k];
+        // The σ rotate back exactly (the report's Earth is the ephemeris',
+        // the test's the world-line's: the same to a millimetre).
+        assert!((rms_sigma / sig[k] - 1.0).abs() < 1e-6, "{k}: {rms_sigma}");
+        // 104 draws: RMS/σ = 1 ± 0.07.
+        assert!((rms / sig[k] - 1.0).abs() < 0.25, "{k}: {rms}");
+    }
+    let rss = (stats[0].0.powi(2) + stats[1].0.powi(2) + stats[2].0.powi(2)).sqrt();
+    assert!(
+        (rss / s3.rms_3d_m - 1.0).abs() < 1e-9,
+        "{rss} vs {}",
+        s3.rms_3d_m
+    );
+    let (nees, m) = rep.nees.unwrap();
+    assert_eq!(m, n as usize);
+    assert!((0.7..1.3).contains(&nees), "{nees}");
+    let text = std::fs::read_to_string(d.join("report/summary.md")).unwrap();
+    assert!(text.contains("| in-track |"), "{text}");
+    assert!(
+        text.contains("stays below 10 km from 0.00 h after the first fix (clock 1800.0 s)"),
+        "{text}"
+    );
+    let traj = std::fs::read_to_string(d.join("report/trajectory.svg")).unwrap();
+    assert!(traj.contains("Orbit about the Earth"));
+    assert!(d.join("report/error_ric.svg").is_file());
+    if std::env::var_os("KEEP").is_none() {
+        std::fs::remove_dir_all(d).ok();
+    }
+}
