@@ -131,16 +131,14 @@ pub fn xy_chart_with_bands(
     Ok(())
 }
 
-type Chart2d<'a, 'b> = ChartContext<
-    'a,
-    SVGBackend<'b>,
-    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
->;
+/// A chart with an f64 x axis and an f64 y axis of any scale (linear, log).
+type Chart2d<'a, 'b, Y> =
+    ChartContext<'a, SVGBackend<'b>, Cartesian2d<plotters::coord::types::RangedCoordf64, Y>>;
 
 /// Draws each band as a light polygon in the palette's colours in turn,
 /// with its legend entry; non-finite points are left out.
-fn draw_bands(
-    chart: &mut Chart2d<'_, '_>,
+fn draw_bands<Y: Ranged<ValueType = f64>>(
+    chart: &mut Chart2d<'_, '_, Y>,
     bands: &[Band],
     palette: &[RGBColor],
     path: &Path,
@@ -172,6 +170,76 @@ fn draw_bands(
                 Rectangle::new([(x, y - 4), (x + 20, y + 4)], color.mix(0.18).filled())
             });
     }
+    Ok(())
+}
+
+/// [`xy_chart_with_bands`] with a logarithmic y axis (errors that shrink by
+/// orders of magnitude, a filter converging): points at or below zero are
+/// left out, band bounds at or below zero are drawn from the axis' bottom.
+pub fn xy_chart_log_y_with_bands(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    bands: &[Band],
+) -> Result<(), PlotError> {
+    let root = SVGBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| perr(path, e))?;
+    let positive = |y: f64| y > 0.0 && y.is_finite();
+    let log_pts: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .chain(
+            bands
+                .iter()
+                .flat_map(|b| b.points.iter().flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)])),
+        )
+        .filter(|p| positive(p.1))
+        .map(|(x, y)| (x, y.log10()))
+        .collect();
+    let (x0, x1) = bounds(log_pts.iter(), |p| p.0);
+    let (ly0, ly1) = bounds(log_pts.iter(), |p| p.1);
+    let ly1 = with_legend_headroom(ly0, ly1, series.len() + bands.len(), CHART_PLOT_PX);
+    let (y0, y1) = (10f64.powf(ly0), 10f64.powf(ly1));
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+        .map_err(|e| perr(path, e))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .y_label_formatter(&|y| format!("{y:.0e}"))
+        .draw()
+        .map_err(|e| perr(path, e))?;
+    let clamped: Vec<Band> = bands
+        .iter()
+        .map(|b| Band {
+            label: b.label,
+            points: b
+                .points
+                .iter()
+                .map(|&(x, lo, hi)| (x, if positive(lo) { lo } else { y0 }, hi))
+                .filter(|p| positive(p.2))
+                .collect(),
+        })
+        .collect();
+    let kept: Vec<Series> = series
+        .iter()
+        .map(|s| Series {
+            label: s.label,
+            points: s.points.iter().copied().filter(|p| positive(p.1)).collect(),
+            dots: s.dots,
+        })
+        .collect();
+    draw_bands(&mut chart, &clamped, &PALETTE, path)?;
+    draw_all(&mut chart, &kept, &PALETTE, path)?;
+    draw_legend(&mut chart).map_err(|e| perr(path, e))?;
+    root.present().map_err(|e| perr(path, e))?;
     Ok(())
 }
 
@@ -224,8 +292,8 @@ pub fn map_chart(
 
 /// Draws each series, dots or a line, in the palette's colours in turn,
 /// with its legend entry; non-finite points are left out.
-fn draw_all(
-    chart: &mut Chart2d<'_, '_>,
+fn draw_all<Y: Ranged<ValueType = f64>>(
+    chart: &mut Chart2d<'_, '_, Y>,
     series: &[Series],
     palette: &[RGBColor],
     path: &Path,

@@ -458,8 +458,17 @@ fn simulate_cli_writes_the_sextant_bag_and_refuses_bad_values() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("78 arrivals of 4 sources"), "{text}");
-    let fb = pulsar_nav::offline::fixes::read_truth(&out).unwrap();
-    assert!(fb.len() > 1000);
+    let fb = pulsar_nav::offline::fixes::read_fixes_bag(&out).unwrap();
+    assert!(fb.truth.len() > 1000);
+    // Dated, so that a filter can place the Earth; flat propagation.
+    let set = fb.source_set.unwrap();
+    assert_eq!(set.time_origin_mjd, "60800");
+    assert_eq!(set.clock_timescale, "TDB");
+    assert!(
+        set.propagation_model.is_empty() || set.propagation_model == "flat",
+        "{}",
+        set.propagation_model
+    );
     let o = run(&[
         "simulate",
         "--scenario",
@@ -539,34 +548,25 @@ fn simulate_cli_writes_the_sextant_bag_and_refuses_bad_values() {
     std::fs::remove_dir_all(d).ok();
 }
 
-/// Synthetic fixes about the SEXTANT truth with known errors in radial /
-/// in-track / cross-track: the report reads them back in that frame.
-#[test]
-fn report_reads_errors_in_ric_about_the_earth() {
+/// Writes fixes every 30 min about the truth of `sim` whose errors are drawn
+/// in radial / in-track / cross-track with σ = `sig` × `scale(hours)`, with
+/// that covariance; returns how many.
+fn write_synthetic_fixes(
+    sim: &Simulation,
+    path: &std::path::Path,
+    sig: Vector3<f64>,
+    scale: impl Fn(f64) -> f64,
+    seed: u64,
+) -> usize {
     use pulsar_nav::bag::{BagWriter, Qos};
     use pulsar_nav::msg::{ClockReading, CoordinateTime, NavFix};
-    use pulsar_nav::offline::report::{make_report, LocalFrame};
-    use pulsar_nav::offline::simulate::{write_simulation, SimBagOptions};
     use pulsar_nav::source::C_M_PER_S;
     use pulsar_nav::time::{ClockTime, AS_PER_S};
     use rand::SeedableRng;
     use rand_distr::{Distribution, StandardNormal};
 
-    let d = std::env::temp_dir().join(format!("pulsar-nav-xnav-report-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    let sim = simulate_sextant(1).unwrap();
-    let arrivals = d.join("arrivals.mcap");
-    // Truth every 2 s, as `simulate` writes a 2.2-day run.
-    let opts = SimBagOptions {
-        truth_interval_s: 2.0,
-        ..SimBagOptions::default()
-    };
-    write_simulation(&sim, &arrivals, &opts, &mut |_, _| {}).unwrap();
-    // σ radial 100 m, in-track 1 km, cross-track 300 m.
-    let sig = Vector3::new(100.0, 1000.0, 300.0);
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-    let fixes = d.join("fixes.mcap");
-    let mut w = BagWriter::create(&fixes).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut w = BagWriter::create(path).unwrap();
     let tf = w.add_topic::<NavFix>("/fix", Qos::DEFAULT).unwrap();
     let n = 104;
     for k in 1..=n {
@@ -578,12 +578,13 @@ fn report_reads_errors_in_ric_about_the_earth() {
         let cc = r.cross(&v).normalize();
         let ii = cc.cross(&rr);
         let a = nalgebra::Matrix3::from_rows(&[rr.transpose(), ii.transpose(), cc.transpose()]);
+        let s = sig * scale(k as f64 * 0.5);
         let local = Vector3::from_fn(|i, _| {
             let z: f64 = StandardNormal.sample(&mut rng);
-            z * sig[i]
+            z * s[i]
         });
         let e = a.transpose() * local;
-        let p = a.transpose() * nalgebra::Matrix3::from_diagonal(&sig.component_mul(&sig)) * a;
+        let p = a.transpose() * nalgebra::Matrix3::from_diagonal(&s.component_mul(&s)) * a;
         let mut cov = [0.0; 16];
         cov[0] = 1.0;
         for i in 0..3 {
@@ -609,11 +610,35 @@ fn report_reads_errors_in_ric_about_the_earth() {
         w.write(&tf, ns, ns, &fix).unwrap();
     }
     w.finish().unwrap();
+    n as usize
+}
+
+/// Synthetic fixes about the SEXTANT truth with known errors in radial /
+/// in-track / cross-track: the report reads them back in that frame.
+#[test]
+fn report_reads_errors_in_ric_about_the_earth() {
+    use pulsar_nav::offline::report::{make_report, LocalFrame};
+    use pulsar_nav::offline::simulate::{write_simulation, SimBagOptions};
+
+    let d = std::env::temp_dir().join(format!("pulsar-nav-xnav-report-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let sim = simulate_sextant(1).unwrap();
+    let arrivals = d.join("arrivals.mcap");
+    // Truth every 2 s, as `simulate` writes a 2.2-day run.
+    let opts = SimBagOptions {
+        truth_interval_s: 2.0,
+        ..SimBagOptions::default()
+    };
+    write_simulation(&sim, &arrivals, &opts, &mut |_, _| {}).unwrap();
+    // σ radial 100 m, in-track 1 km, cross-track 300 m.
+    let sig = Vector3::new(100.0, 1000.0, 300.0);
+    let fixes = d.join("fixes.mcap");
+    let n = write_synthetic_fixes(&sim, &fixes, sig, |_| 1.0, 5);
     let rep = make_report(&fixes, Some(&arrivals), &d.join("report")).unwrap();
     let (frame, stats) = rep.local.expect("about the Earth");
     assert_eq!(frame, LocalFrame::Ric);
     let s3 = rep.stats.unwrap();
-    assert_eq!(s3.n, n as usize);
+    assert_eq!(s3.n, n);
     for k in 0..3 {
         let (rms, rms_sigma) = stats[k];
         // The σ rotate back exactly (the report's Earth is the ephemeris',
@@ -629,7 +654,7 @@ fn report_reads_errors_in_ric_about_the_earth() {
         s3.rms_3d_m
     );
     let (nees, m) = rep.nees.unwrap();
-    assert_eq!(m, n as usize);
+    assert_eq!(m, n);
     assert!((0.7..1.3).contains(&nees), "{nees}");
     let text = std::fs::read_to_string(d.join("report/summary.md")).unwrap();
     assert!(text.contains("| in-track |"), "{text}");
@@ -640,7 +665,23 @@ fn report_reads_errors_in_ric_about_the_earth() {
     let traj = std::fs::read_to_string(d.join("report/trajectory.svg")).unwrap();
     assert!(traj.contains("Orbit about the Earth"));
     assert!(d.join("report/error_ric.svg").is_file());
-    if std::env::var_os("KEEP").is_none() {
-        std::fs::remove_dir_all(d).ok();
+    let e3 = std::fs::read_to_string(d.join("report/error_3d.svg")).unwrap();
+    assert!(!e3.contains("log scale"));
+
+    // A converging covariance (50× at the start, e-folding in 3 h): the
+    // 3-D error is drawn on a log axis, and the error settles below 10 km
+    // once 50 e^(-t/3 h) · 1.05 km · (a few) is below it.
+    let fixes = d.join("fixes2.mcap");
+    write_synthetic_fixes(&sim, &fixes, sig, |h| 1.0 + 49.0 * (-h / 3.0).exp(), 6);
+    let rep = make_report(&fixes, Some(&arrivals), &d.join("report2")).unwrap();
+    let (_, stats) = rep.local.unwrap();
+    for (k, (rms, rms_sigma)) in stats.iter().enumerate() {
+        assert!(
+            (rms / rms_sigma - 1.0).abs() < 0.3,
+            "{k}: {rms} / {rms_sigma}"
+        );
     }
+    let e3 = std::fs::read_to_string(d.join("report2/error_3d.svg")).unwrap();
+    assert!(e3.contains("log scale"));
+    std::fs::remove_dir_all(d).ok();
 }

@@ -26,7 +26,8 @@ use crate::ephemeris::{Body, Ephemeris};
 use crate::evaluate::{summarize, ErrorStats, FixError};
 use crate::msg::NavFix;
 use crate::plot::{
-    band_panels_chart, map_chart, xy_chart, xy_chart_with_bands, Band, BandPanel, Series,
+    band_panels_chart, map_chart, xy_chart, xy_chart_log_y_with_bands, xy_chart_with_bands, Band,
+    BandPanel, Series,
 };
 use crate::sim::observatory::{WGS84_A_M, WGS84_F};
 use crate::source::C_M_PER_S;
@@ -615,27 +616,38 @@ impl Report<'_> {
             ],
         )?;
         let norm3 = |v: &Vector4<f64>| Vector3::new(v[1], v[2], v[3]).norm();
-        xy_chart_with_bands(
-            &dir.join("error_3d.svg"),
-            "3-D position error and the fixes' 3σ envelope (3·sqrt(trace P))",
-            t_label,
-            "[m]",
-            &[Series {
-                label: "|error| (3-D)",
-                points: errs
-                    .iter()
-                    .map(|e| (rel(e.epoch), norm3(&e.error)))
-                    .collect(),
-                dots: true,
-            }],
-            &[Band {
-                label: "0 .. 3σ (3-D)",
-                points: errs
-                    .iter()
-                    .map(|e| (rel(e.epoch), 0.0, 3.0 * norm3(&e.sigma)))
-                    .collect(),
-            }],
-        )?;
+        let envelope: Vec<(f64, f64, f64)> = errs
+            .iter()
+            .map(|e| (rel(e.epoch), 0.0, 3.0 * norm3(&e.sigma)))
+            .collect();
+        // A covariance that shrinks tenfold or more (a filter converging) is
+        // read on a logarithmic axis.
+        let (lo, hi) = envelope
+            .iter()
+            .filter(|p| p.2 > 0.0 && p.2.is_finite())
+            .fold((f64::INFINITY, 0.0f64), |(a, b), p| {
+                (a.min(p.2), b.max(p.2))
+            });
+        let log = hi > 10.0 * lo;
+        let series = [Series {
+            label: "|error| (3-D)",
+            points: errs
+                .iter()
+                .map(|e| (rel(e.epoch), norm3(&e.error)))
+                .collect(),
+            dots: true,
+        }];
+        let bands = [Band {
+            label: "0 .. 3σ (3-D)",
+            points: envelope,
+        }];
+        let title = "3-D position error and the fixes' 3σ envelope (3·sqrt(trace P))";
+        let path = dir.join("error_3d.svg");
+        if log {
+            xy_chart_log_y_with_bands(&path, title, t_label, "[m] (log scale)", &series, &bands)?;
+        } else {
+            xy_chart_with_bands(&path, title, t_label, "[m]", &series, &bands)?;
+        }
 
         let mut gdop = Vec::new();
         for f in &fb.fixes {
