@@ -8,6 +8,8 @@
 use thiserror::Error;
 
 use crate::arrival::Arrival;
+use crate::filter::solver::FilterSolver;
+use crate::filter::{FilterConfig, FilterRun};
 use crate::frame::{NullFrame, MIN_SOURCES};
 use crate::gravity::Propagation;
 use crate::solver::octet::OctetSolver;
@@ -21,7 +23,11 @@ use crate::solver::{
     SourceNote,
 };
 use crate::time::{ClockDuration, ClockTime};
-use crate::tracker::{SourceTracker, TrackOutcome, TrackedPulse, TrackerConfig};
+use crate::tracker::{RejectReason, SourceTracker, TrackOutcome, TrackedPulse, TrackerConfig};
+
+/// The automatic `input.max_lead_s` of the filter, s: a week (its
+/// observations can be hours apart).
+pub const FILTER_MAX_LEAD_S: f64 = 7.0 * 86_400.0;
 use crate::visibility::{OccultReason, VisibilityModel};
 
 /// Which solver, with its settings.
@@ -42,6 +48,9 @@ pub enum Method {
         /// Centred (offline) or trailing (real time).
         alignment: Alignment,
     },
+    /// The dynamics-aided Kalman filter over pulse arrivals
+    /// ([`crate::filter`]).
+    Filter(FilterConfig),
 }
 
 impl Method {
@@ -51,6 +60,7 @@ impl Method {
             Method::Octet => SolverKind::Octet,
             Method::OctetGrid => SolverKind::OctetGrid,
             Method::Window { .. } => SolverKind::Window,
+            Method::Filter(_) => SolverKind::Filter,
         }
     }
 }
@@ -64,6 +74,7 @@ impl std::fmt::Display for Method {
                 degree,
                 alignment,
             } => write!(f, "window {width_s} s, degree {degree}, {alignment}"),
+            Method::Filter(c) => write!(f, "filter ({})", c.process_model),
             other => write!(f, "{}", other.kind()),
         }
     }
@@ -184,6 +195,7 @@ impl NavConfig {
                 return Err(invalid("degree", degree, "must be 0..=8"));
             }
         }
+        self.validate_filter()?;
         if !pos(self.stale_after_s) {
             return Err(invalid(
                 "stale_after_s",
@@ -237,6 +249,26 @@ impl NavConfig {
         Ok(())
     }
 
+    /// The filter's settings, when it is the method: its own checks, and
+    /// absolute pulse numbers.
+    fn validate_filter(&self) -> Result<(), ConfigError> {
+        let Method::Filter(f) = &self.method else {
+            return Ok(());
+        };
+        f.validate().map_err(|e| match e {
+            crate::filter::FilterError::Config { name, value, why } => invalid(name, value, why),
+            other => invalid("filter", other, "is not a usable filter configuration"),
+        })?;
+        if self.origin == OriginMode::FirstReception {
+            return Err(invalid(
+                "origin",
+                self.origin,
+                "solver.method filter needs absolute pulse numbers (origin: absolute or auto)",
+            ));
+        }
+        Ok(())
+    }
+
     /// The lead beyond which an arrival is quarantined: `max_lead_s`, or when
     /// 0, four times the longest of the window width (octets: the staleness
     /// limit), the fix interval and `stale_after_s`.
@@ -248,7 +280,12 @@ impl NavConfig {
                 Method::Window { width_s, .. } => width_s,
                 _ => 0.0,
             };
-            4.0 * span.max(self.fix_interval_s).max(self.stale_after_s)
+            match self.method {
+                // Gaps of hours are normal for the filter; its NIS test
+                // catches a wrong clock reading.
+                Method::Filter(_) => FILTER_MAX_LEAD_S.max(4.0 * self.fix_interval_s),
+                _ => 4.0 * span.max(self.fix_interval_s).max(self.stale_after_s),
+            }
         };
         ClockDuration::from_seconds_f64(s).unwrap_or(ClockDuration::from_nanos(i64::MAX))
     }
@@ -267,6 +304,7 @@ impl NavConfig {
                 degree,
                 alignment,
             })),
+            Method::Filter(_) => Box::new(FilterSolver),
         }
     }
 }
@@ -362,6 +400,8 @@ pub struct Navigator {
     raim: Vec<RaimState>,
     /// Sources excluded by RAIM hysteresis so far (events).
     raim_exclusions: u64,
+    /// The filter, when it is the method.
+    filter: Option<FilterRun>,
 }
 
 /// A source's restart, for clock-step detection.
@@ -410,6 +450,10 @@ impl Navigator {
             clock_steps: 0,
             raim: vec![RaimState::default(); n_sources],
             raim_exclusions: 0,
+            filter: match cfg.method {
+                Method::Filter(f) => Some(FilterRun::new(f)),
+                _ => None,
+            },
             cfg,
         })
     }
@@ -465,6 +509,12 @@ impl Navigator {
         // Keep the grid: the next epoch is the old next epoch, on the new
         // interval's grid from there.
         next.next_epoch = self.next_epoch;
+        if all_known
+            && self.cfg.method == next.cfg.method
+            && self.frame.sources() == next.frame.sources()
+        {
+            next.filter = self.filter.clone();
+        }
         Ok(next)
     }
 
@@ -549,9 +599,13 @@ impl Navigator {
                 st.accepted += 1;
             }
         }
-        if !matches!(out, TrackOutcome::Rejected(_)) {
+        let fresh = !matches!(out, TrackOutcome::Rejected(RejectReason::Duplicate(_)));
+        if !matches!(out, TrackOutcome::Rejected(_)) || (self.filter.is_some() && fresh) {
             st.newest = Some(st.newest.map_or(a.clock, |t| t.max(a.clock)));
             self.newest_any = Some(self.newest_any.map_or(a.clock, |t| t.max(a.clock)));
+        }
+        if let Some(f) = self.filter.as_mut().filter(|_| fresh) {
+            f.queue(a.source, a.clock, a.pulse, a.sigma_s);
         }
         Ok(out)
     }
@@ -827,8 +881,70 @@ impl Navigator {
         live >= MIN_SOURCES || newest_any > need + stale
     }
 
+    /// The filter's counters, when it is the method.
+    pub fn filter_stats(&self) -> Option<crate::filter::FilterStats> {
+        self.filter.as_ref().map(FilterRun::stats)
+    }
+
+    /// The filter's fixes: every grid epoch from the first arrival (or the
+    /// initial epoch, if later) whose arrivals are all in (every source
+    /// heard within `stale_after_s` of the newest arrival has passed it, or
+    /// the newest arrival is more than that past it), or at the end every
+    /// epoch up to the newest arrival. Gaps get fixes too: predictions,
+    /// whose covariance grows.
+    fn drain_filter(&mut self, at_end: bool) -> Vec<FixAttempt> {
+        let mut out = Vec::new();
+        let (Some(newest), Some(first)) = (self.newest_any, self.first_reception) else {
+            return out;
+        };
+        if self.next_epoch.is_none() {
+            let start = self
+                .filter
+                .as_ref()
+                .and_then(FilterRun::initial_clock)
+                .map_or(first, |c| c.max(first));
+            let step = self.interval.attos().max(1);
+            let mut e = ClockTime::from_attos(start.attos().div_euclid(step) * step);
+            if e < start {
+                e += self.interval;
+            }
+            self.next_epoch = Some(e);
+        }
+        while let Some(e) = self.next_epoch {
+            let ready = if at_end {
+                e <= newest
+            } else {
+                newest > e + self.stale
+                    || self
+                        .stats
+                        .iter()
+                        .filter_map(|s| s.newest)
+                        .filter(|&t| newest - t <= self.stale)
+                        .all(|t| t > e)
+            };
+            if !ready {
+                break;
+            }
+            self.next_epoch = Some(e + self.interval);
+            let Some(f) = self.filter.as_mut() else {
+                break;
+            };
+            let result = f.fix_at(e, &self.frame, &self.cfg.propagation);
+            self.solved_until = Some(e);
+            self.last_attempt = Some(e);
+            for t in &mut self.trackers {
+                t.prune_before(e, self.cfg.tracker.period_fit_pulses + 2);
+            }
+            out.push(FixAttempt { epoch: e, result });
+        }
+        out
+    }
+
     /// Fixes whose data are complete, in epoch order.
     pub fn drain_ready(&mut self) -> Vec<FixAttempt> {
+        if self.filter.is_some() {
+            return self.drain_filter(false);
+        }
         let mut out = Vec::new();
         if self.next_epoch.is_none() {
             self.next_epoch = self.first_epoch();
@@ -861,6 +977,9 @@ impl Navigator {
     /// arrival, with whatever data there is (centred windows shrink to one
     /// side, and their covariance says so).
     pub fn finish(&mut self) -> Vec<FixAttempt> {
+        if self.filter.is_some() {
+            return self.drain_filter(true);
+        }
         let mut out = self.drain_ready();
         let Some(end) = self.newest_any else {
             return out;
@@ -909,7 +1028,9 @@ impl Navigator {
         // [t0, t0 + W] (a centred window of twice the width, whose first half
         // is empty).
         let est: Box<dyn Solver> = match self.cfg.method {
-            Method::Octet | Method::OctetGrid => Box::new(GridOctetSolver { extrapolate: true }),
+            Method::Octet | Method::OctetGrid | Method::Filter(_) => {
+                Box::new(GridOctetSolver { extrapolate: true })
+            }
             Method::Window {
                 width_s, degree, ..
             } => Box::new(WindowSolver {

@@ -23,6 +23,7 @@ pub mod dd_matrix;
 pub mod engine;
 pub mod ephemeris;
 pub mod evaluate;
+pub mod filter;
 pub mod frame;
 pub mod gravity;
 pub mod msg;

@@ -282,6 +282,70 @@ fn untyped(name: &str) -> ParamError {
     ))
 }
 
+/// The `filter.*` block; the initial state must be given (never guessed).
+fn filter_config(g: &Get) -> Result<crate::filter::FilterConfig, ParamError> {
+    use crate::filter::{CentralBody, FilterConfig, ProcessModel};
+    let required = |name: &str| -> Result<(), ParamError> {
+        if g.map.contains_key(name) {
+            Ok(())
+        } else {
+            Err(ParamError::Inconsistent(format!(
+                "solver.method filter starts from an explicit initial state, but {name} is not given: set filter.initial.clock_s, time_s, position_m and velocity_mps (and their sigma_*)"
+            )))
+        }
+    };
+    for name in [
+        "filter.initial.clock_s",
+        "filter.initial.time_s",
+        "filter.initial.position_m",
+        "filter.initial.velocity_mps",
+    ] {
+        required(name)?;
+    }
+    let triple = |name: &str| -> Result<[f64; 3], ParamError> {
+        let v = g.doubles(name)?.unwrap_or_default();
+        <[f64; 3]>::try_from(v.as_slice())
+            .map_err(|_| invalid(name, format!("{v:?}"), "must be three numbers [x, y, z]"))
+    };
+    let exact = |name: &str| -> Result<f64, ParamError> {
+        match g.map.get(name) {
+            Some(ParamValue::Double(x)) => g.range_check(name, *x),
+            Some(ParamValue::Integer(i)) => g.range_check(name, *i as f64),
+            _ => Err(untyped(name)),
+        }
+    };
+    let d = FilterConfig::default();
+    let mut f = FilterConfig {
+        process_model: g.named::<ProcessModel>("filter.process_model")?,
+        central_body: g.named::<CentralBody>("filter.central_body")?,
+        j2: g.boolean("filter.j2"),
+        step_s: g.double("filter.step_s")?,
+        ..d
+    };
+    f.initial.clock_s = exact("filter.initial.clock_s")?;
+    f.initial.time_s = exact("filter.initial.time_s")?;
+    f.initial.position_m = triple("filter.initial.position_m")?;
+    f.initial.velocity_mps = triple("filter.initial.velocity_mps")?;
+    f.initial.clock_rate = g.double("filter.initial.clock_rate")?;
+    f.initial.sigma_time_s = g.double("filter.initial.sigma_time_s")?;
+    f.initial.sigma_position_m = g.double("filter.initial.sigma_position_m")?;
+    f.initial.sigma_velocity_mps = g.double("filter.initial.sigma_velocity_mps")?;
+    f.initial.sigma_clock_rate = g.double("filter.initial.sigma_clock_rate")?;
+    f.noise.acceleration_psd = g.double("filter.noise.acceleration_psd")?;
+    f.noise.clock_phase_psd = g.double("filter.noise.clock_phase_psd")?;
+    f.noise.clock_rate_psd = g.double("filter.noise.clock_rate_psd")?;
+    f.noise.clock_drift_psd = g.double("filter.noise.clock_drift_psd")?;
+    f.nis.alpha = g.double("filter.nis.alpha")?;
+    f.nis.exclude_after = g.integer("filter.nis.exclude_after")? as u32;
+    f.nis.readmit_after = g.integer("filter.nis.readmit_after")? as u32;
+    f.nis.divergence_after = g.integer("filter.nis.divergence_after")? as u32;
+    f.nis.reset_sigma_position_m = g.double("filter.nis.reset_sigma_position_m")?;
+    f.nis.reset_sigma_velocity_mps = g.double("filter.nis.reset_sigma_velocity_mps")?;
+    f.validate()
+        .map_err(|e| ParamError::Inconsistent(e.to_string()))?;
+    Ok(f)
+}
+
 /// Validates `map` (names, types, ranges, consistency) and builds the setup.
 /// `.par` files named in `sources.par_files` are read here.
 pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
@@ -295,6 +359,7 @@ pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
             degree: g.integer("solver.degree")? as usize,
             alignment: g.named::<Alignment>("solver.alignment")?,
         },
+        SolverKind::Filter => Method::Filter(filter_config(&g)?),
     };
     let origin = g.named::<OriginMode>("solver.origin")?;
     let mut cfg = NavConfig {

@@ -305,7 +305,11 @@ impl Pipeline {
         for a in attempts {
             out.push(match a.result {
                 Ok(mut fix) => {
-                    apply_min_sources(self.cfg.min_sources, &mut fix);
+                    // A filter fix does not rest on the sources of one
+                    // epoch: its covariance says how good it is.
+                    if fix.method != crate::solver::SolverKind::Filter {
+                        apply_min_sources(self.cfg.min_sources, &mut fix);
+                    }
                     Output::Fix(fix)
                 }
                 Err(reason) => Output::NoFix {

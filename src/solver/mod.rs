@@ -118,6 +118,9 @@ pub enum SolveError {
     /// relative coordinates): no fix rather than a wrong one.
     #[error(transparent)]
     Propagation(#[from] PropagationError),
+    /// The navigation filter could not run (settings, ephemeris, input).
+    #[error(transparent)]
+    Filter(#[from] crate::filter::FilterError),
 }
 
 /// Which part of the data a window uses relative to the fix epoch.
@@ -142,11 +145,14 @@ pub enum SolverKind {
     OctetGrid,
     /// Sliding-window polynomial least squares.
     Window,
+    /// The dynamics-aided Kalman filter ([`crate::filter`]).
+    Filter,
 }
 crate::named_enum!(SolverKind, "solver method", [
     SolverKind::Octet => "octet",
     SolverKind::OctetGrid => "octet-grid",
     SolverKind::Window => "window",
+    SolverKind::Filter => "filter",
 ]);
 
 /// `name: why; name: why`.

@@ -1,0 +1,134 @@
+//! The central body's path and the third bodies, from the ephemeris: what
+//! the `orbit` model needs at one instant.
+
+use nalgebra::Vector3;
+
+use super::config::CentralBody;
+use super::FilterError;
+use crate::dd::Dd;
+use crate::ephemeris::Body;
+use crate::gravity::{Propagation, GM_EARTH, GM_SUN};
+use crate::timescale::Tdb;
+
+/// GM of the Moon, m³/s² (DE421).
+pub const GM_MOON: f64 = 4.902_800_066e12;
+/// J2 of the Earth (EGM2008, unnormalised).
+pub const J2_EARTH: f64 = 1.082_626_68e-3;
+/// Equatorial radius of the Earth (WGS84), m.
+pub const R_EARTH: f64 = 6_378_137.0;
+/// J2 of the Moon (GRAIL).
+pub const J2_MOON: f64 = 2.033e-4;
+/// Mean radius of the Moon, m.
+pub const R_MOON: f64 = 1_738_000.0;
+
+/// Half-width of the central difference for the central body's velocity,
+/// s (its error is ~a h² / 6: far below a µm/s for the Earth).
+const VEL_H_S: f64 = 10.0;
+
+/// The central body and the third bodies at one instant.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Environment {
+    /// The central body's barycentric position, m.
+    pub central_pos: Vector3<f64>,
+    /// Its barycentric velocity, m/s.
+    pub central_vel: Vector3<f64>,
+    /// Third bodies: position relative to the central body, m, and GM.
+    pub third: [(Vector3<f64>, f64); 2],
+    /// The central body's rotation pole (unit vector, ICRS).
+    pub pole: Vector3<f64>,
+}
+
+/// Constants of a central body: GM, J2, reference radius.
+pub fn constants(body: CentralBody) -> (f64, f64, f64) {
+    match body {
+        CentralBody::Earth => (GM_EARTH, J2_EARTH, R_EARTH),
+        CentralBody::Moon => (GM_MOON, J2_MOON, R_MOON),
+    }
+}
+
+/// The Earth's pole of date in ICRS axes: the IAU 2006 precession series of
+/// the CIP to second order in time (nutation, ≤ 9″, left out): the J2000
+/// pole is 0.36° off by 2026, which in J2 is tens of µm/s² of error.
+pub fn earth_pole(tdb: Tdb) -> Vector3<f64> {
+    let t = tdb.seconds_since_j2000().to_f64() / (86_400.0 * 36_525.0);
+    let as_rad = std::f64::consts::PI / (180.0 * 3600.0);
+    let x = (-0.016_617 + 2_004.191_898 * t - 0.429_782_9 * t * t) * as_rad;
+    let y = (-0.006_951 - 0.025_896 * t - 22.407_274_7 * t * t) * as_rad;
+    Vector3::new(x, y, (1.0 - x * x - y * y).sqrt())
+}
+
+/// The Moon's mean pole (IAU WGCCRE: RA 269.9949°, Dec 66.5392°).
+pub fn moon_pole() -> Vector3<f64> {
+    let (ra, dec) = (269.9949_f64.to_radians(), 66.5392_f64.to_radians());
+    Vector3::new(dec.cos() * ra.cos(), dec.cos() * ra.sin(), dec.sin())
+}
+
+/// Reads the ephemeris for the `orbit` model.
+#[derive(Clone, Debug)]
+pub struct BodyPaths {
+    propagation: Propagation,
+    central: CentralBody,
+}
+
+impl BodyPaths {
+    /// Paths from `propagation`'s ephemeris and time origin (needed even in
+    /// flat spacetime: they say where the central body is).
+    pub fn new(propagation: &Propagation, central: CentralBody) -> Result<BodyPaths, FilterError> {
+        if propagation.ephemeris().is_none() || propagation.tdb_at(Dd::ZERO).is_none() {
+            return Err(FilterError::NoEphemeris);
+        }
+        Ok(BodyPaths {
+            propagation: propagation.clone(),
+            central,
+        })
+    }
+
+    fn position(&self, body: Body, tdb: Tdb) -> Result<Vector3<f64>, FilterError> {
+        self.propagation
+            .ephemeris()
+            .ok_or(FilterError::NoEphemeris)?
+            .position_m(body, tdb)
+            .map_err(|e| FilterError::Ephemeris(e.to_string()))
+    }
+
+    /// The central body's barycentric position at coordinate time `t_s`.
+    pub fn central_position(&self, t_s: Dd) -> Result<Vector3<f64>, FilterError> {
+        let tdb = self
+            .propagation
+            .tdb_at(t_s)
+            .ok_or(FilterError::NoEphemeris)?;
+        self.position(self.body(), tdb)
+    }
+
+    fn body(&self) -> Body {
+        match self.central {
+            CentralBody::Earth => Body::Earth,
+            CentralBody::Moon => Body::Moon,
+        }
+    }
+
+    /// Everything at coordinate time `t_s` (s since the time origin).
+    pub fn at(&self, t_s: Dd) -> Result<Environment, FilterError> {
+        let tdb = self
+            .propagation
+            .tdb_at(t_s)
+            .ok_or(FilterError::NoEphemeris)?;
+        let c = self.body();
+        let central_pos = self.position(c, tdb)?;
+        let central_vel = (self.position(c, tdb.add_seconds(VEL_H_S))?
+            - self.position(c, tdb.add_seconds(-VEL_H_S))?)
+            / (2.0 * VEL_H_S);
+        let sun = self.position(Body::Sun, tdb)? - central_pos;
+        let (other, gm_other, pole) = match self.central {
+            CentralBody::Earth => (Body::Moon, GM_MOON, earth_pole(tdb)),
+            CentralBody::Moon => (Body::Earth, GM_EARTH, moon_pole()),
+        };
+        let o = self.position(other, tdb)? - central_pos;
+        Ok(Environment {
+            central_pos,
+            central_vel,
+            third: [(sun, GM_SUN), (o, gm_other)],
+            pole,
+        })
+    }
+}

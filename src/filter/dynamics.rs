@@ -1,0 +1,265 @@
+//! Process models: the state's equations of motion on the receiver clock,
+//! a fixed-step RK4 integrator (tested against Kepler's ellipse), the
+//! cubature time update of the covariance, and the process noise.
+//!
+//! With τ the clock reading, g = dt/dτ:
+//! - `kinematic`: g = 1 + s_rate/c, dx/dτ = v g, dv/dτ = 0 (+ noise);
+//! - `orbit`: g = (1 + s_rate/c)(1 + (|v_bary|²/2 + GM/r)/c²) (the proper
+//!   time of a clock in the central body's field moving with the
+//!   barycentric velocity; the rest of the solar potential is nearly
+//!   constant and the rate state absorbs it), dp/dτ = v g, dv/dτ = a g with
+//!   a = two-body + J2 (pole of date) + Sun and Moon (or Earth) as third
+//!   bodies, p and v relative to the central body.
+//!
+//! The clock states: d s_ct/dτ = c (g − 1), d s_rate/dτ = s_drift.
+
+use nalgebra::Vector3;
+
+use super::bodies::{constants, BodyPaths, Environment};
+use super::config::{FilterConfig, ProcessModel};
+use super::state::{pos, vel, Epoch0, Mat9, Vec9, CT, DRIFT, N, POS, RATE, VEL};
+use super::FilterError;
+use crate::source::C_M_PER_S;
+use crate::time::{ClockDuration, ClockTime};
+
+/// The equations of motion and their noise.
+#[derive(Clone, Debug)]
+pub struct Dynamics {
+    cfg: FilterConfig,
+    paths: Option<BodyPaths>,
+    epoch0: Epoch0,
+    gm: f64,
+    j2: f64,
+    radius: f64,
+}
+
+/// The acceleration of `orbit` relative to the central body at `p` (m), m/s².
+pub fn orbit_acceleration(
+    p: &Vector3<f64>,
+    env: &Environment,
+    gm: f64,
+    j2: f64,
+    radius: f64,
+) -> Vector3<f64> {
+    let r2 = p.norm_squared();
+    let r = r2.sqrt();
+    let mut a = -gm / (r2 * r) * p;
+    if j2 != 0.0 {
+        let z = p.dot(&env.pole);
+        let k = -1.5 * j2 * gm * radius * radius / (r2 * r2 * r);
+        a += k * ((1.0 - 5.0 * z * z / r2) * p + 2.0 * z * env.pole);
+    }
+    for (rb, gmb) in &env.third {
+        let d = rb - p;
+        let dn = d.norm();
+        let rn = rb.norm();
+        a += *gmb * (d / (dn * dn * dn) - rb / (rn * rn * rn));
+    }
+    a
+}
+
+impl Dynamics {
+    /// The model of `cfg`; `paths` is needed for `orbit`.
+    pub fn new(
+        cfg: FilterConfig,
+        paths: Option<BodyPaths>,
+        epoch0: Epoch0,
+    ) -> Result<Dynamics, FilterError> {
+        if cfg.process_model == ProcessModel::Orbit && paths.is_none() {
+            return Err(FilterError::NoEphemeris);
+        }
+        let (gm, j2, radius) = constants(cfg.central_body);
+        Ok(Dynamics {
+            j2: if cfg.j2 { j2 } else { 0.0 },
+            cfg,
+            paths,
+            epoch0,
+            gm,
+            radius,
+        })
+    }
+
+    /// The body paths (orbit model).
+    pub fn paths(&self) -> Option<&BodyPaths> {
+        self.paths.as_ref()
+    }
+
+    /// The model's environment at clock reading `tau` for state `s`
+    /// (`None` for kinematic).
+    pub fn environment(
+        &self,
+        tau: ClockTime,
+        s: &Vec9,
+    ) -> Result<Option<Environment>, FilterError> {
+        match &self.paths {
+            Some(p) if self.cfg.process_model == ProcessModel::Orbit => {
+                Ok(Some(p.at(self.epoch0.t_s(tau, s[CT]))?))
+            }
+            _ => Ok(None),
+        }
+    }
+
+    /// dt/dτ at state `s`.
+    pub fn dt_dtau(&self, s: &Vec9, env: Option<&Environment>) -> f64 {
+        let clock = 1.0 + s[RATE] / C_M_PER_S;
+        match env {
+            None => clock,
+            Some(e) => {
+                let v = e.central_vel + vel(s);
+                let l =
+                    (0.5 * v.norm_squared() + self.gm / pos(s).norm()) / (C_M_PER_S * C_M_PER_S);
+                clock * (1.0 + l)
+            }
+        }
+    }
+
+    /// ds/dτ.
+    pub fn derivative(&self, s: &Vec9, env: Option<&Environment>) -> Vec9 {
+        let g = self.dt_dtau(s, env);
+        let mut d = Vec9::zeros();
+        d[CT] = C_M_PER_S * (g - 1.0);
+        let v = vel(s);
+        let a = match env {
+            Some(e) => orbit_acceleration(&pos(s), e, self.gm, self.j2, self.radius),
+            None => Vector3::zeros(),
+        };
+        for k in 0..3 {
+            d[POS + k] = v[k] * g;
+            d[VEL + k] = a[k] * g;
+        }
+        d[RATE] = s[DRIFT];
+        d
+    }
+
+    /// One RK4 step of `h` seconds of clock with the environments at the
+    /// step's start, middle and end.
+    fn rk4(&self, s: &Vec9, h: f64, envs: &[Option<Environment>; 3]) -> Vec9 {
+        let k1 = self.derivative(s, envs[0].as_ref());
+        let k2 = self.derivative(&(s + k1 * (0.5 * h)), envs[1].as_ref());
+        let k3 = self.derivative(&(s + k2 * (0.5 * h)), envs[1].as_ref());
+        let k4 = self.derivative(&(s + k3 * h), envs[2].as_ref());
+        s + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+    }
+
+    /// Discrete process noise over `h` s (white-noise acceleration on each
+    /// axis; the clock's three-state model), m-based units.
+    pub fn process_noise(&self, h: f64) -> Mat9 {
+        let n = &self.cfg.noise;
+        let c2 = C_M_PER_S * C_M_PER_S;
+        let mut q = Mat9::zeros();
+        let qa = n.acceleration_psd;
+        for k in 0..3 {
+            q[(POS + k, POS + k)] = qa * h.powi(3) / 3.0;
+            q[(POS + k, VEL + k)] = qa * h * h / 2.0;
+            q[(VEL + k, POS + k)] = qa * h * h / 2.0;
+            q[(VEL + k, VEL + k)] = qa * h;
+        }
+        let (qp, qr, qd) = (
+            n.clock_phase_psd * c2,
+            n.clock_rate_psd * c2,
+            n.clock_drift_psd * c2,
+        );
+        q[(CT, CT)] = qp * h + qr * h.powi(3) / 3.0 + qd * h.powi(5) / 20.0;
+        q[(CT, RATE)] = qr * h * h / 2.0 + qd * h.powi(4) / 8.0;
+        q[(RATE, CT)] = q[(CT, RATE)];
+        q[(CT, DRIFT)] = qd * h.powi(3) / 6.0;
+        q[(DRIFT, CT)] = q[(CT, DRIFT)];
+        q[(RATE, RATE)] = qr * h + qd * h.powi(3) / 3.0;
+        q[(RATE, DRIFT)] = qd * h * h / 2.0;
+        q[(DRIFT, RATE)] = q[(RATE, DRIFT)];
+        q[(DRIFT, DRIFT)] = qd * h;
+        q
+    }
+
+    /// Carries `s` and its covariance `p` from clock reading `from` to `to`
+    /// (forward only), in steps of at most `filter.step_s` for `orbit` and
+    /// in one step for `kinematic` (exact: its solution is a polynomial of
+    /// degree ≤ 3 in τ). Each step is a cubature (spherical-radial unscented)
+    /// time update: the 2n points s ± √(n P) columns are carried through the
+    /// step and their mean and covariance taken, so the mean keeps the
+    /// second-order terms a first-order (extended) update drops: with 50 km
+    /// of initial error in low Earth orbit the gravity gradient's curvature
+    /// is ~1e-3 m/s², and an extended update is overconfident by a factor of
+    /// several.
+    pub fn propagate(
+        &self,
+        s: &mut Vec9,
+        p: &mut Mat9,
+        from: ClockTime,
+        to: ClockTime,
+    ) -> Result<(), FilterError> {
+        if to <= from {
+            return Ok(());
+        }
+        let total = (to - from).seconds_f64();
+        let n_steps = match self.cfg.process_model {
+            ProcessModel::Kinematic => 1,
+            ProcessModel::Orbit => (total / self.cfg.step_s).ceil().max(1.0) as u64,
+        };
+        let h = total / n_steps as f64;
+        let mut tau = from;
+        for k in 0..n_steps {
+            let envs = self.step_environments(s, tau, h)?;
+            let root = sqrt_psd(p) * (N as f64).sqrt();
+            let mut mean = Vec9::zeros();
+            let mut pts = Vec::with_capacity(2 * N);
+            for j in 0..N {
+                let c = root.column(j).into_owned();
+                for sign in [1.0, -1.0] {
+                    let x = self.rk4(&(*s + c * sign), h, &envs);
+                    mean += x;
+                    pts.push(x);
+                }
+            }
+            mean /= (2 * N) as f64;
+            let mut cov = Mat9::zeros();
+            for x in &pts {
+                let d = x - mean;
+                cov += d * d.transpose();
+            }
+            cov /= (2 * N) as f64;
+            *s = mean;
+            *p = cov + self.process_noise(h);
+            *p = (*p + p.transpose()) * 0.5;
+            tau = if k + 1 == n_steps {
+                to
+            } else {
+                from + ClockDuration::from_seconds_f64(h * (k + 1) as f64)
+                    .unwrap_or(ClockDuration::ZERO)
+            };
+        }
+        Ok(())
+    }
+
+    /// The environments at a step's start, middle and end.
+    fn step_environments(
+        &self,
+        s: &Vec9,
+        tau: ClockTime,
+        h: f64,
+    ) -> Result<[Option<Environment>; 3], FilterError> {
+        if self.cfg.process_model != ProcessModel::Orbit {
+            return Ok([None, None, None]);
+        }
+        let g = 1.0 + s[RATE] / C_M_PER_S;
+        let at = |dt: f64| -> Result<Option<Environment>, FilterError> {
+            let d = ClockDuration::from_seconds_f64(dt * g).unwrap_or(ClockDuration::ZERO);
+            self.environment(tau + d, s)
+        };
+        Ok([at(0.0)?, at(0.5 * h)?, at(h)?])
+    }
+}
+
+/// A square root of a symmetric positive semi-definite matrix (eigenvalues
+/// below zero, from rounding, taken as zero): S with S Sᵀ = P.
+pub fn sqrt_psd(p: &Mat9) -> Mat9 {
+    let e = nalgebra::SymmetricEigen::new(*p);
+    let mut v = e.eigenvectors;
+    for j in 0..N {
+        let l = e.eigenvalues[j].max(0.0).sqrt();
+        for i in 0..N {
+            v[(i, j)] *= l;
+        }
+    }
+    v
+}

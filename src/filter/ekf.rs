@@ -1,0 +1,323 @@
+//! The extended Kalman filter: explicit initialisation, prediction along the
+//! process model, one update per pulse arrival (Joseph form) behind the NIS
+//! gate, and the divergence reset (back to the first failed measurement,
+//! covariance widened, the failed measurements re-applied).
+
+use nalgebra::{Vector3, Vector4};
+
+use super::bodies::{BodyPaths, Environment};
+use super::config::{FilterConfig, ProcessModel};
+use super::dynamics::Dynamics;
+use super::measurement::{innovation, Innovation, PulseObservation};
+use super::nis::{NisGate, Verdict};
+use super::state::{pos, vel, Epoch0, Mat9, Vec9, CT, DRIFT, POS, RATE, VEL};
+use super::FilterError;
+use crate::dd::Dd;
+use crate::frame::{Event, NullFrame};
+use crate::gravity::Propagation;
+use crate::source::C_M_PER_S;
+use crate::time::ClockTime;
+
+/// What became of one measurement.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Processed {
+    /// The observation.
+    pub obs: PulseObservation,
+    /// Its innovation.
+    pub innovation: Innovation,
+    /// Innovation variance H P Hᵀ + R, m².
+    pub s_m2: f64,
+    /// y² / S.
+    pub nis: f64,
+    /// The gate's verdict.
+    pub verdict: Verdict,
+    /// Residual after the update, m (the innovation when not applied).
+    pub postfit_m: f64,
+}
+
+/// Counters for diagnostics.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EkfCounters {
+    /// Measurements judged.
+    pub measurements: u64,
+    /// Applied.
+    pub applied: u64,
+    /// Rejected by the NIS gate.
+    pub rejected: u64,
+    /// Kept out by hysteresis.
+    pub kept_out: u64,
+    /// Divergence resets.
+    pub resets: u64,
+}
+
+#[derive(Clone, Debug)]
+struct Snapshot {
+    tau: ClockTime,
+    s: Vec9,
+    p: Mat9,
+    failed: Vec<PulseObservation>,
+}
+
+/// The filter.
+#[derive(Clone, Debug)]
+pub struct Ekf {
+    cfg: FilterConfig,
+    frame: NullFrame,
+    propagation: Propagation,
+    dynamics: Dynamics,
+    epoch0: Epoch0,
+    /// Fixed reference position of `kinematic`, m.
+    x0: Vector3<f64>,
+    tau: ClockTime,
+    s: Vec9,
+    p: Mat9,
+    gate: NisGate,
+    snapshot: Option<Snapshot>,
+    counters: EkfCounters,
+}
+
+impl Ekf {
+    /// A filter at `filter.initial.*`. `propagation` is the delay model; for
+    /// `orbit` its ephemeris and time origin also give the central body.
+    pub fn new(
+        cfg: FilterConfig,
+        frame: NullFrame,
+        propagation: Propagation,
+    ) -> Result<Ekf, FilterError> {
+        cfg.validate()?;
+        let i = cfg.initial;
+        let clock = ClockTime::from_seconds_f64(i.clock_s).map_err(|_| {
+            super::config_error(
+                "filter.initial.clock_s",
+                i.clock_s,
+                "must be a clock reading below 1e18 s",
+            )
+        })?;
+        let epoch0 = Epoch0 {
+            clock,
+            t_s: Dd::from_f64(i.time_s),
+        };
+        let paths = match cfg.process_model {
+            ProcessModel::Orbit => Some(BodyPaths::new(&propagation, cfg.central_body)?),
+            ProcessModel::Kinematic => None,
+        };
+        let dynamics = Dynamics::new(cfg, paths, epoch0)?;
+        let x = Vector3::from(i.position_m);
+        let v = Vector3::from(i.velocity_mps);
+        let mut s = Vec9::zeros();
+        let (p_rel, v_rel, x0) = match dynamics.environment(clock, &s)? {
+            Some(env) => (x - env.central_pos, v - env.central_vel, Vector3::zeros()),
+            None => (Vector3::zeros(), v, x),
+        };
+        for k in 0..3 {
+            s[POS + k] = p_rel[k];
+            s[VEL + k] = v_rel[k];
+        }
+        s[RATE] = C_M_PER_S * i.clock_rate;
+        let mut p = Mat9::zeros();
+        p[(CT, CT)] = (C_M_PER_S * i.sigma_time_s).powi(2);
+        for k in 0..3 {
+            p[(POS + k, POS + k)] = i.sigma_position_m.powi(2);
+            p[(VEL + k, VEL + k)] = i.sigma_velocity_mps.powi(2);
+        }
+        p[(RATE, RATE)] = (C_M_PER_S * i.sigma_clock_rate).powi(2);
+        p[(DRIFT, DRIFT)] = 0.0;
+        let gate = NisGate::new(cfg.nis, frame.len());
+        Ok(Ekf {
+            cfg,
+            frame,
+            propagation,
+            dynamics,
+            epoch0,
+            x0,
+            tau: clock,
+            s,
+            p,
+            gate,
+            snapshot: None,
+            counters: EkfCounters::default(),
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &FilterConfig {
+        &self.cfg
+    }
+
+    /// The frame.
+    pub fn frame(&self) -> &NullFrame {
+        &self.frame
+    }
+
+    /// Clock reading the state is at.
+    pub fn clock(&self) -> ClockTime {
+        self.tau
+    }
+
+    /// The state vector (see [`super::state`]).
+    pub fn state(&self) -> &Vec9 {
+        &self.s
+    }
+
+    /// Its covariance.
+    pub fn covariance(&self) -> &Mat9 {
+        &self.p
+    }
+
+    /// Counters.
+    pub fn counters(&self) -> EkfCounters {
+        self.counters
+    }
+
+    /// The gate.
+    pub fn gate(&self) -> &NisGate {
+        &self.gate
+    }
+
+    /// Carries the state forward to clock reading `to` (never back).
+    pub fn advance(&mut self, to: ClockTime) -> Result<(), FilterError> {
+        if to > self.tau {
+            self.dynamics
+                .propagate(&mut self.s, &mut self.p, self.tau, to)?;
+            self.tau = to;
+        }
+        if !self.s.iter().chain(self.p.iter()).all(|x| x.is_finite()) {
+            return Err(FilterError::NotFinite {
+                clock_s: self.tau.seconds_f64(),
+            });
+        }
+        Ok(())
+    }
+
+    fn environment(&self) -> Result<Option<Environment>, FilterError> {
+        self.dynamics.environment(self.tau, &self.s)
+    }
+
+    /// The event, 4-velocity dr/dτ and the reference's velocity at the
+    /// current state.
+    pub fn kinematics(&self) -> Result<(Event, Vector4<f64>, Vector3<f64>), FilterError> {
+        let env = self.environment()?;
+        let g = self.dynamics.dt_dtau(&self.s, env.as_ref());
+        let (x_ref, v_ref) = match &env {
+            Some(e) => (e.central_pos, e.central_vel),
+            None => (self.x0, Vector3::zeros()),
+        };
+        let event = Event {
+            ct_m: self.epoch0.ct_m(self.tau, self.s[CT]),
+            pos_m: x_ref + pos(&self.s),
+        };
+        let v = (v_ref + vel(&self.s)) * g;
+        Ok((event, Vector4::new(C_M_PER_S * g, v.x, v.y, v.z), v_ref))
+    }
+
+    /// The innovation of `obs` at the current state (no update).
+    pub fn innovation(&self, obs: &PulseObservation) -> Result<(Innovation, f64), FilterError> {
+        let (event, u, v_ref) = self.kinematics()?;
+        let inn = innovation(&self.frame, &self.propagation, obs, &event, &u, &v_ref)
+            .map_err(|e| FilterError::Ephemeris(e.to_string()))?;
+        let hph = (inn.h.transpose() * self.p * inn.h)[0];
+        // Underweighting (Lear): while the prior is far wider than the
+        // measurement, the linear update overstates what one arrival tells
+        // (the orbit's uncertainty is not Gaussian in Cartesian axes at tens
+        // of km); a fraction of H P Hᵀ added to R keeps the filter honest
+        // during convergence and vanishes once H P Hᵀ << R.
+        let mut inn = inn;
+        inn.r_m2 += self.cfg.underweighting * hph;
+        Ok((inn, hph + inn.r_m2))
+    }
+
+    fn apply(&mut self, inn: &Innovation, s_m2: f64) -> f64 {
+        let ph = self.p * inn.h;
+        let k = ph / s_m2;
+        self.s += k * inn.y_m;
+        let i_kh = Mat9::identity() - k * inn.h.transpose();
+        self.p = i_kh * self.p * i_kh.transpose() + k * k.transpose() * inn.r_m2;
+        self.p = (self.p + self.p.transpose()) * 0.5;
+        inn.y_m * inn.r_m2 / s_m2
+    }
+
+    /// Processes one arrival (at or after the state's clock reading).
+    pub fn process(&mut self, obs: PulseObservation) -> Result<Vec<Processed>, FilterError> {
+        self.advance(obs.clock)?;
+        let (inn, s_m2) = self.innovation(&obs)?;
+        let nis = inn.y_m * inn.y_m / s_m2;
+        let verdict = self.gate.judge(obs.source.0, nis);
+        self.counters.measurements += 1;
+        let mut out = Vec::with_capacity(1);
+        let postfit_m = match verdict {
+            Verdict::Apply => {
+                self.snapshot = None;
+                self.counters.applied += 1;
+                self.apply(&inn, s_m2)
+            }
+            Verdict::KeptOut { .. } => {
+                self.snapshot = None;
+                self.counters.kept_out += 1;
+                inn.y_m
+            }
+            Verdict::Rejected | Verdict::Diverged => {
+                self.counters.rejected += 1;
+                match &mut self.snapshot {
+                    Some(snap) => snap.failed.push(obs),
+                    None => {
+                        self.snapshot = Some(Snapshot {
+                            tau: self.tau,
+                            s: self.s,
+                            p: self.p,
+                            failed: vec![obs],
+                        })
+                    }
+                }
+                inn.y_m
+            }
+        };
+        out.push(Processed {
+            obs,
+            innovation: inn,
+            s_m2,
+            nis,
+            verdict,
+            postfit_m,
+        });
+        if verdict == Verdict::Diverged {
+            out.extend(self.reset()?);
+        }
+        Ok(out)
+    }
+
+    /// The divergence reset: back to the state at the first failed
+    /// measurement, the position and velocity covariance widened by the
+    /// reset sigmas, and the failed measurements applied without the gate.
+    fn reset(&mut self) -> Result<Vec<Processed>, FilterError> {
+        let Some(snap) = self.snapshot.take() else {
+            return Ok(Vec::new());
+        };
+        self.counters.resets += 1;
+        self.tau = snap.tau;
+        self.s = snap.s;
+        self.p = snap.p;
+        let g = self.cfg.nis;
+        for k in 0..3 {
+            self.p[(POS + k, POS + k)] += g.reset_sigma_position_m.powi(2);
+            self.p[(VEL + k, VEL + k)] += g.reset_sigma_velocity_mps.powi(2);
+        }
+        self.gate.reset();
+        let mut out = Vec::with_capacity(snap.failed.len());
+        for obs in snap.failed {
+            self.advance(obs.clock)?;
+            let (inn, s_m2) = self.innovation(&obs)?;
+            let nis = inn.y_m * inn.y_m / s_m2;
+            let postfit_m = self.apply(&inn, s_m2);
+            self.counters.applied += 1;
+            out.push(Processed {
+                obs,
+                innovation: inn,
+                s_m2,
+                nis,
+                verdict: Verdict::Apply,
+                postfit_m,
+            });
+        }
+        Ok(out)
+    }
+}
