@@ -68,18 +68,24 @@ pub fn moon_pole() -> Vector3<f64> {
 pub struct BodyPaths {
     propagation: Propagation,
     central: CentralBody,
+    pole_of_date: bool,
 }
 
 impl BodyPaths {
     /// Paths from `propagation`'s ephemeris and time origin (needed even in
     /// flat spacetime: they say where the central body is).
-    pub fn new(propagation: &Propagation, central: CentralBody) -> Result<BodyPaths, FilterError> {
+    pub fn new(
+        propagation: &Propagation,
+        central: CentralBody,
+        pole_of_date: bool,
+    ) -> Result<BodyPaths, FilterError> {
         if propagation.ephemeris().is_none() || propagation.tdb_at(Dd::ZERO).is_none() {
             return Err(FilterError::NoEphemeris);
         }
         Ok(BodyPaths {
             propagation: propagation.clone(),
             central,
+            pole_of_date,
         })
     }
 
@@ -120,7 +126,8 @@ impl BodyPaths {
             / (2.0 * VEL_H_S);
         let sun = self.position(Body::Sun, tdb)? - central_pos;
         let (other, gm_other, pole) = match self.central {
-            CentralBody::Earth => (Body::Moon, GM_MOON, earth_pole(tdb)),
+            CentralBody::Earth if self.pole_of_date => (Body::Moon, GM_MOON, earth_pole(tdb)),
+            CentralBody::Earth => (Body::Moon, GM_MOON, Vector3::z()),
             CentralBody::Moon => (Body::Earth, GM_EARTH, moon_pole()),
         };
         let o = self.position(other, tdb)? - central_pos;

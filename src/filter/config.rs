@@ -78,9 +78,10 @@ pub struct NisConfig {
     /// This many consecutive failures (of two sources or more, or twice as
     /// many of one) mean the state, not the data, is wrong: divergence.
     pub divergence_after: u32,
-    /// On divergence the covariance is widened by this, m (per axis), the
-    /// state taken back to the first failed measurement and the failed
-    /// measurements re-applied.
+    /// On divergence the state goes back to the first failed measurement,
+    /// its position and velocity covariance is scaled by the failed
+    /// arrivals' largest NIS and widened by this, m (per axis), and the
+    /// failed measurements are re-applied.
     pub reset_sigma_position_m: f64,
     /// The same for the velocity, m/s.
     pub reset_sigma_velocity_mps: f64,
@@ -95,6 +96,9 @@ pub struct FilterConfig {
     pub central_body: CentralBody,
     /// Whether `orbit` includes the central body's J2.
     pub j2: bool,
+    /// Whether J2's axis is the Earth's pole of date (precessed; else the
+    /// ICRS z axis, 0.36° off it in 2026).
+    pub pole_of_date: bool,
     /// Largest integration step of `orbit`, s (fixed-step RK4).
     pub step_s: f64,
     /// The initial state.
@@ -113,6 +117,7 @@ impl Default for FilterConfig {
             process_model: ProcessModel::Kinematic,
             central_body: CentralBody::Earth,
             j2: true,
+            pole_of_date: true,
             step_s: 10.0,
             initial: InitialState {
                 clock_s: 0.0,
@@ -136,8 +141,8 @@ impl Default for FilterConfig {
                 exclude_after: 3,
                 readmit_after: 3,
                 divergence_after: 2,
-                reset_sigma_position_m: 1e4,
-                reset_sigma_velocity_mps: 5.0,
+                reset_sigma_position_m: 1e3,
+                reset_sigma_velocity_mps: 0.5,
             },
             underweighting: 0.1,
         }

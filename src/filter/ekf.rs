@@ -98,7 +98,11 @@ impl Ekf {
             t_s: Dd::from_f64(i.time_s),
         };
         let paths = match cfg.process_model {
-            ProcessModel::Orbit => Some(BodyPaths::new(&propagation, cfg.central_body)?),
+            ProcessModel::Orbit => Some(BodyPaths::new(
+                &propagation,
+                cfg.central_body,
+                cfg.pole_of_date,
+            )?),
             ProcessModel::Kinematic => None,
         };
         let dynamics = Dynamics::new(cfg, paths, epoch0)?;
@@ -286,8 +290,9 @@ impl Ekf {
     }
 
     /// The divergence reset: back to the state at the first failed
-    /// measurement, the position and velocity covariance widened by the
-    /// reset sigmas, and the failed measurements applied without the gate.
+    /// measurement, the position and velocity covariance scaled by the
+    /// failed arrivals' largest NIS and widened by the reset sigmas, and the
+    /// failed measurements applied without the gate.
     fn reset(&mut self) -> Result<Vec<Processed>, FilterError> {
         let Some(snap) = self.snapshot.take() else {
             return Ok(Vec::new());
@@ -296,7 +301,24 @@ impl Ekf {
         self.tau = snap.tau;
         self.s = snap.s;
         self.p = snap.p;
+        // Widen the position and velocity covariance so that the failed
+        // arrivals become ~1 sigma: scaled by their largest NIS (judged at
+        // the snapshot's covariance), plus the configured floor.
+        let mut scale: f64 = 1.0;
+        {
+            let mut probe = self.clone();
+            for obs in &snap.failed {
+                probe.advance(obs.clock)?;
+                let (inn, s_m2) = probe.innovation(obs)?;
+                scale = scale.max(inn.y_m * inn.y_m / s_m2);
+            }
+        }
         let g = self.cfg.nis;
+        for i in POS..VEL + 3 {
+            for j in POS..VEL + 3 {
+                self.p[(i, j)] *= scale;
+            }
+        }
         for k in 0..3 {
             self.p[(POS + k, POS + k)] += g.reset_sigma_position_m.powi(2);
             self.p[(VEL + k, VEL + k)] += g.reset_sigma_velocity_mps.powi(2);

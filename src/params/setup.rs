@@ -319,6 +319,8 @@ fn filter_config(g: &Get) -> Result<crate::filter::FilterConfig, ParamError> {
         process_model: g.named::<ProcessModel>("filter.process_model")?,
         central_body: g.named::<CentralBody>("filter.central_body")?,
         j2: g.boolean("filter.j2"),
+        pole_of_date: g.boolean("filter.pole_of_date"),
+        underweighting: g.double("filter.underweighting")?,
         step_s: g.double("filter.step_s")?,
         ..d
     };

@@ -278,6 +278,12 @@ pub fn describe() -> Vec<ParamDescriptor> {
         solver("filter.j2", V::Bool(true),
             "Whether the orbit model includes the central body's J2.",
             None, &[]),
+        solver("filter.pole_of_date", V::Bool(true),
+            "Whether the orbit model's J2 axis is the Earth's pole of date (IAU 2006 precession) rather than the ICRS z axis (0.36 deg off in 2026).",
+            None, &[]),
+        solver("filter.underweighting", V::Double(0.1),
+            "Underweighting beta: each update uses R + beta H P H' (keeps the filter honest while its prior is far wider than one arrival's sigma; no effect once converged). 0: a plain update.",
+            d(0.0, 10.0), &[]),
         solver("filter.step_s", V::Double(10.0),
             "Largest RK4 step of the orbit model, s of receiver clock.",
             d(1e-3, 600.0), &[]),
@@ -330,13 +336,13 @@ pub fn describe() -> Vec<ParamDescriptor> {
             "Consecutive NIS passes that readmit a source kept out.",
             i(1, 1000), &[]),
         solver("filter.nis.divergence_after", V::Integer(2),
-            "This many NIS failures in a row (of two sources or more, or twice as many of one) declare divergence: the state goes back to the first failure, its covariance is widened by filter.nis.reset_sigma_*, and the failed arrivals are re-applied (counted as resets).",
+            "This many NIS failures in a row (of two sources or more, or twice as many of one) declare divergence: the state goes back to the first failure, its position-velocity covariance is scaled by the failures' largest NIS and widened by filter.nis.reset_sigma_*, and the failed arrivals are re-applied (counted as resets).",
             i(1, 1000), &[]),
-        solver("filter.nis.reset_sigma_position_m", V::Double(1e4),
-            "Position sigma added per axis on a divergence reset, m.",
+        solver("filter.nis.reset_sigma_position_m", V::Double(1e3),
+            "Position sigma added per axis on a divergence reset (after the NIS scaling), m.",
             d(1e-6, 1e13), &[]),
-        solver("filter.nis.reset_sigma_velocity_mps", V::Double(5.0),
-            "Velocity sigma added per axis on a divergence reset, m/s.",
+        solver("filter.nis.reset_sigma_velocity_mps", V::Double(0.5),
+            "Velocity sigma added per axis on a divergence reset (after the NIS scaling), m/s.",
             d(1e-9, 1e6), &[]),
         solver("visibility.elevation_mask_deg", V::Double(-90.0),
             "Ground receivers: sources below this elevation at the site visibility.site_lat_deg/lon_deg are expected silent (reported occulted, not missing). -90: no mask.",
@@ -486,7 +492,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(t.len(), 64);
+        assert_eq!(t.len(), 66);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(
             m.constraints(),
