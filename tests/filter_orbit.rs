@@ -165,8 +165,8 @@ fn a_6_hour_gap_only_inflates_the_covariance() {
     let last_obs = c
         .arrivals
         .iter()
-        .filter(|a| a.clock.seconds_f64() < c.start + g0)
-        .last()
+        .rev()
+        .find(|a| a.clock.seconds_f64() < c.start + g0)
         .unwrap()
         .clock
         .seconds_f64();
