@@ -9,8 +9,8 @@ use crate::offline::solve::{solve_bag, SolveOptions};
 use crate::params::{load_params_file, nav_setup, ParamMap, ParamValue, NODE_NAME};
 use crate::solver::{Alignment, SolverKind};
 
-/// Options of `solve`. Precedence: these flags, then `--params`, then the
-/// parameter defaults (except the alignment, `centred` offline).
+/// Options of `solve`. Precedence: these flags, then the `--params` files
+/// (the last one first), then the parameter defaults (except the alignment, `centred` offline).
 #[derive(Debug, Args)]
 pub struct SolveArgs {
     /// Input bag with PulseArrival (and SourceSet) messages.
@@ -34,9 +34,11 @@ pub struct SolveArgs {
     #[arg(long, value_enum)]
     pub alignment: Option<Alignment>,
     /// ROS 2 parameter file (node pulsar_nav); its sources, if any,
-    /// replace the bag's SourceSet.
+    /// replace the bag's SourceSet. May be given more than once: later
+    /// files override earlier ones parameter by parameter (a mission file,
+    /// then a per-run initial state).
     #[arg(long, value_name = "FILE.yaml")]
-    pub params: Option<PathBuf>,
+    pub params: Vec<PathBuf>,
     /// Skip topics of unknown type (with a warning) instead of failing.
     #[arg(long)]
     pub skip_unknown: bool,
@@ -57,7 +59,7 @@ pub fn param_map(a: &SolveArgs) -> Result<ParamMap, Box<dyn std::error::Error>> 
         "solver.alignment".into(),
         ParamValue::String(Alignment::Centred.name().into()),
     );
-    if let Some(p) = &a.params {
+    for p in &a.params {
         m.extend(load_params_file(p, NODE_NAME)?);
     }
     let s = |v: &str| ParamValue::String(v.into());
@@ -131,4 +133,75 @@ pub fn run(a: &SolveArgs) -> Result<(), Box<dyn std::error::Error>> {
         }
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod params_tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        solve: SolveArgs,
+    }
+
+    fn write(name: &str, text: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("pulsar-nav-params-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn params_given_twice_later_files_override_earlier_ones() {
+        let mission = write(
+            "mission.yaml",
+            "pulsar_nav:\n  ros__parameters:\n    solver:\n      method: filter\n      fix_interval_s: 60.0\n    filter:\n      process_model: orbit\n      initial:\n        clock_s: 0.0\n        time_s: 0.0\n        position_m: [1.0, 2.0, 3.0]\n        velocity_mps: [0.0, 0.0, 0.0]\n",
+        );
+        let run = write(
+            "run.yaml",
+            "pulsar_nav:\n  ros__parameters:\n    filter:\n      initial:\n        time_s: 5.0\n        position_m: [4.0e10, 5.0, 6.0]\n        sigma_position_m: 5.0e4\n",
+        );
+        let cli = Cli::try_parse_from([
+            "solve",
+            "in.mcap",
+            "-o",
+            "out.mcap",
+            "--params",
+            mission.to_str().unwrap(),
+            "--params",
+            run.to_str().unwrap(),
+        ])
+        .unwrap();
+        assert_eq!(cli.solve.params.len(), 2);
+        let setup = nav_setup(&param_map(&cli.solve).unwrap()).unwrap();
+        let crate::engine::Method::Filter(f) = setup.cfg.method else {
+            panic!("{:?}", setup.cfg.method);
+        };
+        assert_eq!(f.process_model, crate::filter::ProcessModel::Orbit);
+        assert_eq!(f.initial.time_s, 5.0);
+        assert_eq!(f.initial.position_m, [4.0e10, 5.0, 6.0]);
+        assert_eq!(f.initial.sigma_position_m, 5.0e4);
+        assert_eq!(setup.cfg.fix_interval_s, 60.0);
+        // The other order: the mission file's values win.
+        let cli = Cli::try_parse_from([
+            "solve",
+            "in.mcap",
+            "-o",
+            "out.mcap",
+            "--params",
+            run.to_str().unwrap(),
+            "--params",
+            mission.to_str().unwrap(),
+        ])
+        .unwrap();
+        let setup = nav_setup(&param_map(&cli.solve).unwrap()).unwrap();
+        let crate::engine::Method::Filter(f) = setup.cfg.method else {
+            panic!("not the filter");
+        };
+        assert_eq!(f.initial.position_m, [1.0, 2.0, 3.0]);
+        assert_eq!(f.initial.sigma_position_m, 5.0e4);
+    }
 }

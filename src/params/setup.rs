@@ -689,10 +689,86 @@ mod tests {
         assert_eq!(s.cfg.combine.warn_gdop, 500.0);
     }
 
+    const FILTER_INIT: &str = "    solver.method: filter\n    filter.initial.clock_s: 10.0\n    filter.initial.time_s: 12.5\n    filter.initial.position_m: [1.0e11, 2.0, 3.0]\n    filter.initial.velocity_mps: [3.0e4, 0.0, 1.0]\n";
+
+    #[test]
+    fn filter_settings_are_read_and_the_initial_state_is_required() {
+        let s = setup(&format!(
+            "{FILTER_INIT}    filter.process_model: orbit\n    filter.central_body: moon\n    filter.initial.sigma_position_m: 5.0e4\n    filter.noise.acceleration_psd: 1.0e-9\n    filter.nis.divergence_after: 3\n"
+        ))
+        .unwrap();
+        let Method::Filter(f) = s.cfg.method else {
+            panic!("{:?}", s.cfg.method);
+        };
+        assert_eq!(f.process_model, crate::filter::ProcessModel::Orbit);
+        assert_eq!(f.central_body, crate::filter::CentralBody::Moon);
+        assert_eq!(f.initial.clock_s, 10.0);
+        assert_eq!(f.initial.time_s, 12.5);
+        assert_eq!(f.initial.position_m, [1.0e11, 2.0, 3.0]);
+        assert_eq!(f.initial.velocity_mps, [3.0e4, 0.0, 1.0]);
+        assert_eq!(f.initial.sigma_position_m, 5.0e4);
+        assert_eq!(f.noise.acceleration_psd, 1.0e-9);
+        assert_eq!(f.nis.divergence_after, 3);
+        for missing in ["clock_s", "time_s", "position_m", "velocity_mps"] {
+            let body: String = FILTER_INIT
+                .lines()
+                .filter(|l| !l.contains(missing))
+                .map(|l| format!("{l}\n"))
+                .collect();
+            let e = setup(&body).unwrap_err().to_string();
+            assert!(
+                e.contains(&format!("filter.initial.{missing} is not given")),
+                "{e}"
+            );
+        }
+        for (extra, want) in [
+            (
+                "    filter.process_model: spline\n",
+                "filter.process_model = \"spline\" is invalid: must be one of: kinematic, orbit",
+            ),
+            (
+                "    filter.central_body: mars\n",
+                "must be one of: earth, moon",
+            ),
+            (
+                "    filter.initial.sigma_position_m: 0.0\n",
+                "filter.initial.sigma_position_m = 0.0 is invalid",
+            ),
+            (
+                "    filter.nis.alpha: 0.9\n",
+                "filter.nis.alpha = 0.9 is invalid",
+            ),
+            (
+                "    filter.nis.readmit_after: 0\n",
+                "filter.nis.readmit_after = 0 is invalid",
+            ),
+            (
+                "    filter.step_s: 1000.0\n",
+                "filter.step_s = 1000.0 is invalid",
+            ),
+            (
+                "    solver.origin: first_reception\n",
+                "filter needs absolute pulse numbers",
+            ),
+        ] {
+            let e = setup(&format!("{FILTER_INIT}{extra}"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(want), "{extra}: {e}");
+        }
+        let e = setup(&FILTER_INIT.replace("[1.0e11, 2.0, 3.0]", "[1.0, 2.0]"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("filter.initial.position_m") && e.contains("three numbers"),
+            "{e}"
+        );
+    }
+
     #[test]
     fn bad_values_name_parameter_value_and_what_is_allowed() {
         for (body, want) in [
-            ("    solver.method: simplex\n", "solver.method = \"simplex\" is invalid: must be one of: octet, octet-grid, window"),
+            ("    solver.method: simplex\n", "solver.method = \"simplex\" is invalid: must be one of: octet, octet-grid, window, filter"),
             ("    solver.window_s: -1.0\n", "solver.window_s = -1.0 is invalid: must be a finite number in [1e-3, 1e7]"),
             ("    solver.degree: 9\n", "solver.degree = 9 is invalid: must be an integer in 0 ..= 8"),
             ("    solver.alignment: middle\n", "must be one of: trailing, centred"),

@@ -233,7 +233,7 @@ pub fn describe() -> Vec<ParamDescriptor> {
             "Unit vectors towards the sources, ICRS axes, flattened: x0 y0 z0 x1 y1 z1 ... (3 per source; entries of non-icrs sources are ignored; normalised on use).",
             d(-1.5, 1.5), &[]),
         solver("solver.method", V::String("window".into()),
-            "octet: the paper's recipe (fixes at reception events of the largest-period source, every other source linear through its two receptions after those of the reference); octet-grid: linear interpolation of every source between its bracketing receptions at grid epochs (not the paper's recipe); window: sliding-window polynomial least squares (reaches the Cramér-Rao bound).",
+            "octet: the paper's recipe (fixes at reception events of the largest-period source, every other source linear through its two receptions after those of the reference); octet-grid: linear interpolation of every source between its bracketing receptions at grid epochs (not the paper's recipe); window: sliding-window polynomial least squares (reaches the Cramér-Rao bound); filter: a Kalman filter over individual pulse arrivals with a process model (filter.*), for sparse, one-source-at-a-time observations (needs absolute pulse numbers and filter.initial.*).",
             None, SolverKind::NAMES),
         solver("solver.window_s", V::Double(10.0),
             "Full width of the window solver's window, s of receiver clock.",
@@ -496,7 +496,7 @@ mod tests {
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(
             m.constraints(),
-            "one of: octet, octet-grid, window; strings at most 256 bytes"
+            "one of: octet, octet-grid, window, filter; strings at most 256 bytes"
         );
         let p = t.iter().find(|d| d.name == "sources.par_files").unwrap();
         assert_eq!(

@@ -406,7 +406,7 @@ mod tests {
         assert_eq!(d[0].r#type, 2);
         assert_eq!(
             d[1].additional_constraints,
-            "one of: octet, octet-grid, window; strings at most 256 bytes"
+            "one of: octet, octet-grid, window, filter; strings at most 256 bytes"
         );
         // Unset optional arrays: declared, typed, NOT_SET.
         assert_eq!(s.get_types(&["sources.names".into()]), vec![9]);
