@@ -374,6 +374,10 @@ fn settings_metadata(
         m.insert("degree".into(), format!("{degree}"));
         m.insert("alignment".into(), alignment.to_string());
     }
+    if let Method::Filter(f) = &cfg.method {
+        m.insert("filter.process_model".into(), f.process_model.to_string());
+        m.insert("filter.central_body".into(), f.central_body.to_string());
+    }
     m.insert("fix_interval_s".into(), format!("{}", cfg.fix_interval_s));
     if let Some(p) = &sum.propagation {
         m.insert("propagation".into(), p.clone());

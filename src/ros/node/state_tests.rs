@@ -162,3 +162,72 @@ fn a_refused_change_leaves_everything_as_it_was_and_an_accepted_one_applies() {
     // An arrival of the excluded source is not counted as bad.
     assert_eq!(st.pipeline().counters().unknown_source, 0);
 }
+
+/// `solver.method: filter` live: the node's fixes are the offline
+/// pipeline's (the same Pipeline; arrivals one at a time, in clock order).
+#[test]
+fn the_filter_runs_live_with_the_offline_fixes() {
+    use crate::params::{nav_setup, ParamValue};
+    let sim = sim();
+    let t = sim.truth.at_clock(crate::time::ClockTime::ZERO).unwrap();
+    let mut map = ParamMap::new();
+    let d = |x: f64| ParamValue::Double(x);
+    map.insert("solver.method".into(), ParamValue::String("filter".into()));
+    map.insert("solver.fix_interval_s".into(), d(2.0));
+    map.insert("filter.initial.clock_s".into(), d(0.0));
+    map.insert("filter.initial.time_s".into(), d(t.t_s.to_f64()));
+    let p = t.event.pos_m + nalgebra::Vector3::new(300.0, -400.0, 0.0);
+    map.insert(
+        "filter.initial.position_m".into(),
+        ParamValue::DoubleArray(vec![p.x, p.y, p.z]),
+    );
+    let v = t.vel_m_s;
+    map.insert(
+        "filter.initial.velocity_mps".into(),
+        ParamValue::DoubleArray(vec![v.x, v.y, v.z]),
+    );
+    map.insert("filter.initial.sigma_position_m".into(), d(1e3));
+    map.insert("filter.initial.sigma_velocity_mps".into(), d(1.0));
+    map.insert("filter.noise.acceleration_psd".into(), d(100.0));
+    let mut st = NodeState::new(names(), ParamStore::new(&map).unwrap()).unwrap();
+    let set = source_set(
+        &sim.frame,
+        &SourceSetInfo::default(),
+        sim.arrivals[0].clock,
+        "icrs",
+    );
+    st.on_source_set(set);
+    for m in arrivals(&sim) {
+        st.on_arrival(m, 0);
+    }
+    let live = details(st.take_effects());
+    let setup = nav_setup(&map).unwrap();
+    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
+        setup.cfg.clone(),
+        sim.frame.sources().to_vec(),
+    ))
+    .unwrap();
+    let mut sorted = sim.arrivals.clone();
+    sorted.sort_by_key(|a| a.clock);
+    let offline: Vec<NavFix> = pipe
+        .run(&sorted, |_| {})
+        .into_iter()
+        .filter_map(|o| match o {
+            Output::Fix(f) => Some(
+                fix_messages(&f, &sim.frame, header_at(f.epoch, "icrs"), "receiver")
+                    .unwrap()
+                    .detail,
+            ),
+            Output::NoFix { .. } => None,
+        })
+        .collect();
+    assert!(live.len() >= 25, "{} live fixes", live.len());
+    let text = |v: &[NavFix]| format!("{v:?}");
+    assert_eq!(text(&live), text(&offline[..live.len()]));
+    assert!(offline.len() - live.len() <= 2);
+    // Every source has its innovations in the residuals.
+    assert!(live[5]
+        .sources
+        .iter()
+        .all(|r| r.pulses_in_window >= 1 && r.used));
+}
