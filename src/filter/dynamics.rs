@@ -263,3 +263,130 @@ pub fn sqrt_psd(p: &Mat9) -> Mat9 {
     }
     v
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dd::Dd;
+
+    /// A two-body model (no J2, no third bodies) about a central body at
+    /// rest at the origin.
+    fn two_body() -> (Dynamics, Environment) {
+        let cfg = FilterConfig {
+            process_model: ProcessModel::Orbit,
+            j2: false,
+            ..FilterConfig::default()
+        };
+        let (gm, _, radius) = constants(cfg.central_body);
+        let d = Dynamics {
+            cfg,
+            paths: None,
+            epoch0: Epoch0 {
+                clock: ClockTime::ZERO,
+                t_s: Dd::ZERO,
+            },
+            gm,
+            j2: 0.0,
+            radius,
+        };
+        let far = Vector3::new(1e15, 0.0, 0.0);
+        let env = Environment {
+            central_pos: Vector3::zeros(),
+            central_vel: Vector3::zeros(),
+            third: [(far, 0.0), (far, 0.0)],
+            pole: Vector3::z(),
+        };
+        (d, env)
+    }
+
+    /// RK4 error after one circular orbit (the exact solution: angle ω t,
+    /// with t = g τ for the constant dt/dτ = g of a circular orbit), m.
+    fn orbit_error(h: f64) -> f64 {
+        let (d, env) = two_body();
+        let a = 6_778_137.0;
+        let vc = (d.gm / a).sqrt();
+        let mut s = Vec9::zeros();
+        s[POS] = a;
+        s[VEL + 1] = vc;
+        let g = d.dt_dtau(&s, Some(&env));
+        let period = 2.0 * std::f64::consts::PI * a / vc;
+        let tau = period / g;
+        let n = (tau / h).round() as usize;
+        let h = tau / n as f64;
+        let envs = [Some(env.clone()), Some(env.clone()), Some(env)];
+        for _ in 0..n {
+            s = d.rk4(&s, h, &envs);
+        }
+        let want = Vector3::new(a, 0.0, 0.0);
+        // The clock state integrates c (g - 1) exactly.
+        assert!(
+            (s[CT] - C_M_PER_S * (g - 1.0) * tau).abs() < 1e-6,
+            "{}",
+            s[CT]
+        );
+        (pos(&s) - want).norm()
+    }
+
+    #[test]
+    fn rk4_keeps_a_circular_orbit_and_converges_at_fourth_order() {
+        let e10 = orbit_error(10.0);
+        let e20 = orbit_error(20.0);
+        assert!(e10 > 1e-5 && e10 < 0.05, "{e10}");
+        let ratio = e20 / e10;
+        assert!((12.0..=20.0).contains(&ratio), "{e10} {e20} {ratio}");
+    }
+
+    #[test]
+    fn j2_pulls_inwards_at_the_equator_and_outwards_along_the_pole() {
+        let (_, env) = two_body();
+        let (gm, j2, r) = constants(crate::filter::CentralBody::Earth);
+        let p = Vector3::new(7e6, 0.0, 0.0);
+        let a0 = orbit_acceleration(&p, &env, gm, 0.0, r);
+        let a2 = orbit_acceleration(&p, &env, gm, j2, r);
+        let extra = (a2 - a0).x;
+        let want = -1.5 * j2 * gm * r * r / 7e6f64.powi(4);
+        assert!((extra / want - 1.0).abs() < 1e-12, "{extra} {want}");
+        let q = Vector3::new(0.0, 0.0, 7e6);
+        let polar =
+            (orbit_acceleration(&q, &env, gm, j2, r) - orbit_acceleration(&q, &env, gm, 0.0, r)).z;
+        assert!((polar / (-2.0 * want) - 1.0).abs() < 1e-12, "{polar}");
+    }
+
+    #[test]
+    fn the_cubature_update_carries_a_linear_model_exactly() {
+        // Kinematic: the covariance of constant velocity over 100 s.
+        let cfg = FilterConfig {
+            noise: crate::filter::ProcessNoise {
+                acceleration_psd: 0.0,
+                clock_phase_psd: 0.0,
+                clock_rate_psd: 0.0,
+                clock_drift_psd: 0.0,
+            },
+            ..FilterConfig::default()
+        };
+        let d = Dynamics::new(
+            cfg,
+            None,
+            Epoch0 {
+                clock: ClockTime::ZERO,
+                t_s: Dd::ZERO,
+            },
+        )
+        .unwrap();
+        let mut s = Vec9::zeros();
+        let mut p = Mat9::zeros();
+        p[(POS, POS)] = 4.0;
+        p[(VEL, VEL)] = 0.25;
+        s[VEL] = 3.0;
+        let to = ClockTime::from_seconds_f64(100.0).unwrap();
+        d.propagate(&mut s, &mut p, ClockTime::ZERO, to).unwrap();
+        assert!((s[POS] - 300.0).abs() < 1e-9, "{}", s[POS]);
+        assert!(
+            (p[(POS, POS)] - (4.0 + 0.25 * 1e4)).abs() < 1e-6,
+            "{}",
+            p[(POS, POS)]
+        );
+        assert!((p[(POS, VEL)] - 25.0).abs() < 1e-9);
+        assert!((p[(VEL, VEL)] - 0.25).abs() < 1e-12);
+    }
+}
