@@ -897,6 +897,8 @@ impl Navigator {
         let (Some(newest), Some(first)) = (self.newest_any, self.first_reception) else {
             return out;
         };
+        // The filter needs absolute pulse numbers (checked per arrival).
+        self.absolute = Some(true);
         if self.next_epoch.is_none() {
             let start = self
                 .filter

@@ -184,8 +184,22 @@ impl PropagationSetup {
         let model = self.forced.unwrap_or(declared);
         let overridden = self.forced.filter(|f| *f != declared).map(|_| declared);
         if model == PropagationModel::Flat {
+            // Flat, but dated: the ephemeris and time origin stay at hand
+            // for what needs the bodies' paths without a delay (the
+            // filter's orbit model); no delay is applied either way.
+            let dated = Tdb::from_mjd_text(time_origin_mjd)
+                .ok()
+                .filter(|_| !time_origin_mjd.trim().is_empty());
             return Ok(Resolved {
-                propagation: Propagation::flat(),
+                propagation: match dated {
+                    Some(origin) => Propagation::new(
+                        PropagationModel::Flat,
+                        self.ephemeris.clone(),
+                        origin,
+                        ReceiverSite::Auto,
+                    ),
+                    None => Propagation::flat(),
+                },
                 overridden,
             });
         }
