@@ -263,6 +263,16 @@ mod tests {
             r.override_note().as_deref(),
             Some("flat (data declare sun)")
         );
+        // Flat but dated: no delay, the ephemeris and time origin kept.
+        let fl = p
+            .resolve(PropagationModel::Flat, "60795")
+            .unwrap()
+            .propagation;
+        assert!(fl.is_flat() && fl.ephemeris().is_some());
+        assert_eq!(
+            fl.tdb_at(crate::dd::Dd::ZERO),
+            Some(Tdb::from_mjd(60795, crate::dd::Dd::ZERO))
+        );
         // Forcing the declared model is no override.
         let s = PropagationSetup::new(Some(PropagationModel::Sun), Vec::new()).unwrap();
         assert_eq!(
