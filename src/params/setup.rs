@@ -282,6 +282,72 @@ fn untyped(name: &str) -> ParamError {
     ))
 }
 
+/// The `filter.*` block; the initial state must be given (never guessed).
+fn filter_config(g: &Get) -> Result<crate::filter::FilterConfig, ParamError> {
+    use crate::filter::{CentralBody, FilterConfig, ProcessModel};
+    let required = |name: &str| -> Result<(), ParamError> {
+        if g.map.contains_key(name) {
+            Ok(())
+        } else {
+            Err(ParamError::Inconsistent(format!(
+                "solver.method filter starts from an explicit initial state, but {name} is not given: set filter.initial.clock_s, time_s, position_m and velocity_mps (and their sigma_*)"
+            )))
+        }
+    };
+    for name in [
+        "filter.initial.clock_s",
+        "filter.initial.time_s",
+        "filter.initial.position_m",
+        "filter.initial.velocity_mps",
+    ] {
+        required(name)?;
+    }
+    let triple = |name: &str| -> Result<[f64; 3], ParamError> {
+        let v = g.doubles(name)?.unwrap_or_default();
+        <[f64; 3]>::try_from(v.as_slice())
+            .map_err(|_| invalid(name, format!("{v:?}"), "must be three numbers [x, y, z]"))
+    };
+    let exact = |name: &str| -> Result<f64, ParamError> {
+        match g.map.get(name) {
+            Some(ParamValue::Double(x)) => g.range_check(name, *x),
+            Some(ParamValue::Integer(i)) => g.range_check(name, *i as f64),
+            _ => Err(untyped(name)),
+        }
+    };
+    let d = FilterConfig::default();
+    let mut f = FilterConfig {
+        process_model: g.named::<ProcessModel>("filter.process_model")?,
+        central_body: g.named::<CentralBody>("filter.central_body")?,
+        j2: g.boolean("filter.j2"),
+        pole_of_date: g.boolean("filter.pole_of_date"),
+        underweighting: g.double("filter.underweighting")?,
+        step_s: g.double("filter.step_s")?,
+        ..d
+    };
+    f.initial.clock_s = exact("filter.initial.clock_s")?;
+    f.initial.time_s = exact("filter.initial.time_s")?;
+    f.initial.position_m = triple("filter.initial.position_m")?;
+    f.initial.velocity_mps = triple("filter.initial.velocity_mps")?;
+    f.initial.clock_rate = g.double("filter.initial.clock_rate")?;
+    f.initial.sigma_time_s = g.double("filter.initial.sigma_time_s")?;
+    f.initial.sigma_position_m = g.double("filter.initial.sigma_position_m")?;
+    f.initial.sigma_velocity_mps = g.double("filter.initial.sigma_velocity_mps")?;
+    f.initial.sigma_clock_rate = g.double("filter.initial.sigma_clock_rate")?;
+    f.noise.acceleration_psd = g.double("filter.noise.acceleration_psd")?;
+    f.noise.clock_phase_psd = g.double("filter.noise.clock_phase_psd")?;
+    f.noise.clock_rate_psd = g.double("filter.noise.clock_rate_psd")?;
+    f.noise.clock_drift_psd = g.double("filter.noise.clock_drift_psd")?;
+    f.nis.alpha = g.double("filter.nis.alpha")?;
+    f.nis.exclude_after = g.integer("filter.nis.exclude_after")? as u32;
+    f.nis.readmit_after = g.integer("filter.nis.readmit_after")? as u32;
+    f.nis.divergence_after = g.integer("filter.nis.divergence_after")? as u32;
+    f.nis.reset_sigma_position_m = g.double("filter.nis.reset_sigma_position_m")?;
+    f.nis.reset_sigma_velocity_mps = g.double("filter.nis.reset_sigma_velocity_mps")?;
+    f.validate()
+        .map_err(|e| ParamError::Inconsistent(e.to_string()))?;
+    Ok(f)
+}
+
 /// Validates `map` (names, types, ranges, consistency) and builds the setup.
 /// `.par` files named in `sources.par_files` are read here.
 pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
@@ -295,6 +361,7 @@ pub fn nav_setup(map: &ParamMap) -> Result<NavSetup, ParamError> {
             degree: g.integer("solver.degree")? as usize,
             alignment: g.named::<Alignment>("solver.alignment")?,
         },
+        SolverKind::Filter => Method::Filter(filter_config(&g)?),
     };
     let origin = g.named::<OriginMode>("solver.origin")?;
     let mut cfg = NavConfig {
@@ -712,10 +779,86 @@ mod tests {
         assert_eq!(s.cfg.combine.warn_gdop, 500.0);
     }
 
+    const FILTER_INIT: &str = "    solver.method: filter\n    filter.initial.clock_s: 10.0\n    filter.initial.time_s: 12.5\n    filter.initial.position_m: [1.0e11, 2.0, 3.0]\n    filter.initial.velocity_mps: [3.0e4, 0.0, 1.0]\n";
+
+    #[test]
+    fn filter_settings_are_read_and_the_initial_state_is_required() {
+        let s = setup(&format!(
+            "{FILTER_INIT}    filter.process_model: orbit\n    filter.central_body: moon\n    filter.initial.sigma_position_m: 5.0e4\n    filter.noise.acceleration_psd: 1.0e-9\n    filter.nis.divergence_after: 3\n"
+        ))
+        .unwrap();
+        let Method::Filter(f) = s.cfg.method else {
+            panic!("{:?}", s.cfg.method);
+        };
+        assert_eq!(f.process_model, crate::filter::ProcessModel::Orbit);
+        assert_eq!(f.central_body, crate::filter::CentralBody::Moon);
+        assert_eq!(f.initial.clock_s, 10.0);
+        assert_eq!(f.initial.time_s, 12.5);
+        assert_eq!(f.initial.position_m, [1.0e11, 2.0, 3.0]);
+        assert_eq!(f.initial.velocity_mps, [3.0e4, 0.0, 1.0]);
+        assert_eq!(f.initial.sigma_position_m, 5.0e4);
+        assert_eq!(f.noise.acceleration_psd, 1.0e-9);
+        assert_eq!(f.nis.divergence_after, 3);
+        for missing in ["clock_s", "time_s", "position_m", "velocity_mps"] {
+            let body: String = FILTER_INIT
+                .lines()
+                .filter(|l| !l.contains(missing))
+                .map(|l| format!("{l}\n"))
+                .collect();
+            let e = setup(&body).unwrap_err().to_string();
+            assert!(
+                e.contains(&format!("filter.initial.{missing} is not given")),
+                "{e}"
+            );
+        }
+        for (extra, want) in [
+            (
+                "    filter.process_model: spline\n",
+                "filter.process_model = \"spline\" is invalid: must be one of: kinematic, orbit",
+            ),
+            (
+                "    filter.central_body: mars\n",
+                "must be one of: earth, moon",
+            ),
+            (
+                "    filter.initial.sigma_position_m: 0.0\n",
+                "filter.initial.sigma_position_m = 0.0 is invalid",
+            ),
+            (
+                "    filter.nis.alpha: 0.9\n",
+                "filter.nis.alpha = 0.9 is invalid",
+            ),
+            (
+                "    filter.nis.readmit_after: 0\n",
+                "filter.nis.readmit_after = 0 is invalid",
+            ),
+            (
+                "    filter.step_s: 1000.0\n",
+                "filter.step_s = 1000.0 is invalid",
+            ),
+            (
+                "    solver.origin: first_reception\n",
+                "filter needs absolute pulse numbers",
+            ),
+        ] {
+            let e = setup(&format!("{FILTER_INIT}{extra}"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(want), "{extra}: {e}");
+        }
+        let e = setup(&FILTER_INIT.replace("[1.0e11, 2.0, 3.0]", "[1.0, 2.0]"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("filter.initial.position_m") && e.contains("three numbers"),
+            "{e}"
+        );
+    }
+
     #[test]
     fn bad_values_name_parameter_value_and_what_is_allowed() {
         for (body, want) in [
-            ("    solver.method: simplex\n", "solver.method = \"simplex\" is invalid: must be one of: octet, octet-grid, window"),
+            ("    solver.method: simplex\n", "solver.method = \"simplex\" is invalid: must be one of: octet, octet-grid, window, filter"),
             ("    solver.window_s: -1.0\n", "solver.window_s = -1.0 is invalid: must be a finite number in [1e-3, 1e7]"),
             ("    solver.degree: 9\n", "solver.degree = 9 is invalid: must be an integer in 0 ..= 8"),
             ("    solver.alignment: middle\n", "must be one of: trailing, centred"),
