@@ -1000,9 +1000,27 @@ impl Navigator {
                 break;
             }
             self.next_epoch = Some(e + self.interval);
-            out.extend(self.attempt_new(e, event));
+            match self.attempt_new(e, event) {
+                Some(a) => out.push(a),
+                None => self.skip_past_last_event(),
+            }
         }
         out
+    }
+
+    /// After a grid epoch skipped because its event was the last one: every
+    /// grid epoch up to that event maps to it too (the octet's event is the
+    /// reference's first reception at or after the grid epoch), so go on
+    /// from the first grid epoch past it in O(1) instead of stepping
+    /// through them (a far-future reception made that unbounded).
+    fn skip_past_last_event(&mut self) {
+        let (Some(last), Some(next)) = (self.last_event, self.next_epoch) else {
+            return;
+        };
+        let step = self.interval.attos().max(1);
+        let k = last.attos().div_euclid(step).saturating_add(1);
+        let past = ClockTime::from_attos(k.saturating_mul(step));
+        self.next_epoch = Some(next.max(past));
     }
 
     /// The attempt for grid epoch `grid`, unless its event is the one of the
@@ -1034,7 +1052,10 @@ impl Navigator {
             }
             let event = self.event_of(e);
             self.next_epoch = Some(e + self.interval);
-            out.extend(self.attempt_new(e, event));
+            match self.attempt_new(e, event) {
+                Some(a) => out.push(a),
+                None => self.skip_past_last_event(),
+            }
         }
         out
     }

@@ -318,3 +318,52 @@ fn a_microsecond_fix_interval_gives_at_most_one_output_per_arrival() {
         }
     }
 }
+
+/// Found by the pipeline fuzz target once its clocks reached 1e15 s: three
+/// first arrivals near 1e15 s under the octet, with a 0.5 s grid, made the
+/// navigator step one grid epoch at a time through the grid epochs that
+/// map to the octet's last event (it ran for over 15 minutes). Now those
+/// are skipped at once: every arrival returns at once, each with at most
+/// one output.
+#[test]
+fn octet_with_first_arrivals_near_1e15_s_does_not_step_through_the_grid() {
+    use pulsar_nav::pipeline::{ArrivalIn, Pipeline, PipelineConfig};
+    use pulsar_nav::source::paper_quartet;
+    let sources = paper_quartet();
+    let nav = NavConfig {
+        method: Method::Octet,
+        fix_interval_s: 0.5,
+        ..NavConfig::default()
+    };
+    let mut pipe = Pipeline::new(PipelineConfig::with_sources(nav, sources.clone())).unwrap();
+    let attos: [(usize, i128, f64); 3] = [
+        (1, 999_996_260_851_999_000_000_000_000_000_000, 772e-9),
+        (2, 999_996_260_850_281_013_081_000_000_000_000, 772e-9),
+        (3, 999_999_999_999_116_926_301_000_000_000_000, 1e-9),
+    ];
+    let mut out = Vec::new();
+    for (k, clock, sigma_s) in attos {
+        let before = out.len();
+        let _ = pipe.push(
+            ArrivalIn {
+                source: &sources[k].name,
+                clock: ClockTime::from_attos(clock),
+                pulse: None,
+                sigma_s,
+            },
+            &mut out,
+        );
+        assert!(
+            out.len() - before <= 1,
+            "{} outputs from one arrival",
+            out.len() - before
+        );
+    }
+    pipe.finish(&mut out);
+    assert!(out.len() <= 4, "{} outputs from three arrivals", out.len());
+    assert!(
+        out.iter()
+            .all(|o| !matches!(o, Output::Fix(f) if f.status == FixStatus::Ok)),
+        "no fix can be OK from three sources: {out:?}"
+    );
+}
