@@ -12,6 +12,7 @@ pub mod recover;
 pub mod replay;
 pub mod report;
 pub mod simulate;
+pub mod simulate_beacons;
 pub mod solve;
 pub mod values;
 

@@ -5,11 +5,13 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 
 use super::progress::{bar, updater};
+use super::simulate_beacons::run_beacons;
 use crate::dd::Dd;
 use crate::gravity::{Propagation, PropagationModel, ReceiverSite};
 use crate::offline::simulate::{default_truth_interval_s, write_simulation, SimBagOptions};
 use crate::params::propagation::embedded;
 use crate::params::{load_params_file, nav_setup, NODE_NAME};
+use crate::sim::beacons::BeaconScenario;
 use crate::sim::{FaultConfig, Scenario};
 use crate::timescale::Tdb;
 
@@ -38,6 +40,16 @@ pub enum ScenarioName {
     /// Earth's own delay is real), 100 ns, every 1 s, 6000 s.
     #[value(name = "leo-ephem")]
     LeoEphem,
+    /// Six beacons in medium Earth orbits, a receiver in low Earth orbit,
+    /// 1 kHz, 1 ns, one pulse per beacon per second, one orbit.
+    #[value(name = "beacons-leo")]
+    BeaconsLeo,
+    /// Four beacons in lunar frozen orbits, a receiver in low lunar orbit,
+    /// 1 kHz, 1 ns, one pulse per beacon per second, one orbit.
+    Lunar,
+    /// The lunar beacons, a receiver at the lunar south pole.
+    #[value(name = "lunar-surface")]
+    LunarSurface,
 }
 
 /// `--gravity`.
@@ -143,6 +155,9 @@ pub fn run(a: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
         ScenarioName::LeoOcculted => Scenario::leo_occulted(),
         ScenarioName::Parkes8Msp => Scenario::parkes8(),
         ScenarioName::LeoEphem => Scenario::leo_ephemeris(gravity.clone())?,
+        ScenarioName::BeaconsLeo => return run_beacons(a, BeaconScenario::beacons_leo()?),
+        ScenarioName::Lunar => return run_beacons(a, BeaconScenario::lunar(false)?),
+        ScenarioName::LunarSurface => return run_beacons(a, BeaconScenario::lunar(true)?),
     };
     if a.gravity != GravityArg::None {
         sc = sc.gravity(gravity);

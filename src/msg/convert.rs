@@ -44,20 +44,24 @@
 //! propagated from the 4-velocity covariance ([`velocity_covariance`]);
 //! angular velocity is not measured (0, variances −1).
 
+use std::sync::Arc;
+
 use nalgebra::Vector3;
 
+use super::beacon_text::{beacon_from_text, is_beacon_text};
 use super::{
     ClockReading, CoordinateTime, Header, MsgError, NavFix, Odometry, Point, Pose,
     PoseWithCovariance, PoseWithCovarianceStamped, Quaternion, SourceDef, SourceResidual,
     SourceSet, Time, Truth, Twist, TwistWithCovariance, Vector3 as Vector3Msg,
 };
+use crate::beacon::BeaconContext;
 use crate::dd::Dd;
 use crate::frame::{Event, NullFrame};
 use crate::gravity::PropagationModel;
 use crate::solver::{Fix, FixStatus, Origin};
 use crate::source::{Direction, Source, SpinModel, C_M_PER_S};
 use crate::time::ClockTime;
-use crate::timescale::TimeScale;
+use crate::timescale::{Tdb, TimeScale};
 
 /// Significant digits of `SourceDef.f0_hz_text` (all a double-double holds).
 pub const F0_TEXT_DIGITS: usize = 31;
@@ -334,7 +338,12 @@ pub fn source_def(s: &Source) -> SourceDef {
         f1_hz_per_s: s.spin.f1_hz_per_s,
         direction_icrs: [n.x, n.y, n.z],
         pepoch: CoordinateTime::default(),
-        pepoch_mjd: String::new(),
+        // A beacon's world-line and clock ride in `pepoch_mjd`
+        // ([`super::beacon_text`]).
+        pepoch_mjd: s
+            .as_beacon()
+            .and_then(super::beacon_text::beacon_text)
+            .unwrap_or_default(),
     }
 }
 
@@ -364,6 +373,7 @@ pub fn source_set(
 /// A spin epoch other than 0 is refused (the engine counts phases from
 /// coordinate time 0).
 pub fn sources_from_set(set: &SourceSet) -> Result<Vec<Source>, MsgError> {
+    let beacons = beacon_context(set)?;
     set.sources
         .iter()
         .enumerate()
@@ -380,6 +390,11 @@ pub fn sources_from_set(set: &SourceSet) -> Result<Vec<Source>, MsgError> {
                     ))
                 })?
             };
+            if let Some(ctx) = beacons.as_ref().filter(|_| is_beacon_text(&d.pepoch_mjd)) {
+                let (from, to) = crate::params::beacons::BEACON_SPAN_S;
+                let b = beacon_from_text(&d.name, &d.pepoch_mjd, ctx, from, to).map_err(bad)?;
+                return Source::beacon(b).map_err(|e| bad(e.to_string()));
+            }
             if d.pepoch.sec != 0 || d.pepoch.frac != 0.0 {
                 return Err(bad(format!(
                     "pepoch {} s is not 0; only spin epochs at coordinate time 0 are supported",
@@ -397,6 +412,25 @@ pub fn sources_from_set(set: &SourceSet) -> Result<Vec<Source>, MsgError> {
             .map_err(|e| bad(e.to_string()))
         })
         .collect()
+}
+
+/// The context of a set's beacons (`None` when it has none): the embedded
+/// DE421 with coordinate time 0 at `time_origin_mjd` (TDB), which a set
+/// with beacons must state.
+fn beacon_context(set: &SourceSet) -> Result<Option<Arc<BeaconContext>>, MsgError> {
+    if !set.sources.iter().any(|d| is_beacon_text(&d.pepoch_mjd)) {
+        return Ok(None);
+    }
+    let origin = Tdb::from_mjd_text(&set.time_origin_mjd).map_err(|e| {
+        MsgError::BadSourceSet(format!(
+            "time_origin_mjd {:?}: a set with beacons needs coordinate time 0 as a TDB MJD ({e})",
+            set.time_origin_mjd
+        ))
+    })?;
+    Ok(Some(Arc::new(BeaconContext::cislunar(
+        crate::params::propagation::embedded(),
+        origin,
+    ))))
 }
 
 /// The null frame of a `SourceSet`.
@@ -594,5 +628,50 @@ mod tests {
             .contains("B0021-72N"));
         bad.sources.truncate(3);
         assert!(frame_from_set(&bad).is_err());
+    }
+
+    #[test]
+    fn source_set_round_trips_beacons_exactly() {
+        let sc = crate::sim::beacons::BeaconScenario::lunar(false).unwrap();
+        let mut sources = sc.sources.clone();
+        sources.extend(six_msp_set().into_iter().take(2));
+        let frame = NullFrame::new(sources).unwrap();
+        let info = SourceSetInfo {
+            time_origin_mjd: "60800".into(),
+            time_scale: "TDB".into(),
+            ..SourceSetInfo::default()
+        };
+        let set = source_set(&frame, &info, ClockTime::ZERO, "icrs");
+        // Through CDR, as a bag carries it.
+        let set: SourceSet = crate::msg::from_cdr(&crate::msg::to_cdr(&set).unwrap()).unwrap();
+        let back = frame_from_set(&set).unwrap();
+        assert_eq!(back.len(), 6);
+        for (a, b) in frame.sources().iter().zip(back.sources()) {
+            assert_eq!(a.name, b.name);
+            match (a.as_beacon(), b.as_beacon()) {
+                (Some(x), Some(y)) => {
+                    assert_eq!(x.spec, y.spec, "{}", a.name);
+                    assert_eq!(x.clock, y.clock, "{}", a.name);
+                    assert_eq!(x.context.time_origin, y.context.time_origin);
+                    assert_eq!(x.context.shapiro, y.context.shapiro);
+                }
+                (None, None) => assert_eq!(set.sources[4].pepoch_mjd, ""),
+                _ => panic!("{}: beacon/pulsar kind changed", a.name),
+            }
+        }
+        // A set with beacons needs its time origin.
+        let mut bad = set.clone();
+        bad.time_origin_mjd.clear();
+        let e = frame_from_set(&bad).unwrap_err().to_string();
+        assert!(e.contains("time_origin_mjd"), "{e}");
+        // A damaged descriptor names the source and the field.
+        let mut bad = set.clone();
+        bad.sources[1].pepoch_mjd = bad.sources[1].pepoch_mjd.replace("e=0.6", "e=1.5");
+        let e = frame_from_set(&bad).unwrap_err().to_string();
+        assert!(e.contains("LUNA-2"), "{e}");
+        let mut bad = set;
+        bad.sources[0].pepoch_mjd = "beacon/1 kepler body=pluto".into();
+        let e = frame_from_set(&bad).unwrap_err().to_string();
+        assert!(e.contains("pluto"), "{e}");
     }
 }

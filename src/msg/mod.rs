@@ -11,6 +11,7 @@
 //! produced by serde with the `cdr-encoding` crate (the one RustDDS and
 //! ros2-client use). A struct's field order *is* its CDR layout.
 
+pub mod beacon_text;
 pub mod convert;
 pub mod hash;
 pub mod msgdef;

@@ -131,7 +131,19 @@ pub fn write_simulation(
 /// proper time from it); flat simulations have no date.
 fn set_info(sim: &Simulation) -> SourceSetInfo {
     let g = &sim.gravity;
-    match g.tdb_at(crate::dd::Dd::ZERO).filter(|_| !g.is_flat()) {
+    // Beacons need the date too: their world-lines are tied to the
+    // ephemeris (their own delays are in their context, not in the model).
+    let beacon_origin = sim
+        .frame
+        .sources()
+        .iter()
+        .find_map(|s| s.as_beacon())
+        .map(|b| b.context.time_origin);
+    match g
+        .tdb_at(crate::dd::Dd::ZERO)
+        .filter(|_| !g.is_flat())
+        .or(beacon_origin)
+    {
         None => SourceSetInfo::default(),
         Some(origin) => SourceSetInfo {
             clock_timescale: Some(TimeScale::Tdb),
