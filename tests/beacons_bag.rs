@@ -10,6 +10,7 @@ use pulsar_nav::bag::BagReader;
 use pulsar_nav::msg::convert::frame_from_set;
 use pulsar_nav::msg::SourceSet;
 use pulsar_nav::offline::report::make_report;
+use pulsar_nav::offline::report_beacons::{beacon_plots, beacon_tracks};
 use pulsar_nav::offline::TOPIC_SOURCE_SET;
 use pulsar_nav::sim::beacons::BeaconScenario;
 
@@ -107,6 +108,96 @@ fn solving_the_bag_gives_fixes_at_their_sigma() {
             "{flags:?}: worst {}",
             s.max_3d_m
         );
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn report_plots_each_beacons_range_and_doppler() {
+    let dir = tmp("report");
+    let fixes = dir.join("fixes.mcap");
+    let out = Command::new(BIN)
+        .arg("solve")
+        .arg(bag())
+        .arg("-o")
+        .arg(&fixes)
+        .args(["--method", "window", "--window-s", "10", "--degree", "4"])
+        .args(["--fix-interval-s", "10"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let tracks = beacon_tracks(&fixes).unwrap();
+    let names: Vec<&str> = tracks.iter().map(|t| t.name.as_str()).collect();
+    assert_eq!(names, ["LUNA-1", "LUNA-2", "LUNA-3", "LUNA-4"]);
+    // The preset's orbits: a receiver 100 km up and beacons between
+    // perilune 2457 km and apolune 9827 km from the Moon's centre.
+    let preset = BeaconScenario::lunar(false).unwrap();
+    for (t, src) in tracks.iter().zip(&preset.sources) {
+        assert!(t.range_m.len() >= 140, "{}: {}", t.name, t.range_m.len());
+        assert_eq!(t.range_m.len(), t.doppler.len());
+        for &(_, r) in &t.range_m {
+            assert!((0.5e6..11.7e6).contains(&r), "{}: range {r}", t.name);
+        }
+        // D − 1 is the line-of-sight speed over c: the Moon's ~1 km/s
+        // about the Earth-Moon barycentre, the Earth's 30 km/s about the
+        // Sun, the beacon's ≤ 2.1 km/s about the Moon (≤ 1.2e-4 in all).
+        for &(_, d) in &t.doppler {
+            assert!((d - 1.0).abs() < 1.2e-4, "{}: D {d}", t.name);
+        }
+        assert!(src.as_beacon().is_some());
+    }
+    let files = beacon_plots(&fixes, &dir).unwrap();
+    assert_eq!(files.len(), 2);
+    for f in files {
+        let svg = std::fs::read_to_string(&f).unwrap();
+        assert!(svg.contains("LUNA-4"), "{}", f.display());
+    }
+    // A pulsar bag has no beacon plots.
+    let pf = dir.join("rest.mcap");
+    let out = Command::new(BIN)
+        .arg("solve")
+        .arg(bag().with_file_name("rest_1ns.mcap"))
+        .arg("-o")
+        .arg(&pf)
+        .args(["--method", "octet", "--fix-interval-s", "1"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(beacon_plots(&pf, &dir.join("rest")).unwrap().is_empty());
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn beacon_presets_refuse_options_they_do_not_have() {
+    let dir = tmp("refuse");
+    for extra in [
+        &["--gravity", "sun"][..],
+        &["--params", "launch_params/lunar.yaml"][..],
+        &["--elevation-mask-deg", "10"][..],
+    ] {
+        let out = Command::new(BIN)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .args(["simulate", "--scenario", "lunar", "--duration-s", "10"])
+            .args(extra)
+            .arg("-o")
+            .arg(dir.join("x.mcap"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{extra:?} was accepted");
+        assert!(
+            err.contains(extra[0]) && err.contains("beacon presets"),
+            "{extra:?}: {err}"
+        );
+        assert!(!dir.join("x.mcap").exists());
     }
     std::fs::remove_dir_all(dir).ok();
 }

@@ -24,6 +24,7 @@ pub mod import;
 pub mod output;
 pub mod recover;
 pub mod report;
+pub mod report_beacons;
 pub mod simulate;
 pub mod solve;
 
