@@ -93,6 +93,9 @@ fn solving_the_bag_gives_fixes_at_their_sigma() {
             String::from_utf8_lossy(&out.stderr)
         );
         let rep = make_report(&fixes, None, &dir.join(format!("report{k}"))).unwrap();
+        // The fixes bag's SourceSet (the bag's own, or the parameters')
+        // still describes the four beacons.
+        assert_eq!(beacon_tracks(&fixes).unwrap().len(), 4, "{flags:?}");
         let s = rep.stats.expect("truth in the fixes bag");
         assert_eq!(rep.invalid, 0, "{flags:?}");
         assert!(s.n >= min_fixes, "{flags:?}: {} fixes", s.n);

@@ -27,6 +27,25 @@ use crate::timescale::Tdb;
 /// Prefix that marks a beacon descriptor (and its format version).
 pub const BEACON_PREFIX: &str = "beacon/1 ";
 
+/// A TDB instant as MJD text (`SourceSet.time_origin_mjd`): exact for
+/// whole seconds (`60800`, `60800.5`), else to 1e-12 day.
+pub fn tdb_mjd_text(t: Tdb) -> String {
+    // Seconds since MJD 0 TDB: (s_J2000 + 51544.5 d).
+    let s = t.seconds_since_j2000() + Dd::from_i64(51_544 * 86_400 + 43_200);
+    let (whole, frac) = s.floor_split();
+    let day = whole.div_euclid(86_400);
+    let sec = whole.rem_euclid(86_400);
+    if frac == 0.0 && sec == 0 {
+        return day.to_string();
+    }
+    let f = (sec as f64 + frac) / 86_400.0;
+    let digits = format!("{f:.12}");
+    format!(
+        "{day}{}",
+        digits.trim_start_matches('0').trim_end_matches('0')
+    )
+}
+
 /// Whether a `pepoch_mjd` holds a beacon.
 pub fn is_beacon_text(pepoch_mjd: &str) -> bool {
     pepoch_mjd.starts_with(BEACON_PREFIX)

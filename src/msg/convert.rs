@@ -354,6 +354,18 @@ pub fn source_set(
     stamp: ClockTime,
     frame_id: &str,
 ) -> SourceSet {
+    // Beacons need coordinate time 0 to be read back: when `info` has none,
+    // their context's (a frame from `sources.*` parameters).
+    let beacon_origin = frame
+        .sources()
+        .iter()
+        .find_map(|s| s.as_beacon())
+        .map(|b| b.context.time_origin)
+        .filter(|_| info.time_origin_mjd.trim().is_empty());
+    let (time_origin_mjd, time_scale) = match beacon_origin {
+        Some(t) => (super::beacon_text::tdb_mjd_text(t), "TDB".to_string()),
+        None => (info.time_origin_mjd.clone(), info.time_scale.clone()),
+    };
     SourceSet {
         header: header_at(stamp, frame_id),
         clock_epoch_mjd: info.clock_epoch_mjd.clone(),
@@ -361,8 +373,8 @@ pub fn source_set(
             .clock_timescale
             .map(|t| t.name().to_string())
             .unwrap_or_default(),
-        time_origin_mjd: info.time_origin_mjd.clone(),
-        time_scale: info.time_scale.clone(),
+        time_origin_mjd,
+        time_scale,
         propagation_model: info.propagation_model.name().to_string(),
         sources: frame.sources().iter().map(source_def).collect(),
     }
@@ -659,6 +671,13 @@ mod tests {
                 _ => panic!("{}: beacon/pulsar kind changed", a.name),
             }
         }
+        // Without a stated origin, the beacons' own is written.
+        let own = source_set(&frame, &SourceSetInfo::default(), ClockTime::ZERO, "icrs");
+        assert_eq!(
+            (own.time_origin_mjd.as_str(), own.time_scale.as_str()),
+            ("60800", "TDB")
+        );
+        assert_eq!(own.sources, set.sources);
         // A set with beacons needs its time origin.
         let mut bad = set.clone();
         bad.time_origin_mjd.clear();
