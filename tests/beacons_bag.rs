@@ -204,3 +204,59 @@ fn beacon_presets_refuse_options_they_do_not_have() {
     }
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// Every beacon preset through the CLI: simulate (noise-free) → bag →
+/// solve from the bag's own SourceSet → every fix within 1 mm of the truth.
+#[test]
+fn each_beacon_preset_survives_the_bag_to_a_millimetre() {
+    let dir = tmp("presets");
+    for preset in ["beacons-leo", "lunar", "lunar-surface"] {
+        let arrivals = dir.join(format!("{preset}.mcap"));
+        let fixes = dir.join(format!("{preset}-fixes.mcap"));
+        for args in [
+            vec![
+                "simulate".to_string(),
+                "--scenario".into(),
+                preset.into(),
+                "--duration-s".into(),
+                "300".into(),
+                "--noise-s".into(),
+                "0".into(),
+                "--truth-interval-s".into(),
+                "10".into(),
+                "-o".into(),
+                arrivals.display().to_string(),
+            ],
+            [
+                "solve",
+                &arrivals.display().to_string(),
+                "-o",
+                &fixes.display().to_string(),
+                "--method",
+                "window",
+                "--window-s",
+                "10",
+                "--degree",
+                "4",
+                "--fix-interval-s",
+                "10",
+            ]
+            .map(str::to_string)
+            .to_vec(),
+        ] {
+            let out = Command::new(BIN).args(&args).output().unwrap();
+            assert!(
+                out.status.success(),
+                "{args:?}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        let rep = make_report(&fixes, None, &dir.join(format!("{preset}-report"))).unwrap();
+        let s = rep.stats.expect("truth");
+        eprintln!("{preset}: {} fixes, worst {:.3e} m", s.n, s.max_3d_m);
+        assert_eq!(rep.invalid, 0, "{preset}");
+        assert!(s.n >= 25, "{preset}: {} fixes", s.n);
+        assert!(s.max_3d_m < 1e-3, "{preset}: worst {} m", s.max_3d_m);
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
