@@ -4,7 +4,9 @@
 //! field would change the `SourceDef` schema text, its RIHS01 hash and the
 //! bytes of every pulsar bag. A beacon's `SourceDef` keeps `name`, `f0_hz`
 //! (1/period) and `direction_icrs` (its nominal direction) as for a pulsar,
-//! and its `pepoch_mjd` reads
+//! its `f0_hz_text` is `beacon` (not a number: a reader that does not know
+//! beacons refuses the set rather than take a beacon for a pulsar), and its
+//! `pepoch_mjd` reads
 //!
 //! `beacon/1 kepler body=moon a_m=… e=… i_rad=… raan_rad=… argp_rad=…
 //! mean_anomaly_rad=… epoch_j2000_s=hi,lo period_s=… clock_epoch_s=hi,lo

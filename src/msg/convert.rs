@@ -66,6 +66,10 @@ use crate::timescale::{Tdb, TimeScale};
 /// Significant digits of `SourceDef.f0_hz_text` (all a double-double holds).
 pub const F0_TEXT_DIGITS: usize = 31;
 
+/// `SourceDef.f0_hz_text` of a beacon (its period is in the descriptor in
+/// `pepoch_mjd`, [`super::beacon_text`]; `f0_hz` is 1/period).
+pub const BEACON_F0_TEXT: &str = "beacon";
+
 /// Variance written on the orientation diagonal of a pose covariance:
 /// "not estimated" (see the module docs).
 pub const ORIENTATION_UNKNOWN: f64 = -1.0;
@@ -333,7 +337,13 @@ pub fn source_def(s: &Source) -> SourceDef {
     let n = s.nhat();
     SourceDef {
         name: s.name.clone(),
-        f0_hz_text: s.spin.f0_hz.to_decimal(F0_TEXT_DIGITS).unwrap_or_default(),
+        // Not a number for a beacon, so that a reader that does not know
+        // beacons refuses the set instead of taking it for a pulsar.
+        f0_hz_text: if s.as_beacon().is_some() {
+            BEACON_F0_TEXT.to_string()
+        } else {
+            s.spin.f0_hz.to_decimal(F0_TEXT_DIGITS).unwrap_or_default()
+        },
         f0_hz: s.spin.f0_hz.to_f64(),
         f1_hz_per_s: s.spin.f1_hz_per_s,
         direction_icrs: [n.x, n.y, n.z],
@@ -392,6 +402,11 @@ pub fn sources_from_set(set: &SourceSet) -> Result<Vec<Source>, MsgError> {
         .map(|(k, d)| {
             let bad =
                 |why: String| MsgError::BadSourceSet(format!("source #{k} ({:?}): {why}", d.name));
+            if let Some(ctx) = beacons.as_ref().filter(|_| is_beacon_text(&d.pepoch_mjd)) {
+                let (from, to) = crate::params::beacons::BEACON_SPAN_S;
+                let b = beacon_from_text(&d.name, &d.pepoch_mjd, ctx, from, to).map_err(bad)?;
+                return Source::beacon(b).map_err(|e| bad(e.to_string()));
+            }
             let f0 = if d.f0_hz_text.trim().is_empty() {
                 Dd::from_f64(d.f0_hz)
             } else {
@@ -402,11 +417,6 @@ pub fn sources_from_set(set: &SourceSet) -> Result<Vec<Source>, MsgError> {
                     ))
                 })?
             };
-            if let Some(ctx) = beacons.as_ref().filter(|_| is_beacon_text(&d.pepoch_mjd)) {
-                let (from, to) = crate::params::beacons::BEACON_SPAN_S;
-                let b = beacon_from_text(&d.name, &d.pepoch_mjd, ctx, from, to).map_err(bad)?;
-                return Source::beacon(b).map_err(|e| bad(e.to_string()));
-            }
             if d.pepoch.sec != 0 || d.pepoch.frac != 0.0 {
                 return Err(bad(format!(
                     "pepoch {} s is not 0; only spin epochs at coordinate time 0 are supported",
@@ -678,6 +688,10 @@ mod tests {
             ("60800", "TDB")
         );
         assert_eq!(own.sources, set.sources);
+        // A reader that does not know beacons finds no frequency text.
+        assert_eq!(set.sources[0].f0_hz_text, BEACON_F0_TEXT);
+        assert!(Dd::parse_decimal(&set.sources[0].f0_hz_text).is_none());
+        assert!((set.sources[0].f0_hz - 1e3).abs() < 1e-9);
         // A set with beacons needs its time origin.
         let mut bad = set.clone();
         bad.time_origin_mjd.clear();
