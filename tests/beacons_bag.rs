@@ -159,6 +159,23 @@ fn report_plots_each_beacons_range_and_doppler() {
         let svg = std::fs::read_to_string(&f).unwrap();
         assert!(svg.contains("LUNA-4"), "{}", f.display());
     }
+    // `report` twice into the same directory: the second replaces the first.
+    let rd = dir.join("rep");
+    for _ in 0..2 {
+        let out = Command::new(BIN)
+            .arg("report")
+            .arg(&fixes)
+            .arg("-o")
+            .arg(&rd)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(rd.join("beacon_doppler.svg").is_file());
+    }
     // A pulsar bag has no beacon plots.
     let pf = dir.join("rest.mcap");
     let out = Command::new(BIN)

@@ -22,6 +22,7 @@ pub struct ReportArgs {
 
 /// Runs `report`.
 pub fn run(a: &ReportArgs) -> Result<(), Box<dyn std::error::Error>> {
+    crate::offline::report_beacons::remove_old_plots(&a.output)?;
     let r = make_report(&a.input, a.truth.as_deref(), &a.output)?;
     let beacon_plots = crate::offline::report_beacons::beacon_plots(&a.input, &r.dir)?;
     match (r.stats, r.error_over_sigma) {

@@ -75,6 +75,26 @@ pub fn beacon_tracks(fixes: &Path) -> Result<Vec<BeaconTrack>, OfflineError> {
     Ok(tracks)
 }
 
+/// The files [`beacon_plots`] writes.
+pub const BEACON_PLOT_FILES: [&str; 2] = ["beacon_range.svg", "beacon_doppler.svg"];
+
+/// Removes an earlier run's beacon plots from the report directory `dir`
+/// (the report refuses to replace a directory holding files it does not
+/// know; these are ours).
+pub fn remove_old_plots(dir: &Path) -> Result<(), OfflineError> {
+    for n in BEACON_PLOT_FILES {
+        let p = dir.join(n);
+        if p.is_file() {
+            std::fs::remove_file(&p).map_err(|source| OfflineError::Io {
+                path: p.clone(),
+                what: "cannot remove an old beacon plot",
+                source,
+            })?;
+        }
+    }
+    Ok(())
+}
+
 /// Writes `beacon_range.svg` and `beacon_doppler.svg` into `dir` for the
 /// beacons of the fixes bag at `fixes`; the files written (none without
 /// beacons).
@@ -104,7 +124,10 @@ pub fn beacon_plots(fixes: &Path, dir: &Path) -> Result<Vec<PathBuf>, OfflineErr
             dots: true,
         })
         .collect();
-    let (pr, pd) = (dir.join("beacon_range.svg"), dir.join("beacon_doppler.svg"));
+    let (pr, pd) = (
+        dir.join(BEACON_PLOT_FILES[0]),
+        dir.join(BEACON_PLOT_FILES[1]),
+    );
     xy_chart(
         &pr,
         "Range of each beacon at the fixes",
