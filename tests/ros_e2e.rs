@@ -313,6 +313,20 @@ fn helio_sun_replay_node_record_equals_offline_solve() {
     );
 }
 
+#[test]
+fn lunar_beacons_replay_node_record_equals_offline_solve() {
+    if !in_private_netns("lunar_beacons_replay_node_record_equals_offline_solve") {
+        return;
+    }
+    // Four beacons on lunar orbits: the node takes their world-lines from
+    // the bag's SourceSet and must solve them as solve does.
+    replay_node_record(
+        "lunar",
+        22,
+        "      method: window\n      window_s: 10.0\n      degree: 4\n      alignment: trailing\n      fix_interval_s: 10.0\n",
+    );
+}
+
 /// `use_sim_time` with `/clock` from `replay --clock`: the node's own
 /// stamps (its diagnostics) follow the bag's clock, not the wall clock.
 #[test]
