@@ -234,9 +234,9 @@ fn about_earth(fb: &FixesBag, origin: Option<Tdb>, ev: &[Evaluated]) -> Option<A
 }
 
 /// The local frame of geocentric states (r, v): None if any is farther
-/// than [`ABOUT_EARTH_M`]; east / north / up if every one is within
-/// [`GROUND_HEIGHT_M`] of the equatorial radius and slower than
-/// [`GROUND_SPEED_M_S`]; else radial / in-track / cross-track.
+/// than 1e8 m (a quarter of the Moon's distance); east / north / up if
+/// every one is within 100 km of the equatorial radius and slower than
+/// 1 km/s; else radial / in-track / cross-track.
 pub fn classify(geocentric: &[(Vector3<f64>, Vector3<f64>)]) -> Option<LocalFrame> {
     if geocentric.is_empty() || !geocentric.iter().all(|g| g.0.norm() < ABOUT_EARTH_M) {
         return None;

@@ -27,9 +27,9 @@ use crate::source::C_M_PER_S;
 pub struct BeaconTrack {
     /// Beacon name.
     pub name: String,
-    /// (receiver clock since the first fix [s], range [m]).
+    /// (receiver clock since the first fix, s; range, m).
     pub range_m: Vec<(f64, f64)>,
-    /// (receiver clock since the first fix [s], Doppler factor D).
+    /// (receiver clock since the first fix, s; Doppler factor D).
     pub doppler: Vec<(f64, f64)>,
 }
 

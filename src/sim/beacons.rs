@@ -12,7 +12,7 @@
 //! simulation, [`ProperTime`]). Pulses are sampled, one per source every
 //! `interval_s` of coordinate time (the pulse rate, 1 kHz by default, sets
 //! the counts); a pulse whose path passes through the Earth or the Moon is
-//! not received; dropouts and noise are the simulator's [`corrupt`].
+//! not received; dropouts and noise are the simulator's own (`sim::faults`).
 
 use std::sync::Arc;
 
