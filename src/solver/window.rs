@@ -82,7 +82,8 @@ impl Solver for WindowSolver {
         }
         // Detrend with the end-to-end rate nu0, in double-double, so that the
         // fitted ordinate is small (the counts themselves reach 1e9).
-        let nu0 = (last.count - first.count) as f64 / span;
+        // i128: explicit pulse numbers may span the whole i64 range.
+        let nu0 = (last.count as i128 - first.count as i128) as f64 / span;
         let scale = match self.alignment {
             Alignment::Centred => 0.5 * self.width.seconds_f64(),
             Alignment::Trailing => self.width.seconds_f64(),
@@ -91,7 +92,8 @@ impl Solver for WindowSolver {
         let mut fit_pts = Vec::with_capacity(pts.len());
         for p in &pts {
             let dt_first = (p.clock - first.clock).seconds_dd();
-            let z = (Dd::from_i64(p.count - first.count) - dt_first.mul_f64(nu0)).to_f64();
+            let z = (Dd::from_i128(p.count as i128 - first.count as i128) - dt_first.mul_f64(nu0))
+                .to_f64();
             let u = (p.clock - epoch).seconds_f64() / scale;
             let sig_cycles = nu0 * p.sigma_s;
             fit_pts.push((u, z, 1.0 / (sig_cycles * sig_cycles)));
@@ -109,5 +111,35 @@ impl Solver for WindowSolver {
             fit_chi2: fit.chi2,
             fit_dof: fit.dof,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::Alignment;
+
+    /// Found by the pipeline fuzz target: pulse numbers at both ends of
+    /// i64 in one window overflowed the detrending difference. Now the fit
+    /// runs (or refuses) without a panic or a wrapped count.
+    #[test]
+    fn counts_spanning_the_whole_i64_range_do_not_overflow() {
+        let s = WindowSolver {
+            width: ClockDuration::from_seconds_f64(10.0).unwrap(),
+            degree: 1,
+            alignment: Alignment::Centred,
+        };
+        let h: VecDeque<TrackedPulse> = [(0.0, i64::MIN + 1), (1.0, 0), (2.0, i64::MAX - 1)]
+            .iter()
+            .map(|&(t, count)| TrackedPulse {
+                clock: ClockTime::from_seconds_f64(t).unwrap(),
+                count,
+                sigma_s: 1e-9,
+            })
+            .collect();
+        let e = s.estimate(&h, ClockTime::from_seconds_f64(1.0).unwrap());
+        if let Ok(p) = e {
+            assert!(p.rate > 0.0, "{p:?}");
+        }
     }
 }
