@@ -308,18 +308,31 @@ pub fn run(a: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
         Some(s) => s.simulate(&sc)?,
         None => sc.build()?,
     };
+    write_bag(a, &sim, sc.duration_s, &pb, "sources")
+}
+
+/// Writes a simulation's bag (its truth every `--truth-interval-s`, or the
+/// default for its duration) and says what it wrote; `noun` names the
+/// sources ("sources", "beacons").
+pub(super) fn write_bag(
+    a: &SimulateArgs,
+    sim: &crate::sim::Simulation,
+    duration_s: f64,
+    pb: &indicatif::ProgressBar,
+    noun: &str,
+) -> Result<(), Box<dyn std::error::Error>> {
     pb.set_message("writing the bag");
     let opts = SimBagOptions {
         truth_interval_s: a
             .truth_interval_s
-            .unwrap_or_else(|| default_truth_interval_s(sc.duration_s)),
+            .unwrap_or_else(|| default_truth_interval_s(duration_s)),
         pulse_numbers: !a.no_pulse_numbers,
         ..SimBagOptions::default()
     };
-    let s = write_simulation(&sim, &a.output, &opts, &mut updater(&pb))?;
+    let s = write_simulation(sim, &a.output, &opts, &mut updater(pb))?;
     pb.finish_and_clear();
     println!(
-        "wrote {}: {} arrivals of {} sources, {} messages, {:.1} s of clock",
+        "wrote {}: {} arrivals of {} {noun}, {} messages, {:.1} s of clock",
         a.output.display(),
         sim.arrivals.len(),
         sim.frame.len(),

@@ -2,9 +2,8 @@
 //! `lunar-surface`, [`crate::sim::beacons::BeaconScenario`]): the options a
 //! beacon run understands, and a clear refusal of those it does not.
 
-use super::progress::{bar, updater};
-use super::simulate::{GravityArg, SimulateArgs};
-use crate::offline::simulate::{default_truth_interval_s, write_simulation, SimBagOptions};
+use super::progress::bar;
+use super::simulate::{write_bag, GravityArg, SimulateArgs};
 use crate::sim::beacons::{BeaconScenario, DEFAULT_BEACON_PERIOD_S};
 use crate::sim::FaultConfig;
 
@@ -51,23 +50,5 @@ pub fn run_beacons(
     let pb = bar("simulating");
     pb.tick();
     let sim = sc.build()?;
-    pb.set_message("writing the bag");
-    let opts = SimBagOptions {
-        truth_interval_s: a
-            .truth_interval_s
-            .unwrap_or_else(|| default_truth_interval_s(sc.duration_s)),
-        pulse_numbers: !a.no_pulse_numbers,
-        ..SimBagOptions::default()
-    };
-    let s = write_simulation(&sim, &a.output, &opts, &mut updater(&pb))?;
-    pb.finish_and_clear();
-    println!(
-        "wrote {}: {} arrivals of {} beacons, {} messages, {:.1} s of clock",
-        a.output.display(),
-        sim.arrivals.len(),
-        sim.frame.len(),
-        s.message_count,
-        (s.end_ns - s.start_ns) as f64 * 1e-9
-    );
-    Ok(())
+    write_bag(a, &sim, sc.duration_s, &pb, "beacons")
 }
