@@ -3,14 +3,18 @@
 //! warns on stderr about topics of unknown type, which it skips. Exits 1 if
 //! the bag is damaged (after printing what was read). Used by the peer checks.
 //!
-//! Usage: cargo run --release --example read_bag -- BAG(.mcap or directory)
+//! With `--cdr` each line also has `"cdr"`: the raw payload in hex (the
+//! ROS peers deserialize it with rclpy).
+//!
+//! Usage: cargo run --release --example read_bag -- BAG(.mcap or directory) [--cdr]
 
 use pulsar_nav::bag::{BagError, BagReader, KnownMessage};
 use serde_json::json;
 
 fn main() {
-    let Some(path) = std::env::args().nth(1) else {
-        eprintln!("usage: read_bag BAG");
+    let cdr = std::env::args().any(|a| a == "--cdr");
+    let Some(path) = std::env::args().skip(1).find(|a| a != "--cdr") else {
+        eprintln!("usage: read_bag BAG [--cdr]");
         std::process::exit(2);
     };
     let reader = match BagReader::open(&path) {
@@ -49,11 +53,17 @@ fn main() {
             }
         }
         .expect("JSON of a message");
-        println!(
-            "{}",
-            json!({"topic": m.channel.topic, "type": m.channel.schema_name,
-                   "hash": m.channel.metadata.get("topic_type_hash"),
-                   "log_time": m.log_time_ns, "msg": v})
-        );
+        let mut line = json!({"topic": m.channel.topic, "type": m.channel.schema_name,
+               "hash": m.channel.metadata.get("topic_type_hash"),
+               "log_time": m.log_time_ns, "msg": v});
+        if cdr {
+            line["cdr"] = m
+                .data
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect::<String>()
+                .into();
+        }
+        println!("{line}");
     }
 }

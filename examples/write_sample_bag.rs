@@ -52,6 +52,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         sources: vec![
             SourceDef {
                 name: "J0437-4715".into(),
+                kind: SourceDef::KIND_PULSAR,
                 f0_hz_text: "173.6879458121843067861936".into(),
                 f0_hz: 173.687_945_812_184_3,
                 f1_hz_per_s: -1.728e-15,
@@ -61,11 +62,66 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     frac: 0.125,
                 },
                 pepoch_mjd: "60799.0".into(),
+                beacon: Vec::new(),
             },
             SourceDef {
                 name: "beacon-β".into(),
-                f0_hz_text: "1000".into(),
+                kind: SourceDef::KIND_BEACON,
                 f0_hz: 1000.0,
+                direction_icrs: [0.0, -0.6, 0.8],
+                beacon: vec![BeaconDef {
+                    worldline: BeaconDef::WORLDLINE_INERTIAL,
+                    position_m: [
+                        DoubleDouble {
+                            hi: 1.0e20,
+                            lo: 1234.5,
+                        },
+                        DoubleDouble {
+                            hi: -3.0e19,
+                            lo: -0.001,
+                        },
+                        DoubleDouble::default(),
+                    ],
+                    velocity_m_s: [1.0e-300, -29_780.5, 0.0],
+                    period_s: 1e-3,
+                    clock_epoch_s: DoubleDouble {
+                        hi: 86_400.5,
+                        lo: 3.1e-13,
+                    },
+                    clock_offset_s: DoubleDouble {
+                        hi: -1.0e11,
+                        lo: -7.450_580_596_923_828e-9,
+                    },
+                    clock_rate: -2.5e-11,
+                    delays: BeaconDef::DELAYS_CISLUNAR,
+                    ..Default::default()
+                }],
+                ..Default::default()
+            },
+            SourceDef {
+                name: "LUNA-1".into(),
+                kind: SourceDef::KIND_BEACON,
+                f0_hz: 1000.0,
+                beacon: vec![BeaconDef {
+                    worldline: BeaconDef::WORLDLINE_KEPLER,
+                    central_naif_id: 301,
+                    central_gm_m3_s2: 4.902_800_1e12,
+                    central_j2: 2.033e-4,
+                    central_radius_m: 1_738_000.0,
+                    a_m: 6_142_400.000_000_001,
+                    e: 0.6,
+                    i_rad: 1.0088,
+                    raan_rad: -0.0,
+                    argp_rad: std::f64::consts::FRAC_PI_2,
+                    mean_anomaly_rad: 5e-324,
+                    elements_epoch_tdb_s: DoubleDouble {
+                        hi: 799_675_200.25,
+                        lo: 1.0e-12,
+                    },
+                    spk_naif_id: -85,
+                    period_s: 1e-3,
+                    ..Default::default()
+                }],
                 ..Default::default()
             },
         ],

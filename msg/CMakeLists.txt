@@ -15,6 +15,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PulseArrival.msg"
   "msg/SourceResidual.msg"
   "msg/NavFix.msg"
+  "msg/DoubleDouble.msg"
+  "msg/BeaconDef.msg"
   "msg/SourceDef.msg"
   "msg/SourceSet.msg"
   "msg/Truth.msg"

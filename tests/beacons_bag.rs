@@ -8,7 +8,7 @@ use std::process::Command;
 
 use pulsar_nav::bag::BagReader;
 use pulsar_nav::msg::convert::frame_from_set;
-use pulsar_nav::msg::SourceSet;
+use pulsar_nav::msg::{NavFix, SourceSet};
 use pulsar_nav::offline::report::make_report;
 use pulsar_nav::offline::report_beacons::{beacon_plots, beacon_tracks};
 use pulsar_nav::offline::TOPIC_SOURCE_SET;
@@ -111,6 +111,34 @@ fn solving_the_bag_gives_fixes_at_their_sigma() {
             "{flags:?}: worst {}",
             s.max_3d_m
         );
+        // The residuals and chi-square are those of the beacon model: until
+        // the range residual scaled ct by the Doppler factor, every
+        // residual was ~1e6 m, chi2/dof ~1e14 and every fix "degraded".
+        let fx = fix_details(&fixes);
+        let (chi2, dof) = fx.iter().fold((0.0, 0u64), |(c, d), (f, _)| {
+            (c + f.chi2, d + u64::from(f.dof))
+        });
+        let per_dof = chi2 / dof as f64;
+        let ok = fx.iter().filter(|(f, _)| f.status == NavFix::OK).count();
+        let worst_normalised = fx
+            .iter()
+            .flat_map(|(f, _)| f.sources.iter().filter(|r| r.used))
+            .map(|r| r.normalized_residual.abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "{flags:?}: chi2/dof {per_dof:.3} over {dof} dof, {ok} of {} OK, worst |normalised residual| {worst_normalised:.2}",
+            fx.len()
+        );
+        assert!(
+            (0.8..=1.25).contains(&per_dof),
+            "{flags:?}: chi2/dof {per_dof}"
+        );
+        assert!(
+            ok * 100 >= 95 * fx.len(),
+            "{flags:?}: {ok} of {} OK",
+            fx.len()
+        );
+        assert!(worst_normalised < 6.0, "{flags:?}: {worst_normalised}");
     }
     std::fs::remove_dir_all(dir).ok();
 }
@@ -275,5 +303,113 @@ fn each_beacon_preset_survives_the_bag_to_a_millimetre() {
         assert!(s.n >= 25, "{preset}: {} fixes", s.n);
         assert!(s.max_3d_m < 1e-3, "{preset}: worst {} m", s.max_3d_m);
     }
+    std::fs::remove_dir_all(dir).ok();
+}
+
+fn source_set_of(path: &std::path::Path) -> (SourceSet, String) {
+    let r = BagReader::open(path).unwrap();
+    let m = r
+        .messages()
+        .map(Result::unwrap)
+        .find(|m| m.channel.topic == TOPIC_SOURCE_SET)
+        .expect("a SourceSet");
+    let hash = m
+        .channel
+        .metadata
+        .get("topic_type_hash")
+        .cloned()
+        .unwrap_or_default();
+    (m.decode().unwrap(), hash)
+}
+
+/// Each NavFix as decoded and as its CDR bytes (NaN pre-fit residuals
+/// make the decoded fixes unequal to themselves; the bytes compare).
+fn fix_details(path: &std::path::Path) -> Vec<(pulsar_nav::msg::NavFix, Vec<u8>)> {
+    BagReader::open(path)
+        .unwrap()
+        .messages()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == pulsar_nav::offline::TOPIC_FIX_DETAIL)
+        .map(|m| (m.decode().unwrap(), m.data))
+        .collect()
+}
+
+/// `tests/data/lunar_sourcedef_v1.mcap` was recorded with the v1
+/// `SourceDef` (beacons as text in `pepoch_mjd`; see tests/data/README.md).
+/// It still reads: to the same `SourceSet` as the same simulation written
+/// today, and to the same fixes, message for message.
+#[test]
+fn an_old_layout_bag_reads_and_solves_as_before() {
+    use pulsar_nav::msg::{legacy, type_hash, RosMessage, SourceDef};
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let old = root.join("tests/data/lunar_sourcedef_v1.mcap");
+    let dir = tmp("v1");
+    let new = dir.join("lunar_60s.mcap");
+    let run = |args: &[&str]| {
+        let out = Command::new(BIN).args(args).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    // The command in tests/data/README.md.
+    run(&[
+        "simulate",
+        "--scenario",
+        "lunar",
+        "--duration-s",
+        "60",
+        "--noise-s",
+        "1e-9",
+        "--sample-s",
+        "1",
+        "--truth-interval-s",
+        "10",
+        "--seed",
+        "1",
+        "-o",
+        new.to_str().unwrap(),
+    ]);
+    let (old_set, old_hash) = source_set_of(&old);
+    let (new_set, new_hash) = source_set_of(&new);
+    // The bags really have two layouts, and the old one is v1.
+    assert_eq!(old_hash, legacy::v1_type_hash().unwrap());
+    assert_eq!(new_hash, type_hash(SourceSet::TYPE_NAME).unwrap());
+    assert_ne!(old_hash, new_hash);
+    // The old text became BeaconDefs: the same set as written today.
+    assert_eq!(old_set.sources.len(), 4);
+    for d in &old_set.sources {
+        assert_eq!(d.kind, SourceDef::KIND_BEACON, "{}", d.name);
+        assert_eq!(d.beacon.len(), 1, "{}", d.name);
+        assert_eq!(d.pepoch_mjd, "", "{}", d.name);
+    }
+    assert_eq!(old_set, new_set);
+    // And the same fixes (5 over the minute, as the v1 pulsar-nav made).
+    let flags = [
+        "--method",
+        "window",
+        "--window-s",
+        "10",
+        "--degree",
+        "4",
+        "--fix-interval-s",
+        "10",
+    ];
+    let (fa, fb) = (dir.join("fixes_old.mcap"), dir.join("fixes_new.mcap"));
+    for (bag, out) in [(&old, &fa), (&new, &fb)] {
+        let mut args = vec!["solve", bag.to_str().unwrap(), "-o", out.to_str().unwrap()];
+        args.extend(flags);
+        run(&args);
+    }
+    let (a, b) = (fix_details(&fa), fix_details(&fb));
+    assert_eq!(a.len(), 5);
+    assert!(a
+        .iter()
+        .all(|(f, _)| f.status != pulsar_nav::msg::NavFix::INVALID));
+    let bytes = |v: &[(pulsar_nav::msg::NavFix, Vec<u8>)]| -> Vec<Vec<u8>> {
+        v.iter().map(|(_, b)| b.clone()).collect()
+    };
+    assert_eq!(bytes(&a), bytes(&b));
     std::fs::remove_dir_all(dir).ok();
 }

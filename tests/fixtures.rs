@@ -60,7 +60,7 @@ fn simulate_commands() -> Vec<(Vec<String>, String)> {
 #[test]
 fn regeneration_is_byte_for_byte_deterministic() {
     let cmds = simulate_commands();
-    assert_eq!(cmds.len(), 5, "five fixture commands in bags/README.md");
+    assert_eq!(cmds.len(), 6, "six fixture commands in bags/README.md");
     let dir = tmp("regen");
     for (mut args, out) in cmds {
         let committed = root().join(&out);
@@ -128,8 +128,8 @@ fn replaying_each_bag_reproduces_the_recorded_accuracy() {
     let rows = accuracy_rows();
     assert_eq!(
         rows.len(),
-        13,
-        "thirteen rows in the accuracy table of bags/README.md"
+        14,
+        "fourteen rows in the accuracy table of bags/README.md"
     );
     let dir = tmp("replay");
     for (k, r) in rows.iter().enumerate() {

@@ -8,7 +8,9 @@
 # Besides the sample bag: every message of the committed bags/ and of two
 # `solve` outputs is decoded by rosbags and by mcap-ros2-support and compared
 # with our reader; a rosbags-written SourceSet + PulseArrival bag is solved
-# by our `solve` and must give the same fixes as the original.
+# by our `solve` and must give the same fixes as the original. The beacon
+# fields (SourceDef.kind, BeaconDef) of bags/lunar.mcap are checked as
+# rosbags decodes them, and a v1 bag (beacons as text) as our reader does.
 #   SKIP_COLCON=1 scripts/peers/bags.sh   (only the rosbags/mcap checks)
 #
 # Prints PASS/FAIL lines and exits non-zero if any check failed.
@@ -54,4 +56,5 @@ cd "$WORK"
 "$V/bin/python" "$ROOT/tests/peers/check_bags.py" \
   --bag "$WORK/sample.mcap" --expected "$WORK/sample.expected.json" \
   --read-bag "$BIN/read_bag" --msg-dir "$ROOT/msg/msg" --workdir "$WORK" \
-  --pulsar-nav "$PN" --solve-source "$ROOT/bags/rest_1ns.mcap" "${OURS[@]}" "${EXTRA[@]}"
+  --pulsar-nav "$PN" --solve-source "$ROOT/bags/rest_1ns.mcap" "${OURS[@]}" "${EXTRA[@]}" \
+  --legacy-bag "$ROOT/tests/data/lunar_sourcedef_v1.mcap"

@@ -39,9 +39,11 @@ if [ "${PULSAR_NAV_IN_NETNS:-0}" != 1 ]; then
     "$VC/bin/pip" install -q 'cyclonedds==11.0.1'
   fi
   echo "== building pulsar-nav and the fixture"
-  cargo build --release --quiet --bin pulsar-nav --example ros_fixture
+  cargo build --release --quiet --bin pulsar-nav --example ros_fixture --example read_bag
   rm -rf "$BASE"; mkdir -p "$BASE"
   "$ROOT/target/release/examples/ros_fixture" "$BASE/fixture" 60
+  # The beacon SourceSet of bags/lunar.mcap with its raw CDR, for `ros_peer.py msgs`.
+  "$ROOT/target/release/examples/read_bag" "$ROOT/bags/lunar.mcap" --cdr | grep '"type":"pulsar_nav_msgs/msg/SourceSet"' > "$BASE/fixture/lunar_source_set.jsonl"
   ALL=0
   for d in $DISTROS; do
     echo "== ROS 2 $d peers: entering a private network namespace (only lo)"
@@ -85,6 +87,9 @@ stop_node() { # LOG
   if wait "$NODE"; then echo "PASS: node shut down cleanly on SIGTERM"; else echo "FAIL: node exit status $? (log: $1)"; RC=1; fi
 }
 peer() { "$V/bin/python" "$ROOT/tests/peers/ros_peer.py" "$@"; }
+
+echo "== 0. the rosidl-built SourceSet/SourceDef/BeaconDef: constants, bounds, rclpy (de)serialization of a beacon SourceSet (no DDS)"
+peer msgs --fixture "$FX" || RC=1
 
 echo "== 1. rclpy publisher -> node -> rclpy echo (fix, odom, fix_detail, diagnostics, /tf with publish_tf) and pulsar-nav echo --once"
 start_node "$WORK/node1.log" params.yaml -p publish_tf:=true

@@ -117,10 +117,12 @@ impl MessageRef<'_> {
                 wanted: T::TYPE_NAME,
             });
         }
-        from_cdr(self.data).map_err(|source| BagError::Decode {
-            topic: self.channel.topic.clone(),
-            log_time_ns: self.log_time_ns,
-            source,
+        T::from_cdr_with_schema(self.data, &self.channel.schema_text).map_err(|source| {
+            BagError::Decode {
+                topic: self.channel.topic.clone(),
+                log_time_ns: self.log_time_ns,
+                source,
+            }
         })
     }
 

@@ -1,71 +1,48 @@
-//! A beacon's world-line and clock as text in `SourceDef.pepoch_mjd`.
-//!
-//! Why there: a pulsar's `pepoch_mjd` is an MJD (or empty), and a new
-//! field would change the `SourceDef` schema text, its RIHS01 hash and the
-//! bytes of every pulsar bag. A beacon's `SourceDef` keeps `name`, `f0_hz`
-//! (1/period) and `direction_icrs` (its nominal direction) as for a pulsar,
-//! its `f0_hz_text` is `beacon` (not a number: a reader that does not know
-//! beacons refuses the set rather than take a beacon for a pulsar), and its
-//! `pepoch_mjd` reads
+//! Reading the beacon text of old bags: before `SourceDef` had a `kind`
+//! and a `BeaconDef` (`msg/msg/BeaconDef.msg`), a beacon travelled in the
+//! v1 `SourceDef` ([`super::legacy`]) with `f0_hz_text` = `beacon` and its
+//! world-line and clock as text in `pepoch_mjd`:
 //!
 //! `beacon/1 kepler body=moon a_m=… e=… i_rad=… raan_rad=… argp_rad=…
 //! mean_anomaly_rad=… epoch_j2000_s=hi,lo period_s=… clock_epoch_s=hi,lo
 //! offset_s=hi,lo rate=… delays=cislunar`
 //!
 //! (`earth-site ecef_m=x,y,z`, `inertial pos_m=hi,lo,hi,lo,hi,lo
-//! vel_m_s=x,y,z` and `spk naif_id=N` instead of `kepler …`). Numbers are
-//! Rust's shortest round-trip form and double-doubles are written as their
-//! two parts, so a beacon survives write → read bit for bit. Coordinate
-//! time 0 is `SourceSet.time_origin_mjd` (TDB), which a beacon set needs.
+//! vel_m_s=x,y,z` and `spk naif_id=N` instead of `kepler …`), numbers in
+//! Rust's shortest round-trip form, double-doubles as their two parts.
+//! pulsar-nav no longer writes it; this module parses it (bit for bit) so
+//! that bags recorded with the old schema still read.
 
-use std::sync::Arc;
-
-use crate::beacon::{
-    Beacon, BeaconClock, BeaconContext, CentralBody, OrbitElements, WorldLineSpec,
-};
+use super::beacon_def::BeaconParts;
+use crate::beacon::{BeaconClock, CentralBody, OrbitElements, WorldLineSpec};
 use crate::dd::Dd;
 use crate::timescale::Tdb;
 
 /// Prefix that marks a beacon descriptor (and its format version).
 pub const BEACON_PREFIX: &str = "beacon/1 ";
 
-/// A TDB instant as MJD text (`SourceSet.time_origin_mjd`): exact for
-/// whole seconds (`60800`, `60800.5`), else to 1e-12 day.
-pub fn tdb_mjd_text(t: Tdb) -> String {
-    // Seconds since MJD 0 TDB: (s_J2000 + 51544.5 d).
-    let s = t.seconds_since_j2000() + Dd::from_i64(51_544 * 86_400 + 43_200);
-    let (whole, frac) = s.floor_split();
-    let day = whole.div_euclid(86_400);
-    let sec = whole.rem_euclid(86_400);
-    if frac == 0.0 && sec == 0 {
-        return day.to_string();
-    }
-    let f = (sec as f64 + frac) / 86_400.0;
-    let digits = format!("{f:.12}");
-    format!(
-        "{day}{}",
-        digits.trim_start_matches('0').trim_end_matches('0')
-    )
-}
-
 /// Whether a `pepoch_mjd` holds a beacon.
 pub fn is_beacon_text(pepoch_mjd: &str) -> bool {
     pepoch_mjd.starts_with(BEACON_PREFIX)
 }
 
+#[cfg(test)]
 fn dd(x: Dd) -> String {
     format!("{:?},{:?}", x.hi, x.lo)
 }
 
+#[cfg(test)]
 fn body_name(c: &CentralBody) -> Option<&'static str> {
     ["earth", "moon", "mars", "sun"]
         .into_iter()
         .find(|n| CentralBody::by_name(n).as_ref() == Some(c))
 }
 
-/// The descriptor of a beacon; `None` for a central body that has no name
-/// (custom GM or radius), which the text cannot carry.
-pub fn beacon_text(b: &Beacon) -> Option<String> {
+/// The descriptor the old writer gave a beacon (tests only: to show that
+/// the reader takes it back bit for bit); `None` for a central body that
+/// has no name (custom GM or radius), which the text cannot carry.
+#[cfg(test)]
+pub(crate) fn legacy_beacon_text(b: &BeaconParts) -> Option<String> {
     let wl = match &b.spec {
         WorldLineSpec::Kepler { central, elements } => {
             let e = elements;
@@ -99,11 +76,7 @@ pub fn beacon_text(b: &Beacon) -> Option<String> {
         ),
     };
     let c = &b.clock;
-    let delays = if b.context.shapiro.is_empty() {
-        "none"
-    } else {
-        "cislunar"
-    };
+    let delays = if b.cislunar { "cislunar" } else { "none" };
     Some(format!(
         "{BEACON_PREFIX}{wl} period_s={:?} clock_epoch_s={} offset_s={} rate={:?} delays={delays}",
         c.period_s,
@@ -153,19 +126,8 @@ impl<'a> Fields<'a> {
     }
 }
 
-/// What a descriptor says, before binding to a context.
-pub struct BeaconText {
-    /// The world-line.
-    pub spec: WorldLineSpec,
-    /// The clock.
-    pub clock: BeaconClock,
-    /// Whether the signal carries the Sun's, the Earth's and the Moon's
-    /// delays (`delays=cislunar`) or none.
-    pub cislunar: bool,
-}
-
 /// Parses a descriptor (the text after [`BEACON_PREFIX`] included).
-pub fn parse_beacon_text(text: &str) -> Result<BeaconText, String> {
+pub fn parse_beacon_text(text: &str) -> Result<BeaconParts, String> {
     let rest = text
         .strip_prefix(BEACON_PREFIX)
         .ok_or_else(|| format!("{text:?} does not start with {BEACON_PREFIX:?}"))?;
@@ -245,36 +207,65 @@ pub fn parse_beacon_text(text: &str) -> Result<BeaconText, String> {
             ))
         }
     };
-    Ok(BeaconText {
+    Ok(BeaconParts {
         spec,
         clock,
         cislunar,
     })
 }
 
-/// The beacon `name` of a descriptor, bound to `context` (or, when the
-/// descriptor says `delays=none`, to the same ephemeris and origin without
-/// delays) and checked over `[t_from, t_to]` s. SPK world-lines need their
-/// kernel, which a `SourceSet` does not carry: give them through
-/// `sources.*` parameters instead.
-pub fn beacon_from_text(
-    name: &str,
-    text: &str,
-    context: &Arc<BeaconContext>,
-    t_from: f64,
-    t_to: f64,
-) -> Result<Beacon, String> {
-    let t = parse_beacon_text(text)?;
-    let ctx = if t.cislunar {
-        context.clone()
-    } else {
-        Arc::new(BeaconContext::flat(
-            context.ephemeris.clone(),
-            context.time_origin,
-        ))
-    };
-    if matches!(t.spec, WorldLineSpec::Spk { .. }) {
-        return Err("an SPK world-line needs its kernel, which a SourceSet does not carry; give the beacon through sources.* parameters (solve --params) instead".into());
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_old_text_reads_back_bit_for_bit_for_every_world_line_kind() {
+        let dd = |hi: f64, lo: f64| Dd { hi, lo };
+        let clock = BeaconClock {
+            period_s: 1e-3,
+            epoch_s: dd(12.5, 1.0e-16),
+            offset_s: dd(-1.0e11, -7.450_580_596_923_828e-9),
+            rate: 3e-12,
+        };
+        let specs = [
+            WorldLineSpec::Kepler {
+                central: CentralBody::MOON,
+                elements: OrbitElements {
+                    a_m: 6_142_400.000_000_001,
+                    e: 0.6,
+                    i_rad: 1.0088,
+                    raan_rad: -0.0,
+                    argp_rad: std::f64::consts::FRAC_PI_2,
+                    mean_anomaly_rad: 5e-324,
+                    epoch: Tdb::from_seconds_since_j2000(dd(799_675_200.25, 1.0e-12)),
+                },
+            },
+            WorldLineSpec::EarthSite {
+                ecef_m: [-4_554_231.533, 2_816_759.1, -3_454_036.302],
+            },
+            WorldLineSpec::Inertial {
+                pos_m: [dd(1.0e20, 1234.5), dd(-3.0e19, -0.001), dd(0.0, 0.0)],
+                vel_m_s: [1.0e-300, -29_780.5, 0.0],
+            },
+            WorldLineSpec::Spk { naif_id: -85 },
+        ];
+        for (k, spec) in specs.into_iter().enumerate() {
+            let p = BeaconParts {
+                spec,
+                clock,
+                cislunar: k % 2 == 0,
+            };
+            let text = legacy_beacon_text(&p).unwrap();
+            assert!(is_beacon_text(&text), "{text}");
+            let back = parse_beacon_text(&text).unwrap();
+            assert_eq!(back, p, "{text}");
+            // The new message takes the same parts, bit for bit.
+            let def = super::super::beacon_def::beacon_def(&back);
+            assert_eq!(super::super::beacon_def::beacon_parts(&def).unwrap(), p);
+        }
+        assert!(parse_beacon_text("beacon/1 kepler body=pluto").is_err());
+        assert!(parse_beacon_text("beacon/1 warp")
+            .unwrap_err()
+            .contains("warp"));
     }
-    Beacon::new(name, t.spec, t.clock, ctx, &[], t_from, t_to).map_err(|e| e.to_string())
 }

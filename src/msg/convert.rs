@@ -48,7 +48,7 @@ use std::sync::Arc;
 
 use nalgebra::Vector3;
 
-use super::beacon_text::{beacon_from_text, is_beacon_text};
+use super::beacon_def::{beacon_def, beacon_from_def, tdb_mjd_text, BeaconParts};
 use super::{
     ClockReading, CoordinateTime, Header, MsgError, NavFix, Odometry, Point, Pose,
     PoseWithCovariance, PoseWithCovarianceStamped, Quaternion, SourceDef, SourceResidual,
@@ -65,10 +65,6 @@ use crate::timescale::{Tdb, TimeScale};
 
 /// Significant digits of `SourceDef.f0_hz_text` (all a double-double holds).
 pub const F0_TEXT_DIGITS: usize = 31;
-
-/// `SourceDef.f0_hz_text` of a beacon (its period is in the descriptor in
-/// `pepoch_mjd`, [`super::beacon_text`]; `f0_hz` is 1/period).
-pub const BEACON_F0_TEXT: &str = "beacon";
 
 /// Variance written on the orientation diagonal of a pose covariance:
 /// "not estimated" (see the module docs).
@@ -332,28 +328,34 @@ pub fn source_set_info(set: &SourceSet) -> Result<SourceSetInfo, MsgError> {
     })
 }
 
-/// The `SourceDef` of a source (spin epoch at coordinate time 0, no MJD).
+/// The `SourceDef` of a source (spin epoch at coordinate time 0, no MJD):
+/// a pulsar's spin model, or a beacon's `BeaconDef` (its world-line, clock
+/// and delays; `f0_hz` is 1/period, `f0_hz_text` empty).
 pub fn source_def(s: &Source) -> SourceDef {
     let n = s.nhat();
+    let beacon: Vec<_> = s
+        .as_beacon()
+        .map(|b| beacon_def(&BeaconParts::of(b)))
+        .into_iter()
+        .collect();
     SourceDef {
         name: s.name.clone(),
-        // Not a number for a beacon, so that a reader that does not know
-        // beacons refuses the set instead of taking it for a pulsar.
-        f0_hz_text: if s.as_beacon().is_some() {
-            BEACON_F0_TEXT.to_string()
+        kind: if beacon.is_empty() {
+            SourceDef::KIND_PULSAR
         } else {
+            SourceDef::KIND_BEACON
+        },
+        f0_hz_text: if beacon.is_empty() {
             s.spin.f0_hz.to_decimal(F0_TEXT_DIGITS).unwrap_or_default()
+        } else {
+            String::new()
         },
         f0_hz: s.spin.f0_hz.to_f64(),
         f1_hz_per_s: s.spin.f1_hz_per_s,
         direction_icrs: [n.x, n.y, n.z],
         pepoch: CoordinateTime::default(),
-        // A beacon's world-line and clock ride in `pepoch_mjd`
-        // ([`super::beacon_text`]).
-        pepoch_mjd: s
-            .as_beacon()
-            .and_then(super::beacon_text::beacon_text)
-            .unwrap_or_default(),
+        pepoch_mjd: String::new(),
+        beacon,
     }
 }
 
@@ -373,7 +375,7 @@ pub fn source_set(
         .map(|b| b.context.time_origin)
         .filter(|_| info.time_origin_mjd.trim().is_empty());
     let (time_origin_mjd, time_scale) = match beacon_origin {
-        Some(t) => (super::beacon_text::tdb_mjd_text(t), "TDB".to_string()),
+        Some(t) => (tdb_mjd_text(t), "TDB".to_string()),
         None => (info.time_origin_mjd.clone(), info.time_scale.clone()),
     };
     SourceSet {
@@ -390,10 +392,12 @@ pub fn source_set(
     }
 }
 
-/// The sources of a `SourceSet`: F0 from `f0_hz_text` (all its digits)
-/// or, when that is empty, from `f0_hz`; directions from `direction_icrs`.
-/// A spin epoch other than 0 is refused (the engine counts phases from
-/// coordinate time 0).
+/// The sources of a `SourceSet`. Pulsars: F0 from `f0_hz_text` (all its
+/// digits) or, when that is empty, from `f0_hz`; directions from
+/// `direction_icrs`; a spin epoch other than 0 is refused (the engine
+/// counts phases from coordinate time 0). Beacons: from their one
+/// `BeaconDef`, bound to the embedded ephemeris with coordinate time 0 at
+/// `time_origin_mjd`.
 pub fn sources_from_set(set: &SourceSet) -> Result<Vec<Source>, MsgError> {
     let beacons = beacon_context(set)?;
     set.sources
@@ -402,10 +406,28 @@ pub fn sources_from_set(set: &SourceSet) -> Result<Vec<Source>, MsgError> {
         .map(|(k, d)| {
             let bad =
                 |why: String| MsgError::BadSourceSet(format!("source #{k} ({:?}): {why}", d.name));
-            if let Some(ctx) = beacons.as_ref().filter(|_| is_beacon_text(&d.pepoch_mjd)) {
-                let (from, to) = crate::params::beacons::BEACON_SPAN_S;
-                let b = beacon_from_text(&d.name, &d.pepoch_mjd, ctx, from, to).map_err(bad)?;
-                return Source::beacon(b).map_err(|e| bad(e.to_string()));
+            match (d.kind, d.beacon.as_slice(), beacons.as_ref()) {
+                (SourceDef::KIND_BEACON, [def], Some(ctx)) => {
+                    let (from, to) = crate::params::beacons::BEACON_SPAN_S;
+                    let b = beacon_from_def(&d.name, def, ctx, from, to).map_err(bad)?;
+                    return Source::beacon(b).map_err(|e| bad(e.to_string()));
+                }
+                (SourceDef::KIND_BEACON, defs, _) => {
+                    return Err(bad(format!(
+                        "kind is KIND_BEACON but beacon has {} elements, not one",
+                        defs.len()
+                    )))
+                }
+                (SourceDef::KIND_PULSAR, [], _) => {}
+                (SourceDef::KIND_PULSAR, _, _) => return Err(bad(
+                    "kind is KIND_PULSAR but beacon is not empty (a beacon needs kind KIND_BEACON)"
+                        .into(),
+                )),
+                (k, _, _) => {
+                    return Err(bad(format!(
+                        "kind {k} is not KIND_PULSAR (0) or KIND_BEACON (1)"
+                    )))
+                }
             }
             let f0 = if d.f0_hz_text.trim().is_empty() {
                 Dd::from_f64(d.f0_hz)
@@ -440,7 +462,7 @@ pub fn sources_from_set(set: &SourceSet) -> Result<Vec<Source>, MsgError> {
 /// DE421 with coordinate time 0 at `time_origin_mjd` (TDB), which a set
 /// with beacons must state.
 fn beacon_context(set: &SourceSet) -> Result<Option<Arc<BeaconContext>>, MsgError> {
-    if !set.sources.iter().any(|d| is_beacon_text(&d.pepoch_mjd)) {
+    if !set.sources.iter().any(|d| d.kind == SourceDef::KIND_BEACON) {
         return Ok(None);
     }
     let origin = Tdb::from_mjd_text(&set.time_origin_mjd).map_err(|e| {
@@ -677,7 +699,7 @@ mod tests {
                     assert_eq!(x.context.time_origin, y.context.time_origin);
                     assert_eq!(x.context.shapiro, y.context.shapiro);
                 }
-                (None, None) => assert_eq!(set.sources[4].pepoch_mjd, ""),
+                (None, None) => assert!(set.sources[4].beacon.is_empty()),
                 _ => panic!("{}: beacon/pulsar kind changed", a.name),
             }
         }
@@ -688,23 +710,39 @@ mod tests {
             ("60800", "TDB")
         );
         assert_eq!(own.sources, set.sources);
-        // A reader that does not know beacons finds no frequency text.
-        assert_eq!(set.sources[0].f0_hz_text, BEACON_F0_TEXT);
-        assert!(Dd::parse_decimal(&set.sources[0].f0_hz_text).is_none());
+        // A beacon says so, and carries its world-line in its BeaconDef.
+        assert_eq!(set.sources[0].kind, SourceDef::KIND_BEACON);
+        assert_eq!(set.sources[0].f0_hz_text, "");
+        assert_eq!(set.sources[0].pepoch_mjd, "");
+        assert_eq!(set.sources[0].beacon.len(), 1);
+        assert_eq!(set.sources[4].kind, SourceDef::KIND_PULSAR);
         assert!((set.sources[0].f0_hz - 1e3).abs() < 1e-9);
         // A set with beacons needs its time origin.
         let mut bad = set.clone();
         bad.time_origin_mjd.clear();
         let e = frame_from_set(&bad).unwrap_err().to_string();
         assert!(e.contains("time_origin_mjd"), "{e}");
-        // A damaged descriptor names the source and the field.
+        // A damaged BeaconDef names the source and what is wrong.
         let mut bad = set.clone();
-        bad.sources[1].pepoch_mjd = bad.sources[1].pepoch_mjd.replace("e=0.6", "e=1.5");
+        bad.sources[1].beacon[0].e = 1.5;
         let e = frame_from_set(&bad).unwrap_err().to_string();
         assert!(e.contains("LUNA-2"), "{e}");
-        let mut bad = set;
-        bad.sources[0].pepoch_mjd = "beacon/1 kepler body=pluto".into();
+        let mut bad = set.clone();
+        bad.sources[0].beacon[0].central_naif_id = 134_340;
         let e = frame_from_set(&bad).unwrap_err().to_string();
-        assert!(e.contains("pluto"), "{e}");
+        assert!(e.contains("134340"), "{e}");
+        // kind and beacon must agree.
+        let mut bad = set.clone();
+        bad.sources[0].beacon.clear();
+        let e = frame_from_set(&bad).unwrap_err().to_string();
+        assert!(e.contains("0 elements"), "{e}");
+        let mut bad = set.clone();
+        bad.sources[0].kind = SourceDef::KIND_PULSAR;
+        let e = frame_from_set(&bad).unwrap_err().to_string();
+        assert!(e.contains("KIND_PULSAR but beacon"), "{e}");
+        let mut bad = set;
+        bad.sources[0].kind = 7;
+        let e = frame_from_set(&bad).unwrap_err().to_string();
+        assert!(e.contains("kind 7"), "{e}");
     }
 }

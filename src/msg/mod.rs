@@ -11,9 +11,11 @@
 //! produced by serde with the `cdr-encoding` crate (the one RustDDS and
 //! ros2-client use). A struct's field order *is* its CDR layout.
 
+pub mod beacon_def;
 pub mod beacon_text;
 pub mod convert;
 pub mod hash;
+pub mod legacy;
 pub mod msgdef;
 pub mod nav;
 pub mod std_types;
@@ -39,6 +41,15 @@ pub trait RosMessage: Serialize + DeserializeOwned + Default + Clone {
     /// agreement test to see the element types).
     fn sample() -> Self {
         Self::default()
+    }
+
+    /// Decodes a payload recorded under `schema` (a bag channel's `ros2msg`
+    /// schema text; empty: none, taken as this version's layout). Types
+    /// whose older layouts pulsar-nav still reads ([`SourceSet`], see
+    /// [`legacy`]) tell them apart here; the others ignore `schema`.
+    fn from_cdr_with_schema(bytes: &[u8], schema: &str) -> Result<Self, MsgError> {
+        let _ = schema;
+        from_cdr(bytes)
     }
 }
 
@@ -73,6 +84,17 @@ pub enum MsgError {
     /// A `SourceSet` does not define a usable null frame.
     #[error("SourceSet: {0}")]
     BadSourceSet(String),
+    /// A bag's schema for a type is neither this version's layout nor an
+    /// older one pulsar-nav reads.
+    #[error("the recorded schema of {type_name} has RIHS01 {hash}, a layout this pulsar-nav does not read (it reads {known}); read the bag with the pulsar-nav version that wrote it")]
+    UnknownLayout {
+        /// The type.
+        type_name: &'static str,
+        /// The hash of the recorded schema.
+        hash: String,
+        /// The hashes this version reads.
+        known: String,
+    },
     /// A clock reading or coordinate time does not fit its wire form.
     #[error("time out of range for the wire format: {what}")]
     ClockOutOfRange {
@@ -117,6 +139,8 @@ pub static DEFINITIONS: &[(&str, &str)] = defs! {
     "pulsar_nav_msgs/msg/PulseArrival" => "../../msg/msg/PulseArrival.msg",
     "pulsar_nav_msgs/msg/SourceResidual" => "../../msg/msg/SourceResidual.msg",
     "pulsar_nav_msgs/msg/NavFix" => "../../msg/msg/NavFix.msg",
+    "pulsar_nav_msgs/msg/DoubleDouble" => "../../msg/msg/DoubleDouble.msg",
+    "pulsar_nav_msgs/msg/BeaconDef" => "../../msg/msg/BeaconDef.msg",
     "pulsar_nav_msgs/msg/SourceDef" => "../../msg/msg/SourceDef.msg",
     "pulsar_nav_msgs/msg/SourceSet" => "../../msg/msg/SourceSet.msg",
     "pulsar_nav_msgs/msg/Truth" => "../../msg/msg/Truth.msg",

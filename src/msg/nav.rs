@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::std_types::{ros_type, Header};
-use super::MsgError;
+use super::{MsgError, RosMessage};
 use crate::arrival::Arrival;
 use crate::dd::Dd;
 use crate::source::SourceId;
@@ -271,12 +271,102 @@ impl Default for NavFix {
     }
 }
 
+/// `pulsar_nav_msgs/msg/DoubleDouble`: `hi + lo`, the wire form of a
+/// [`Dd`] (bit for bit).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DoubleDouble {
+    /// The leading float64.
+    pub hi: f64,
+    /// The rounding error of `hi`.
+    pub lo: f64,
+}
+ros_type!(DoubleDouble, "pulsar_nav_msgs/msg/DoubleDouble");
+
+impl From<Dd> for DoubleDouble {
+    fn from(x: Dd) -> DoubleDouble {
+        DoubleDouble { hi: x.hi, lo: x.lo }
+    }
+}
+
+impl From<DoubleDouble> for Dd {
+    fn from(x: DoubleDouble) -> Dd {
+        Dd { hi: x.hi, lo: x.lo }
+    }
+}
+
+/// `pulsar_nav_msgs/msg/BeaconDef`: a beacon's world-line (one group of
+/// fields, chosen by `worldline`), clock and delays.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BeaconDef {
+    /// [`BeaconDef::WORLDLINE_KEPLER`], [`BeaconDef::WORLDLINE_EARTH_SITE`],
+    /// [`BeaconDef::WORLDLINE_INERTIAL`] or [`BeaconDef::WORLDLINE_SPK`].
+    pub worldline: u8,
+    /// Kepler: NAIF id of the central body.
+    pub central_naif_id: i32,
+    /// Kepler: GM of the central body, m³/s².
+    pub central_gm_m3_s2: f64,
+    /// Kepler: J2 of the central body.
+    pub central_j2: f64,
+    /// Kepler: equatorial radius of the central body, m.
+    pub central_radius_m: f64,
+    /// Kepler: semi-major axis, m.
+    pub a_m: f64,
+    /// Kepler: eccentricity.
+    pub e: f64,
+    /// Kepler: inclination, rad.
+    pub i_rad: f64,
+    /// Kepler: right ascension of the ascending node, rad.
+    pub raan_rad: f64,
+    /// Kepler: argument of periapsis, rad.
+    pub argp_rad: f64,
+    /// Kepler: mean anomaly at the epoch, rad.
+    pub mean_anomaly_rad: f64,
+    /// Kepler: epoch, TDB s since J2000.
+    pub elements_epoch_tdb_s: DoubleDouble,
+    /// Earth site: ECEF position, m.
+    pub site_ecef_m: [f64; 3],
+    /// Inertial: position at t = 0, m.
+    pub position_m: [DoubleDouble; 3],
+    /// Inertial: velocity, m/s.
+    pub velocity_m_s: [f64; 3],
+    /// SPK: the target's NAIF id.
+    pub spk_naif_id: i32,
+    /// Pulse period in proper time, s.
+    pub period_s: f64,
+    /// Coordinate time at which the clock reads `clock_offset_s`, s.
+    pub clock_epoch_s: DoubleDouble,
+    /// Clock reading at `clock_epoch_s`, s.
+    pub clock_offset_s: DoubleDouble,
+    /// Fractional rate error of the clock.
+    pub clock_rate: f64,
+    /// [`BeaconDef::DELAYS_NONE`] or [`BeaconDef::DELAYS_CISLUNAR`].
+    pub delays: u8,
+}
+ros_type!(BeaconDef, "pulsar_nav_msgs/msg/BeaconDef");
+
+impl BeaconDef {
+    /// World-line: Keplerian elements about a body.
+    pub const WORLDLINE_KEPLER: u8 = 0;
+    /// World-line: fixed on the rotating Earth.
+    pub const WORLDLINE_EARTH_SITE: u8 = 1;
+    /// World-line: uniform motion.
+    pub const WORLDLINE_INERTIAL: u8 = 2;
+    /// World-line: an SPK segment.
+    pub const WORLDLINE_SPK: u8 = 3;
+    /// No gravitational delay.
+    pub const DELAYS_NONE: u8 = 0;
+    /// The Sun's, the Earth's and the Moon's delays.
+    pub const DELAYS_CISLUNAR: u8 = 1;
+}
+
 /// `pulsar_nav_msgs/msg/SourceDef`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SourceDef {
     /// Source name.
     pub name: String,
-    /// F0 as decimal text (full precision).
+    /// [`SourceDef::KIND_PULSAR`] or [`SourceDef::KIND_BEACON`].
+    pub kind: u8,
+    /// F0 as decimal text (full precision; empty for a beacon).
     pub f0_hz_text: String,
     /// F0 as float64.
     pub f0_hz: f64,
@@ -288,8 +378,21 @@ pub struct SourceDef {
     pub pepoch: CoordinateTime,
     /// Spin epoch MJD text (may be empty).
     pub pepoch_mjd: String,
+    /// The beacon (one element for [`SourceDef::KIND_BEACON`], none for a
+    /// pulsar; the `.msg` bounds it to one).
+    pub beacon: Vec<BeaconDef>,
 }
-ros_type!(SourceDef, "pulsar_nav_msgs/msg/SourceDef");
+ros_type!(SourceDef, "pulsar_nav_msgs/msg/SourceDef", sample: SourceDef {
+    beacon: vec![BeaconDef::default()],
+    ..Default::default()
+});
+
+impl SourceDef {
+    /// Kind: a pulsar.
+    pub const KIND_PULSAR: u8 = 0;
+    /// Kind: an artificial beacon (`beacon` holds it).
+    pub const KIND_BEACON: u8 = 1;
+}
 
 /// `pulsar_nav_msgs/msg/SourceSet`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -310,10 +413,20 @@ pub struct SourceSet {
     /// The sources.
     pub sources: Vec<SourceDef>,
 }
-ros_type!(SourceSet, "pulsar_nav_msgs/msg/SourceSet", sample: SourceSet {
-    sources: vec![SourceDef::default()],
-    ..Default::default()
-});
+impl RosMessage for SourceSet {
+    const TYPE_NAME: &'static str = "pulsar_nav_msgs/msg/SourceSet";
+    fn sample() -> Self {
+        SourceSet {
+            sources: vec![SourceDef::sample()],
+            ..Default::default()
+        }
+    }
+    /// Either layout: this version's, or v1 (beacons as text), upgraded
+    /// ([`super::legacy`]).
+    fn from_cdr_with_schema(bytes: &[u8], schema: &str) -> Result<Self, MsgError> {
+        super::legacy::source_set_from_cdr(bytes, schema)
+    }
+}
 
 /// `pulsar_nav_msgs/msg/Truth`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

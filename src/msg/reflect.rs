@@ -326,13 +326,15 @@ mod tests {
             PulseArrival,
             SourceResidual,
             NavFix,
+            DoubleDouble,
+            BeaconDef,
             SourceDef,
             SourceSet,
             Truth
         );
         assert!(errs.is_empty(), "{}", errs.join("\n"));
         // Every definition has a Rust type checked above.
-        assert_eq!(DEFINITIONS.len(), 29);
+        assert_eq!(DEFINITIONS.len(), 31);
     }
 
     #[test]

@@ -78,9 +78,12 @@ impl Prior {
 
 /// Range residual rho - h·r, computed without losing the ~1e15 m terms.
 fn range_residual(frame: &NullFrame, id: SourceId, rho: Dd, r: &Event) -> f64 {
+    // A pulsar's row is (1, n̂); a beacon's linearised row is D (1, n̂),
+    // whose time part must scale ct too (ct reaches 1e11 m, so D − 1 ~ 1e-5
+    // left out is a residual of 1e6 m).
     let h = frame.unit_row(id);
     let spatial = h[1] * r.pos_m.x + h[2] * r.pos_m.y + h[3] * r.pos_m.z;
-    (rho - r.ct_m).to_f64() - spatial
+    (rho - r.ct_m.mul_f64(h[0])).to_f64() - spatial
 }
 
 struct Solution {

@@ -8,7 +8,8 @@ any failed.
   check_bags.py --bag SAMPLE.mcap --expected SAMPLE.expected.json
                 --read-bag READ_BAG_BINARY --msg-dir msg/msg --workdir DIR
                 [--install ROS_MSGS_INSTALL] [--ros-venv .venv-ros]
-                [--our-bag BAG ...] [--pulsar-nav BIN --solve-source ARRIVALS.mcap]
+                [--our-bag BAG ...] [--legacy-bag V1.mcap]
+                [--pulsar-nav BIN --solve-source ARRIVALS.mcap]
 """
 
 import argparse
@@ -379,6 +380,78 @@ def check_rosbags_bag_solves(args, ts):
         report(False, name, repr(exc))
 
 
+def check_beacon_fields(args):
+    """The beacon fields of SourceSet as rosbags decodes them from the bags'
+    own schemas: bags/lunar.mcap has four KIND_BEACON sources with one Kepler
+    BeaconDef each, the pulsar bags KIND_PULSAR sources without one; and a
+    v1 bag (beacons as text) is read by our reader as the same beacons."""
+    name = 'SourceDef.kind / BeaconDef in our bags, as rosbags decodes them'
+    try:
+        consts = {}
+        for ty in ('SourceDef', 'BeaconDef'):
+            text = (Path(args.msg_dir) / f'{ty}.msg').read_text()
+            for c in get_types_from_msg(text, f'pulsar_nav_msgs/msg/{ty}')[f'pulsar_nav_msgs/msg/{ty}'][0]:
+                consts[c[0]] = c[2]
+        problems = []
+        seen = {}
+        for bag in args.our_bag:
+            with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.EMPTY)) as reader:
+                for conn, lt, raw in reader.messages():
+                    if conn.msgtype != 'pulsar_nav_msgs/msg/SourceSet':
+                        continue
+                    m = reader.deserialize(raw, conn.msgtype)
+                    nb = 0
+                    for sd in m.sources:
+                        if sd.kind == consts['KIND_BEACON']:
+                            nb += 1
+                            if len(sd.beacon) != 1 or sd.f0_hz_text != '' or abs(sd.f0_hz * sd.beacon[0].period_s - 1) > 1e-15:
+                                problems.append(f'{Path(bag).name}: {sd.name}: beacon {len(sd.beacon)}, f0 {sd.f0_hz_text!r}')
+                        elif sd.kind == consts['KIND_PULSAR']:
+                            if len(sd.beacon) != 0 or float(sd.f0_hz_text) <= 0:
+                                problems.append(f'{Path(bag).name}: {sd.name}: a pulsar with {len(sd.beacon)} BeaconDef')
+                        else:
+                            problems.append(f'{Path(bag).name}: {sd.name}: kind {sd.kind}')
+                    seen[Path(bag).name] = (len(m.sources), nb, m)
+        lunar = seen.get('lunar.mcap')
+        if lunar is None or lunar[:2] != (4, 4):
+            problems.append(f'lunar.mcap: (sources, beacons) {lunar and lunar[:2]}, expected (4, 4)')
+        else:
+            for sd in lunar[2].sources:
+                b = sd.beacon[0]
+                if (b.worldline, b.central_naif_id, b.e, b.period_s, b.delays) != (consts['WORLDLINE_KEPLER'], 301, 0.6, 1e-3, consts['DELAYS_CISLUNAR']):
+                    problems.append(f'lunar.mcap: {sd.name}: {(b.worldline, b.central_naif_id, b.e, b.period_s, b.delays)}')
+        pulsar_bags = [k for k, v in seen.items() if v[1] == 0]
+        if len(pulsar_bags) < 4:
+            problems.append(f'only {len(pulsar_bags)} pulsar-only SourceSet bags')
+        report(not problems, name, '; '.join(problems[:5]) if problems else f'lunar.mcap: 4 Kepler beacons about NAIF 301; {len(pulsar_bags)} pulsar bags: KIND_PULSAR, no BeaconDef')
+    except Exception as exc:  # noqa: BLE001
+        report(False, name, repr(exc))
+    if not args.legacy_bag:
+        return
+    name = 'a v1 bag (beacons as text in pepoch_mjd): our reader gives the same sources as BeaconDefs'
+    try:
+        with AnyReader([Path(args.legacy_bag)], default_typestore=get_typestore(Stores.EMPTY)) as reader:
+            v1 = [reader.deserialize(raw, c.msgtype) for c, lt, raw in reader.messages() if c.msgtype == 'pulsar_nav_msgs/msg/SourceSet']
+        ours = [v[1] for k, v in read_ours(args.read_bag, args.legacy_bag).items() if v[0] == 'pulsar_nav_msgs/msg/SourceSet']
+        problems = []
+        if len(v1) != 1 or len(ours) != 1:
+            problems.append(f'{len(v1)} / {len(ours)} SourceSets')
+        else:
+            for a, b in zip(v1[0].sources, ours[0]['sources']):
+                if hasattr(a, 'kind') or not a.pepoch_mjd.startswith('beacon/1 kepler body=moon'):
+                    problems.append(f'{a.name}: not v1 text in the bag')
+                if (b['name'], b['kind'], len(b['beacon']), b['f0_hz'], list(b['direction_icrs'])) != (a.name, consts['KIND_BEACON'], 1, a.f0_hz, list(a.direction_icrs)):
+                    problems.append(f'{a.name}: ours {b["name"]} kind {b["kind"]}')
+                # The text's numbers are the BeaconDef's.
+                words = dict(w.split('=', 1) for w in a.pepoch_mjd.split()[2:])
+                d = b['beacon'][0]
+                if (float(words['a_m']), float(words['e']), float(words['period_s'])) != (d['a_m'], d['e'], d['period_s']):
+                    problems.append(f'{a.name}: text {words["a_m"]} {words["e"]} vs BeaconDef {d["a_m"]} {d["e"]}')
+        report(not problems, name, '; '.join(problems[:3]) if problems else f'{len(v1[0].sources)} beacons')
+    except Exception as exc:  # noqa: BLE001
+        report(False, name, repr(exc))
+
+
 def check_colcon_hashes(args, expected, ts):
     name = 'RIHS01 in the colcon-built share/pulsar_nav_msgs/msg/*.json = ours = rosbags'
     share = Path(args.install) / 'share' / 'pulsar_nav_msgs' / 'msg'
@@ -423,6 +496,7 @@ def main():
     ap.add_argument('--install')
     ap.add_argument('--ros-venv')
     ap.add_argument('--our-bag', action='append', default=[], help='a bag of ours whose every message both libraries must decode to our values')
+    ap.add_argument('--legacy-bag', help='a bag with the v1 SourceSet layout (beacons as text)')
     ap.add_argument('--pulsar-nav', help='the pulsar-nav binary (for the solve check)')
     ap.add_argument('--solve-source', help='a simulated arrivals bag to re-write with rosbags and solve')
     args = ap.parse_args()
@@ -431,6 +505,7 @@ def main():
     check_written_bag(args, expected, ts)
     check_rosbags_written_bag(args, ts)
     check_our_bags(args)
+    check_beacon_fields(args)
     if args.pulsar_nav and args.solve_source:
         check_rosbags_bag_solves(args, ts)
     if args.install:

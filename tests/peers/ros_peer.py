@@ -23,6 +23,12 @@ runs every DDS process inside a private network namespace with only lo).
   ros_peer.py cli_echo_check --fixture DIR --out CLI.yaml --echo ECHO.json
       `pulsar-nav echo /pulsar_nav/fix --once` printed one fix that rclpy
       also received.
+  ros_peer.py msgs --fixture DIR
+      no DDS: the rosidl-generated SourceSet/SourceDef/BeaconDef/DoubleDouble
+      of this distribution: their constants, the bound of SourceDef.beacon,
+      and rclpy's deserialization of bags/lunar.mcap's SourceSet (our CDR,
+      DIR/lunar_source_set.jsonl from read_bag --cdr) field by field equal
+      to our reading, and rclpy's re-serialization byte-identical to ours.
   ros_peer.py check  --fixture DIR --echo ECHO.json [--params PARAMS.json]
                      [--dropped NAME] [--tf] [--events]
       compares what echo received with the offline solve (offline.json);
@@ -496,9 +502,86 @@ def cmd_check(a):
         sys.exit(1)
 
 
+def cmd_msgs(a):
+    from rclpy.serialization import deserialize_message, serialize_message
+    from pulsar_nav_msgs.msg import BeaconDef, DoubleDouble, SourceDef, SourceSet
+    fails = []
+
+    def ok(cond, what):
+        print(f"{'PASS' if cond else 'FAIL'}: {what}", flush=True)
+        if not cond:
+            fails.append(what)
+
+    consts = {
+        "SourceDef.KIND_PULSAR": (SourceDef.KIND_PULSAR, 0), "SourceDef.KIND_BEACON": (SourceDef.KIND_BEACON, 1),
+        "BeaconDef.WORLDLINE_KEPLER": (BeaconDef.WORLDLINE_KEPLER, 0),
+        "BeaconDef.WORLDLINE_EARTH_SITE": (BeaconDef.WORLDLINE_EARTH_SITE, 1),
+        "BeaconDef.WORLDLINE_INERTIAL": (BeaconDef.WORLDLINE_INERTIAL, 2),
+        "BeaconDef.WORLDLINE_SPK": (BeaconDef.WORLDLINE_SPK, 3),
+        "BeaconDef.DELAYS_NONE": (BeaconDef.DELAYS_NONE, 0), "BeaconDef.DELAYS_CISLUNAR": (BeaconDef.DELAYS_CISLUNAR, 1),
+    }
+    bad = {k: v for k, v in consts.items() if v[0] != v[1]}
+    ok(not bad, f"rosidl constants of SourceDef and BeaconDef ({len(consts)}): {bad or 'as in the .msg'}")
+    # rosidl checks a bounded sequence in the field setter when asked to
+    # (check_fields=True; off by default since Jazzy).
+    try:
+        SourceDef(check_fields=True, beacon=[BeaconDef(), BeaconDef()])
+        refused = False
+    except (AssertionError, ValueError, TypeError):
+        refused = True
+    one = SourceDef(check_fields=True, beacon=[BeaconDef()])
+    ok(refused and len(one.beacon) == 1, "SourceDef.beacon is bounded to one element (BeaconDef[<=1]; two refused by the setter)")
+    lines = [json.loads(x) for x in open(f"{a.fixture}/lunar_source_set.jsonl")]
+    ok(len(lines) == 1, f"{len(lines)} SourceSet in bags/lunar.mcap")
+    ours = lines[0]
+    raw = bytes.fromhex(ours["cdr"])
+    m = deserialize_message(raw, SourceSet)
+
+    def diff(exp, got, path):
+        if isinstance(exp, dict):
+            for k, v in exp.items():
+                d = diff(v, getattr(got, k), f"{path}.{k}")
+                if d:
+                    return d
+            return None
+        if isinstance(exp, list):
+            got = list(got)
+            if len(got) != len(exp):
+                return f"{path}: length {len(got)} != {len(exp)}"
+            for i, (e, g) in enumerate(zip(exp, got)):
+                d = diff(e, g, f"{path}[{i}]")
+                if d:
+                    return d
+            return None
+        if isinstance(exp, float):
+            same = float(got) == exp and math.copysign(1, float(got)) == math.copysign(1, exp)
+            return None if same else f"{path}: {got!r} != {exp!r}"
+        return None if got == exp else f"{path}: {got!r} != {exp!r}"
+
+    d = diff(ours["msg"], m, "SourceSet")
+    kinds = [s.kind for s in m.sources]
+    ok(d is None and kinds == [SourceDef.KIND_BEACON] * 4 and all(len(s.beacon) == 1 for s in m.sources),
+       f"rclpy deserializes our lunar SourceSet to our values: {d or f'4 beacons, {[s.beacon[0].worldline for s in m.sources]} world-lines'}")
+    b = m.sources[0].beacon[0]
+    ok(b.worldline == BeaconDef.WORLDLINE_KEPLER and b.central_naif_id == 301 and b.e == 0.6
+       and b.period_s == 1e-3 and b.delays == BeaconDef.DELAYS_CISLUNAR and isinstance(b.clock_offset_s, DoubleDouble),
+       f"LUNA-1 is a Kepler beacon about NAIF 301 (e {b.e}, period {b.period_s} s, delays {b.delays})")
+    # Byte for byte (Kilted), or, where Fast CDR leaves alignment padding
+    # uninitialised (Jazzy), the same except in bytes that are padding
+    # (zero) in ours, and decoding back to the same values.
+    again = serialize_message(m)
+    off = [i for i in range(min(len(raw), len(again))) if raw[i] != again[i]]
+    back = diff(ours["msg"], deserialize_message(again, SourceSet), "SourceSet")
+    ok(len(again) == len(raw) and all(raw[i] == 0 for i in off) and back is None,
+       f"rclpy re-serializes it to our bytes ({len(again)} vs {len(raw)} bytes; "
+       f"{'identical' if not off else f'{len(off)} padding bytes differ'}{'' if back is None else '; ' + back})")
+    if fails:
+        sys.exit(1)
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("cmd", choices=["echo", "publish", "params", "check", "qos", "qos_check", "cli_echo_check"])
+    ap.add_argument("cmd", choices=["echo", "publish", "params", "check", "qos", "qos_check", "cli_echo_check", "msgs"])
     ap.add_argument("--fixture", required=True)
     ap.add_argument("--out")
     ap.add_argument("--echo")
@@ -516,7 +599,7 @@ def main():
     ap.add_argument("--relative", action="store_true", help="check: the fixture's relative-origin solve")
     a = ap.parse_args()
     {"echo": cmd_echo, "publish": cmd_publish, "params": cmd_params, "check": cmd_check,
-     "qos": cmd_qos, "qos_check": cmd_qos_check, "cli_echo_check": cmd_cli_echo_check}[a.cmd](a)
+     "qos": cmd_qos, "qos_check": cmd_qos_check, "cli_echo_check": cmd_cli_echo_check, "msgs": cmd_msgs}[a.cmd](a)
 
 
 if __name__ == "__main__":
