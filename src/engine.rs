@@ -31,6 +31,9 @@ pub const FILTER_MAX_LEAD_S: f64 = 7.0 * 86_400.0;
 use crate::visibility::{OccultReason, VisibilityModel};
 
 /// Which solver, with its settings.
+// The filter's settings make this 224 bytes; it is Copy and built once per
+// configuration, so boxing them would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Method {
     /// The paper's octet: fixes at reception events of the largest-period
@@ -402,6 +405,13 @@ pub struct Navigator {
     raim_exclusions: u64,
     /// The filter, when it is the method.
     filter: Option<FilterRun>,
+    /// The octet's event last found: for (grid epoch, reference source,
+    /// the reference history's revision), asked again at every arrival
+    /// while the other sources' data come in.
+    event_memo: Option<((ClockTime, usize, u64), Option<EventEpoch>)>,
+    /// A source with a pulse in (previous attempt, next epoch]: for
+    /// ((previous attempt, next epoch), source, its history's edit count).
+    data_memo: Option<((ClockTime, ClockTime), usize, u64)>,
 }
 
 /// A source's restart, for clock-step detection.
@@ -428,6 +438,10 @@ impl Navigator {
         let interval = ClockDuration::from_seconds_f64(cfg.fix_interval_s)
             .map_err(|_| invalid("fix_interval_s", cfg.fix_interval_s, "must be finite"))?;
         let n_sources = frame.len();
+        let filter = match cfg.method {
+            Method::Filter(f) => Some(FilterRun::for_navigator(f, &frame, &cfg)?),
+            _ => None,
+        };
         Ok(Navigator {
             stats: vec![SourceStats::default(); frame.len()],
             solver: cfg.solver(),
@@ -452,10 +466,9 @@ impl Navigator {
             clock_steps: 0,
             raim: vec![RaimState::default(); n_sources],
             raim_exclusions: 0,
-            filter: match cfg.method {
-                Method::Filter(f) => Some(FilterRun::new(f)),
-                _ => None,
-            },
+            filter,
+            event_memo: None,
+            data_memo: None,
             cfg,
         })
     }
@@ -582,11 +595,12 @@ impl Navigator {
         if self.first_reception.is_none() {
             self.first_reception = Some(a.clock);
         }
-        let before = self.trackers[i].history().back().copied();
-        let period = self.trackers[i].observed_period().0;
+        let before = self.trackers[i].history().back();
         let segment = self.trackers[i].segment();
         let out = self.trackers[i].push(a.clock, a.pulse, a.sigma_s);
         if self.trackers[i].segment() != segment {
+            // The period observed before this arrival.
+            let period = self.trackers[i].period_at_restart();
             self.note_restart(i, before, period);
         }
         let st = &mut self.stats[i];
@@ -617,7 +631,7 @@ impl Navigator {
     /// period observed there.
     fn note_restart(&mut self, i: usize, before: Option<TrackedPulse>, period: f64) {
         let t = &self.trackers[i];
-        let Some(first) = t.history().front().copied() else {
+        let Some(first) = t.history().front() else {
             return;
         };
         let late_s = before.filter(|_| t.is_explicit()).map(|b| {
@@ -763,7 +777,7 @@ impl Navigator {
                         &self.frame,
                         crate::source::SourceId(i),
                         &prior,
-                        p,
+                        &p,
                         offsets[i].0,
                     ),
                 ))
@@ -836,7 +850,7 @@ impl Navigator {
     /// whatever the fix interval (1e-6 s on data every millisecond made a
     /// fix per microsecond), and as before when arrivals are denser than
     /// the grid. `None`: no arrival after the previous attempt.
-    fn next_with_data(&self) -> Option<ClockTime> {
+    fn next_with_data(&mut self) -> Option<ClockTime> {
         let e = self.next_epoch?;
         let Some(prev) = self.last_attempt else {
             return Some(e);
@@ -847,25 +861,35 @@ impl Navigator {
         let newest_new = self
             .trackers
             .iter()
-            .filter_map(|t| t.history().back().map(|p| p.clock).filter(|&c| c > prev))
+            .filter_map(|t| t.history().back_clock().filter(|&c| c > prev))
             .min();
         match newest_new {
             None => return None,
             Some(ub) if ub <= e => return Some(e),
             Some(_) => {}
         }
-        let oldest_new = self
-            .trackers
-            .iter()
-            .filter_map(|t| {
-                let h = t.history();
-                let k = h.partition_point(|p| p.clock <= prev);
-                h.get(k).map(|p| p.clock)
-            })
-            .min()?;
-        if oldest_new <= e {
-            return Some(e);
+        // A source found with a pulse in (prev, e] still has it while its
+        // history had nothing but appends (the usual case at every arrival
+        // while a look-ahead fills).
+        if let Some((key, i, edits)) = self.data_memo {
+            if key == (prev, e) && self.trackers[i].history().edits() == edits {
+                return Some(e);
+            }
         }
+        let mut oldest_new: Option<ClockTime> = None;
+        for (i, t) in self.trackers.iter().enumerate() {
+            let h = t.history();
+            let k = h.partition_by_clock(|c| c <= prev);
+            let Some(c) = h.get(k).map(|p| p.clock) else {
+                continue;
+            };
+            if c <= e {
+                self.data_memo = Some(((prev, e), i, h.edits()));
+                return Some(e);
+            }
+            oldest_new = Some(oldest_new.map_or(c, |o| o.min(c)));
+        }
+        let oldest_new = oldest_new?;
         let step = self.interval.attos().max(1);
         let k = oldest_new.attos().div_euclid(step);
         let mut g = ClockTime::from_attos(k.saturating_mul(step));
@@ -890,7 +914,28 @@ impl Navigator {
 
     /// The solver's event for grid epoch `grid` (itself, or the octet's
     /// reference reception) and the data it waits for.
-    fn event_of(&self, grid: ClockTime) -> Option<EventEpoch> {
+    fn event_of(&mut self, grid: ClockTime) -> Option<EventEpoch> {
+        if let Some(event) = self.solver.event_at_grid(grid) {
+            return Some(event);
+        }
+        if self.cfg.method == Method::Octet {
+            // What `OctetSolver::event_epoch` finds, without gathering the
+            // histories, and found again only when the reference or its
+            // history changed.
+            let newest_any = self.newest_any.unwrap_or(grid);
+            let reference =
+                OctetSolver::reference_by(&self.frame, |i| self.is_usable(i, newest_any))?;
+            let h = self.trackers[reference].history();
+            let key = (grid, reference, h.revision());
+            if let Some((k, event)) = self.event_memo {
+                if k == key {
+                    return event;
+                }
+            }
+            let event = OctetSolver::event_in(h, grid);
+            self.event_memo = Some((key, event));
+            return event;
+        }
         let hist: Vec<_> = self.trackers.iter().map(|t| t.history()).collect();
         let usable = self.usable(grid);
         self.solver.event_epoch(&self.frame, &hist, &usable, grid)
@@ -907,9 +952,18 @@ impl Navigator {
             return newest_any > grid + self.solver.lookahead() + stale;
         };
         let need = event.data_until;
-        let hidden = self.hidden_at(grid);
+        // Nothing can hide a source (the usual case): no prediction, no
+        // vector per arrival.
+        let hidden = if self.cfg.visibility.is_none() {
+            Vec::new()
+        } else {
+            self.hidden_at(grid)
+        };
         let mut live = 0;
-        for (st, _) in self.stats.iter().zip(&hidden).filter(|(_, h)| h.is_none()) {
+        for (i, st) in self.stats.iter().enumerate() {
+            if hidden.get(i).is_some_and(Option::is_some) {
+                continue;
+            }
             match st.newest {
                 Some(t) if newest_any - t <= stale => {
                     live += 1;
@@ -1206,16 +1260,19 @@ impl Navigator {
 
     fn usable(&self, epoch: ClockTime) -> Vec<bool> {
         let newest_any = self.newest_any.unwrap_or(epoch);
-        let stale = self.stale;
         (0..self.frame.len())
-            .map(|i| {
-                self.trackers[i].is_anchored()
-                    && !self.raim[i].excluded
-                    && self.stats[i]
-                        .newest
-                        .is_some_and(|t| newest_any - t <= stale)
-            })
+            .map(|i| self.is_usable(i, newest_any))
             .collect()
+    }
+
+    /// Whether source `i` enters a fix: anchored, not excluded by RAIM, and
+    /// heard within `stale_after_s` of `newest_any`.
+    fn is_usable(&self, i: usize, newest_any: ClockTime) -> bool {
+        self.trackers[i].is_anchored()
+            && !self.raim[i].excluded
+            && self.stats[i]
+                .newest
+                .is_some_and(|t| newest_any - t <= self.stale)
     }
 
     fn solve_with(
@@ -1251,7 +1308,7 @@ impl Navigator {
             if self.trackers[i].is_anchored() {
                 continue;
             }
-            let Some(p) = self.trackers[i].history().back().copied() else {
+            let Some(p) = self.trackers[i].history().back() else {
                 continue;
             };
             let id = crate::source::SourceId(i);
@@ -1283,7 +1340,7 @@ impl Navigator {
                     };
                 }
                 self.solver
-                    .estimate(self.trackers[i].history(), epoch)
+                    .estimate_source(i, self.trackers[i].history(), epoch)
                     .ok()
                     .map(|e| e.fit_chi2 > crate::solver::chi2::chi2_threshold(e.fit_dof, alpha))
             } else {

@@ -21,6 +21,10 @@ use std::collections::VecDeque;
 
 use crate::time::{ClockDuration, ClockTime};
 
+pub mod pulse_store;
+
+pub use pulse_store::PulseStore;
+
 /// One counted pulse.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrackedPulse {
@@ -187,7 +191,7 @@ fn surely_within_half_a_cycle(from: &TrackedPulse, clock: ClockTime, k: i64, p: 
 pub struct SourceTracker {
     nominal_period_s: f64,
     cfg: TrackerConfig,
-    history: VecDeque<TrackedPulse>,
+    history: PulseStore,
     /// Segment number: bumps at every slip.
     segment: u32,
     /// True when the current segment's counts came from explicit pulse
@@ -203,6 +207,9 @@ pub struct SourceTracker {
     /// The gaps counted across in the current segment, oldest first; pruned
     /// with the history (each ends at a pulse still in it), so bounded by it.
     bridges: VecDeque<Bridge>,
+    /// The observed period (s) of the segment before the current one, as
+    /// it was when that segment ended.
+    period_at_restart: f64,
 }
 
 impl SourceTracker {
@@ -211,7 +218,7 @@ impl SourceTracker {
         SourceTracker {
             nominal_period_s: period_s,
             cfg,
-            history: VecDeque::new(),
+            history: PulseStore::new(),
             segment: 0,
             explicit: false,
             anchored: true,
@@ -219,11 +226,27 @@ impl SourceTracker {
             quarantine: Vec::new(),
             bias: 0,
             bridges: VecDeque::new(),
+            period_at_restart: period_s,
         }
     }
 
+    /// Starts the next segment number, noting the period observed in the
+    /// one that ends.
+    fn next_segment(&mut self) {
+        self.period_at_restart = self.observed_period().0;
+        self.segment += 1;
+    }
+
+    /// The observed period (s) of the previous segment when it ended
+    /// ([`SourceTracker::observed_period`] just before the restart): what
+    /// a restart is measured with, without asking for the period at every
+    /// arrival.
+    pub fn period_at_restart(&self) -> f64 {
+        self.period_at_restart
+    }
+
     /// The counted pulses, sorted by count (and so by time).
-    pub fn history(&self) -> &VecDeque<TrackedPulse> {
+    pub fn history(&self) -> &PulseStore {
         &self.history
     }
 
@@ -247,9 +270,7 @@ impl SourceTracker {
     /// Adds an integer to every count of the current segment (re-anchoring
     /// after a slip) and marks it anchored.
     pub fn shift_counts(&mut self, by: i64) {
-        for p in self.history.iter_mut() {
-            p.count = p.count.saturating_add(by);
-        }
+        self.history.add_to_counts(by);
         self.anchored = true;
     }
 
@@ -258,7 +279,8 @@ impl SourceTracker {
     /// origin's phase into the counts, so offsets and counts stay small
     /// and exact in f64 whatever the pulse numbers' magnitude.
     pub fn rebase(&mut self, by: i64) {
-        for p in self.history.iter_mut().chain(self.quarantine.iter_mut()) {
+        self.history.add_to_counts(by);
+        for p in self.quarantine.iter_mut() {
             p.count = p.count.saturating_add(by);
         }
         self.bias = self.bias.saturating_add(by);
@@ -266,11 +288,14 @@ impl SourceTracker {
 
     /// Drops pulses older than `before`, keeping at least `keep_min`.
     pub fn prune_before(&mut self, before: ClockTime, keep_min: usize) {
-        while self.history.len() > keep_min
-            && self.history.front().is_some_and(|p| p.clock < before)
-        {
-            self.history.pop_front();
-        }
+        let removable = self.history.len().saturating_sub(keep_min);
+        let old = self
+            .history
+            .iter()
+            .take(removable)
+            .take_while(|p| p.clock < before)
+            .count();
+        self.history.truncate_front(old);
         let first = self.history.front().map(|p| p.clock);
         while self
             .bridges
@@ -303,12 +328,12 @@ impl SourceTracker {
             .iter()
             .rev()
             .find(|b| b.from < hi && b.to > lo)?;
-        let keep_from = self.history.partition_point(|p| p.clock < b.to);
-        self.history.drain(..keep_from);
+        let keep_from = self.history.partition_by_clock(|c| c < b.to);
+        self.history.truncate_front(keep_from);
         self.bridges.clear();
         self.quarantine.clear();
         self.consecutive_rejects = 0;
-        self.segment += 1;
+        self.next_segment();
         self.anchored = false;
         Some(b)
     }
@@ -325,8 +350,9 @@ impl SourceTracker {
             return nominal;
         }
         let k = self.cfg.period_fit_pulses.max(2).min(n);
-        let first = self.history[n - k];
-        let last = self.history[n - 1];
+        let (Some(first), Some(last)) = (self.history.get(n - k), self.history.get(n - 1)) else {
+            return nominal;
+        };
         // i128: explicit pulse numbers may span the whole i64 range.
         let dk = (last.count as i128 - first.count as i128) as f64;
         if dk <= 0.0 {
@@ -361,7 +387,7 @@ impl SourceTracker {
     /// Processes one arrival of this source.
     pub fn push(&mut self, clock: ClockTime, pulse: Option<i64>, sigma_s: f64) -> TrackOutcome {
         let pulse = pulse.map(|k| k.saturating_add(self.bias));
-        let Some(&last) = self.history.back() else {
+        let Some(last) = self.history.back() else {
             let explicit = pulse.is_some();
             self.restart(clock, pulse.unwrap_or(0), sigma_s, explicit);
             self.anchored = explicit || self.segment == 0;
@@ -378,7 +404,7 @@ impl SourceTracker {
         if dt < -0.5 * p {
             // Earlier than the last pulse by more than half a period: the
             // clock or the input order is broken for this source.
-            self.segment += 1;
+            self.next_segment();
             self.anchored = false;
             self.restart(clock, last.count, sigma_s, false);
             return TrackOutcome::Slip(SlipReason::ClockBackwards { by_s: -dt });
@@ -386,7 +412,7 @@ impl SourceTracker {
         let n_float = dt / p;
         if n_float.is_nan() || n_float >= 1e12 {
             // A jump of over 1e12 periods (or a NaN): nothing to count across.
-            self.segment += 1;
+            self.next_segment();
             self.anchored = false;
             self.restart(clock, last.count, sigma_s, false);
             return TrackOutcome::Slip(SlipReason::GapTooLong {
@@ -405,7 +431,7 @@ impl SourceTracker {
         if m < 1.0 || frac > tolerance {
             self.consecutive_rejects += 1;
             if self.consecutive_rejects >= self.cfg.max_consecutive_rejects {
-                self.segment += 1;
+                self.next_segment();
                 self.anchored = false;
                 self.restart(
                     clock,
@@ -421,7 +447,7 @@ impl SourceTracker {
         }
         let m_i = m as i64;
         if count_sigma > self.cfg.max_count_sigma {
-            self.segment += 1;
+            self.next_segment();
             self.anchored = false;
             self.restart(clock, last.count.saturating_add(m_i), sigma_s, false);
             return TrackOutcome::Slip(SlipReason::GapTooLong {
@@ -456,7 +482,7 @@ impl SourceTracker {
     /// completes a run of `renumber_after` quarantined pulses that agree with
     /// each other, which restarts the source at the new numbering.
     fn quarantined(&mut self, clock: ClockTime, k: i64, sigma_s: f64) -> Option<TrackOutcome> {
-        let last = *self.history.back()?;
+        let last = self.history.back()?;
         // The nominal period with the Doppler bound, not the observed one:
         // over long gaps (days between TOAs) the observed period drifts with
         // the receiver's acceleration, and a real pulse must never be lost.
@@ -487,7 +513,7 @@ impl SourceTracker {
         self.quarantine.push(pulse);
         if self.quarantine.len() as u32 >= self.cfg.renumber_after.max(1) {
             let run = std::mem::take(&mut self.quarantine);
-            self.segment += 1;
+            self.next_segment();
             self.history.clear();
             self.history.extend(run);
             self.anchored = true;
@@ -507,7 +533,7 @@ impl SourceTracker {
         if !self.explicit {
             // Switching from counted to numbered pulses: numbered wins, as a
             // new, anchored segment.
-            self.segment += 1;
+            self.next_segment();
             self.restart(clock, k, sigma_s, true);
             self.anchored = true;
             return TrackOutcome::Accepted {
@@ -520,11 +546,13 @@ impl SourceTracker {
             Some(last) if last.count < k => self.history.len(),
             _ => self.history.partition_point(|p| p.count < k),
         };
-        if self.history.get(pos).is_some_and(|p| p.count == k) {
+        let at = self.history.get(pos);
+        if at.is_some_and(|p| p.count == k) {
             return TrackOutcome::Rejected(RejectReason::Duplicate(k));
         }
-        let before_ok = pos == 0 || self.history[pos - 1].clock < clock;
-        let after_ok = pos == self.history.len() || self.history[pos].clock > clock;
+        let before = pos.checked_sub(1).and_then(|i| self.history.get(i));
+        let before_ok = before.is_none_or(|p| p.clock < clock);
+        let after_ok = at.is_none_or(|p| p.clock > clock);
         if !(before_ok && after_ok) {
             return TrackOutcome::Rejected(RejectReason::OutOfOrder(k));
         }
@@ -533,11 +561,9 @@ impl SourceTracker {
                 return r;
             }
         }
-        let missing = if pos == self.history.len() {
-            k.saturating_sub(self.history[pos - 1].count)
-                .saturating_sub(1)
-        } else {
-            0
+        let missing = match before {
+            Some(b) if pos == self.history.len() => k.saturating_sub(b.count).saturating_sub(1),
+            _ => 0,
         };
         self.history.insert(
             pos,
@@ -554,24 +580,17 @@ impl SourceTracker {
 }
 
 /// The pulses of a history whose clock lies in `[from, to]` (a contiguous
-/// slice pair of the deque, found by binary search).
-pub fn pulses_between(
-    h: &VecDeque<TrackedPulse>,
-    from: ClockTime,
-    to: ClockTime,
-) -> impl Iterator<Item = &TrackedPulse> {
-    let a = h.partition_point(|p| p.clock < from);
-    let b = h.partition_point(|p| p.clock <= to);
+/// run of the store, found by binary search).
+pub fn pulses_between(h: &PulseStore, from: ClockTime, to: ClockTime) -> pulse_store::Iter<'_> {
+    let a = h.partition_by_clock(|c| c < from);
+    let b = h.partition_by_clock(|c| c <= to);
     h.range(a..b.max(a))
 }
 
 /// The last pulse at or before `t` and the first after it.
-pub fn bracket(
-    h: &VecDeque<TrackedPulse>,
-    t: ClockTime,
-) -> (Option<&TrackedPulse>, Option<&TrackedPulse>) {
-    let i = h.partition_point(|p| p.clock <= t);
-    (i.checked_sub(1).map(|j| &h[j]), h.get(i))
+pub fn bracket(h: &PulseStore, t: ClockTime) -> (Option<TrackedPulse>, Option<TrackedPulse>) {
+    let i = h.partition_by_clock(|c| c <= t);
+    (i.checked_sub(1).and_then(|j| h.get(j)), h.get(i))
 }
 
 /// A duration helper for configuration.

@@ -9,8 +9,6 @@
 //! fix, and re-counts (`shift_counts`), slips and a late pulse inserted
 //! inside the window, which the running sums must notice.
 
-use std::collections::VecDeque;
-
 use pulsar_nav::arrival::Arrival;
 use pulsar_nav::frame::NullFrame;
 use pulsar_nav::gravity::Propagation;
@@ -20,7 +18,7 @@ use pulsar_nav::solver::running::RunningWindowSolver;
 use pulsar_nav::solver::window::WindowSolver;
 use pulsar_nav::solver::{Alignment, CombineConfig, Fix, Prior, SolveError, Solver};
 use pulsar_nav::time::{ClockDuration, ClockTime};
-use pulsar_nav::tracker::{SourceTracker, TrackedPulse, TrackerConfig};
+use pulsar_nav::tracker::{PulseStore, SourceTracker, TrackerConfig};
 
 const REL: f64 = 1e-9;
 const FLOOR_SIGMAS: f64 = 1e-6;
@@ -187,8 +185,7 @@ impl Driver<'_> {
                 }
             }
         }
-        let hist: Vec<&VecDeque<TrackedPulse>> =
-            self.trackers.iter().map(|t| t.history()).collect();
+        let hist: Vec<&PulseStore> = self.trackers.iter().map(|t| t.history()).collect();
         let usable: Vec<bool> = self
             .trackers
             .iter()

@@ -8,7 +8,9 @@ use super::progress::{bar, updater};
 use super::simulate_beacons::run_beacons;
 use crate::dd::Dd;
 use crate::gravity::{Propagation, PropagationModel, ReceiverSite};
-use crate::offline::simulate::{default_truth_interval_s, write_simulation, SimBagOptions};
+use crate::offline::simulate::{
+    default_truth_interval_s, write_simulation, write_streamed, SimBagOptions,
+};
 use crate::params::propagation::embedded;
 use crate::params::{load_params_file, nav_setup, NODE_NAME};
 use crate::sim::beacons::BeaconScenario;
@@ -306,9 +308,40 @@ pub fn run(a: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
     pb.tick();
     let sim = match &schedule {
         Some(s) => s.simulate(&sc)?,
-        None => sc.build()?,
+        None => return write_streamed_bag(a, &sc, &pb),
     };
     write_bag(a, &sim, sc.duration_s, &pb, "sources")
+}
+
+/// Simulates and writes a run without a schedule as a stream: bounded
+/// memory however long, and the same bag as an in-memory run.
+fn write_streamed_bag(
+    a: &SimulateArgs,
+    sc: &Scenario,
+    pb: &indicatif::ProgressBar,
+) -> Result<(), Box<dyn std::error::Error>> {
+    pb.set_message("simulating and writing the bag");
+    let opts = SimBagOptions {
+        truth_interval_s: a
+            .truth_interval_s
+            .unwrap_or_else(|| default_truth_interval_s(sc.duration_s)),
+        pulse_numbers: !a.no_pulse_numbers,
+        ..SimBagOptions::default()
+    };
+    let (summary, arrivals, sources) = sc.stream_with(|run| {
+        let written = write_streamed(run, &a.output, &opts, &mut updater(pb));
+        written.map(|(s, n)| (s, n, run.frame.len()))
+    })??;
+    pb.finish_and_clear();
+    println!(
+        "wrote {}: {} arrivals of {} sources, {} messages, {:.1} s of clock",
+        a.output.display(),
+        arrivals,
+        sources,
+        summary.message_count,
+        (summary.end_ns - summary.start_ns) as f64 * 1e-9
+    );
+    Ok(())
 }
 
 /// Writes a simulation's bag (its truth every `--truth-interval-s`, or the

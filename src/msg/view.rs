@@ -3,6 +3,11 @@
 //! this way (two `String`s per message were a visible share of its time);
 //! anything this reader does not take as well-formed goes to the serde
 //! decoder ([`super::from_cdr`]), which gives the canonical error.
+//!
+//! [`PulseArrivalView::decode_with`] also skips the UTF-8 check of names it
+//! has seen: a bag names a handful of sources and one frame millions of
+//! times, so each name is validated once and later payloads are compared
+//! byte for byte with the names already known ([`KnownNames`]).
 
 use std::borrow::Cow;
 
@@ -23,13 +28,97 @@ pub struct PulseArrivalView<'a> {
     pub sigma_s: f64,
 }
 
+/// Most names [`KnownNames`] keeps; past that, names are checked per
+/// payload as [`PulseArrivalView::decode`] does.
+pub const MAX_KNOWN_NAMES: usize = 64;
+
+/// Names (`source_id`, `frame_id`) already validated as UTF-8, for
+/// [`PulseArrivalView::decode_with`].
+#[derive(Clone, Debug, Default)]
+pub struct KnownNames {
+    names: Vec<Box<str>>,
+}
+
+/// A string of a payload: a known name, or text checked in place.
+enum Text<'a> {
+    Known(usize),
+    Checked(&'a str),
+}
+
+impl KnownNames {
+    /// No names yet.
+    pub fn new() -> KnownNames {
+        KnownNames::default()
+    }
+
+    /// How many names are known.
+    pub fn len(&self) -> usize {
+        self.names.len()
+    }
+
+    /// Whether no name is known yet.
+    pub fn is_empty(&self) -> bool {
+        self.names.is_empty()
+    }
+
+    /// `bytes` as a known name (learning it if it is new, valid UTF-8 and
+    /// there is room), or checked in place; `None` if not UTF-8.
+    fn text<'a>(&mut self, bytes: &'a [u8]) -> Option<Text<'a>> {
+        if let Some(k) = self.names.iter().position(|n| n.as_bytes() == bytes) {
+            return Some(Text::Known(k));
+        }
+        let text = std::str::from_utf8(bytes).ok()?;
+        if self.names.len() < MAX_KNOWN_NAMES {
+            self.names.push(text.into());
+            return Some(Text::Known(self.names.len() - 1));
+        }
+        Some(Text::Checked(text))
+    }
+
+    fn resolve<'a>(&'a self, t: Text<'a>) -> &'a str {
+        match t {
+            Text::Known(k) => &self.names[k],
+            Text::Checked(s) => s,
+        }
+    }
+}
+
 impl<'a> PulseArrivalView<'a> {
     /// Reads a CDR payload (encapsulation header included): the same
     /// values, and the same errors, as [`from_cdr`]`::<PulseArrival>`.
     pub fn decode(bytes: &'a [u8]) -> Result<PulseArrivalView<'a>, MsgError> {
-        if let Some(v) = Self::read(bytes) {
-            return Ok(v);
+        let view = Raw::read(bytes).and_then(|raw| {
+            let frame_id = std::str::from_utf8(raw.frame_id).ok()?;
+            let source_id = std::str::from_utf8(raw.source_id).ok()?;
+            Some(raw.view(frame_id, source_id))
+        });
+        match view {
+            Some(v) => Ok(v),
+            None => Self::decode_serde(bytes),
         }
+    }
+
+    /// [`PulseArrivalView::decode`], with the strings compared against
+    /// `names` (and added to it) instead of checked as UTF-8 each time: the
+    /// same values and errors. The strings borrow `names` or the payload.
+    pub fn decode_with(
+        bytes: &'a [u8],
+        names: &'a mut KnownNames,
+    ) -> Result<PulseArrivalView<'a>, MsgError> {
+        let view = Raw::read(bytes).and_then(|raw| {
+            let frame_id = names.text(raw.frame_id)?;
+            let source_id = names.text(raw.source_id)?;
+            let names: &'a KnownNames = names;
+            Some(raw.view(names.resolve(frame_id), names.resolve(source_id)))
+        });
+        match view {
+            Some(v) => Ok(v),
+            None => Self::decode_serde(bytes),
+        }
+    }
+
+    /// What the in-place reader does not take, decoded by serde.
+    fn decode_serde(bytes: &[u8]) -> Result<PulseArrivalView<'a>, MsgError> {
         // Not taken in place (damaged, or an unusual but valid encoding
         // such as a boolean byte above 1): serde decides, owning the text.
         let m = from_cdr::<PulseArrival>(bytes)?;
@@ -41,9 +130,30 @@ impl<'a> PulseArrivalView<'a> {
             sigma_s: m.sigma_s,
         })
     }
+}
+
+/// The fields as read in place, the strings not yet checked as UTF-8.
+struct Raw<'a> {
+    frame_id: &'a [u8],
+    source_id: &'a [u8],
+    clock: ClockReading,
+    pulse: Option<i64>,
+    sigma_s: f64,
+}
+
+impl<'a> Raw<'a> {
+    fn view<'b>(&self, frame_id: &'b str, source_id: &'b str) -> PulseArrivalView<'b> {
+        PulseArrivalView {
+            frame_id: Cow::Borrowed(frame_id),
+            source_id: Cow::Borrowed(source_id),
+            clock: self.clock,
+            pulse: self.pulse,
+            sigma_s: self.sigma_s,
+        }
+    }
 
     /// The in-place reader: `None` for anything unusual.
-    fn read(bytes: &'a [u8]) -> Option<PulseArrivalView<'a>> {
+    fn read(bytes: &'a [u8]) -> Option<Raw<'a>> {
         let little = match bytes.get(..2)? {
             [0x00, 0x01] => true,
             [0x00, 0x00] => false,
@@ -67,9 +177,9 @@ impl<'a> PulseArrivalView<'a> {
         };
         let pulse_number = r.u64()? as i64;
         let sigma_s = f64::from_bits(r.u64()?);
-        Some(PulseArrivalView {
-            frame_id: Cow::Borrowed(frame_id),
-            source_id: Cow::Borrowed(source_id),
+        Some(Raw {
+            frame_id,
+            source_id,
             clock: ClockReading { sec, attos },
             pulse: has_pulse.then_some(pulse_number),
             sigma_s,
@@ -114,8 +224,9 @@ impl<'a> Reader<'a> {
         })
     }
 
-    /// A CDR string: u32 length including the NUL, the bytes, the NUL.
-    fn string(&mut self) -> Option<&'a str> {
+    /// A CDR string: u32 length including the NUL, the bytes, the NUL
+    /// (not yet checked as UTF-8).
+    fn string(&mut self) -> Option<&'a [u8]> {
         let len = self.u32()? as usize;
         let bytes = self.body.get(self.pos..self.pos.checked_add(len)?)?;
         let (nul, text) = bytes.split_last()?;
@@ -123,7 +234,7 @@ impl<'a> Reader<'a> {
             return None;
         }
         self.pos += len;
-        std::str::from_utf8(text).ok()
+        Some(text)
     }
 }
 
@@ -171,6 +282,39 @@ mod tests {
             prop_assert_eq!(v.pulse, pulse);
             prop_assert_eq!(v.sigma_s.to_bits(), sigma.to_bits());
         }
+    }
+
+    #[test]
+    fn known_names_read_what_decode_reads() {
+        let mut names = KnownNames::new();
+        for k in 0..100 {
+            let m = arrival("rx".into(), format!("J{k:04}+00"), k, 5, Some(k), 1e-6);
+            let bytes = to_cdr(&m).unwrap();
+            // Learnt the first time, known the second.
+            for _ in 0..2 {
+                let want = PulseArrivalView::decode(&bytes).unwrap();
+                let v = PulseArrivalView::decode_with(&bytes, &mut names).unwrap();
+                assert!(matches!(v.source_id, Cow::Borrowed(_)));
+                assert_eq!(v, want);
+            }
+        }
+        // The frame and the first 63 sources; the rest checked in place.
+        assert_eq!(names.len(), MAX_KNOWN_NAMES);
+        // A name that is not UTF-8 fails as it does without names, known
+        // names or not.
+        let m = arrival("rx".into(), "J0007+00".into(), 1, 2, None, 1e-6);
+        let mut bad = to_cdr(&m).unwrap();
+        let at = bad.windows(8).position(|w| w == b"J0007+00").unwrap();
+        bad[at + 1] = 0xff;
+        let plain = PulseArrivalView::decode(&bad).unwrap_err().to_string();
+        let with = PulseArrivalView::decode_with(&bad, &mut names)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(with, plain);
+        assert_eq!(names.len(), MAX_KNOWN_NAMES);
+        let mut fresh = KnownNames::new();
+        assert!(PulseArrivalView::decode_with(&bad, &mut fresh).is_err());
+        assert_eq!(fresh.len(), 1, "only the frame learnt");
     }
 
     #[test]

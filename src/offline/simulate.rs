@@ -13,10 +13,14 @@ use std::path::Path;
 
 use super::output::PartialFile;
 use super::{OfflineError, Progress, TOPIC_ARRIVALS, TOPIC_SOURCE_SET, TOPIC_TRUTH};
+use crate::arrival::Arrival;
 use crate::bag::{BagSummary, BagWriter, Qos, WriterOptions};
+use crate::frame::NullFrame;
+use crate::gravity::Propagation;
 use crate::msg::convert::{header_at, ros_time_ns, source_set, truth_msg, SourceSetInfo};
 use crate::msg::{PulseArrival, SourceSet, Truth};
-use crate::sim::Simulation;
+use crate::sim::stream::StreamedRun;
+use crate::sim::{SimError, Simulation};
 use crate::time::{ClockDuration, ClockTime};
 use crate::timescale::{Tdb, TimeScale};
 
@@ -64,20 +68,82 @@ pub fn write_simulation(
     opts: &SimBagOptions,
     progress: Progress,
 ) -> Result<BagSummary, OfflineError> {
+    let mut order: Vec<usize> = (0..sim.arrivals.len()).collect();
+    order.sort_by_key(|&i| sim.arrivals[i].clock);
+    let parts = RunParts {
+        frame: &sim.frame,
+        truth: &sim.truth,
+        gravity: &sim.gravity,
+    };
+    let total = order.len() as u64;
+    let arrivals = order.into_iter().map(|i| Ok(sim.arrivals[i]));
+    write_arrivals(&parts, arrivals, total, out, opts, progress)
+}
+
+/// Writes a streamed run to the bag `out` as it is simulated: the same
+/// bytes [`write_simulation`] writes for the same scenario, in bounded
+/// memory whatever the run's length.
+pub fn write_streamed(
+    run: &mut StreamedRun,
+    out: &Path,
+    opts: &SimBagOptions,
+    progress: Progress,
+) -> Result<(BagSummary, u64), OfflineError> {
+    let (frame, truth, gravity) = (run.frame.clone(), run.truth.clone(), run.gravity.clone());
+    let parts = RunParts {
+        frame: &frame,
+        truth: &truth,
+        gravity: &gravity,
+    };
+    let total = run.estimated;
+    let mut count = 0u64;
+    let arrivals = std::iter::from_fn(|| run.next_arrival()).inspect(|a| {
+        if a.is_ok() {
+            count += 1;
+        }
+    });
+    let summary = write_arrivals(&parts, arrivals, total, out, opts, progress)?;
+    Ok((summary, count))
+}
+
+/// What the bag needs of a run besides its arrivals.
+struct RunParts<'a> {
+    frame: &'a NullFrame,
+    truth: &'a crate::sim::truth::Truth,
+    gravity: &'a Propagation,
+}
+
+/// Writes arrivals that come in (clock reading, simulator) order; `total`
+/// (exact or an upper estimate) is for progress only.
+fn write_arrivals(
+    run: &RunParts,
+    arrivals: impl Iterator<Item = Result<Arrival, SimError>>,
+    total: u64,
+    out: &Path,
+    opts: &SimBagOptions,
+    progress: Progress,
+) -> Result<BagSummary, OfflineError> {
     if !(opts.truth_interval_s.is_finite() && opts.truth_interval_s >= 1e-3) {
         return Err(OfflineError::Input(format!(
             "truth interval {} s must be at least 0.001 s",
             opts.truth_interval_s
         )));
     }
-    let mut order: Vec<usize> = (0..sim.arrivals.len()).collect();
-    order.sort_by_key(|&i| sim.arrivals[i].clock);
-    let (Some(&first), Some(&last)) = (order.first(), order.last()) else {
-        return Err(OfflineError::Input(
-            "the simulation produced no arrivals; lengthen the run".into(),
-        ));
+    let mut arrivals = arrivals.peekable();
+    let start = match arrivals.peek() {
+        None => {
+            return Err(OfflineError::Input(
+                "the simulation produced no arrivals; lengthen the run".into(),
+            ))
+        }
+        Some(Err(_)) => {
+            return Err(arrivals.next().and_then(Result::err).map_or_else(
+                || OfflineError::Input("the simulation failed".into()),
+                OfflineError::Sim,
+            ))
+        }
+        Some(Ok(a)) => a.clock,
     };
-    let (start, end) = (sim.arrivals[first].clock, sim.arrivals[last].clock);
 
     let part = PartialFile::new(out)?;
     let wopts = WriterOptions {
@@ -89,7 +155,7 @@ pub fn write_simulation(
     let ta = w.add_topic::<PulseArrival>(TOPIC_ARRIVALS, Qos::DEFAULT)?;
     let tt = w.add_topic::<Truth>(TOPIC_TRUTH, Qos::DEFAULT)?;
 
-    let set = source_set(&sim.frame, &set_info(sim), start, &opts.frame_id);
+    let set = source_set(run.frame, &set_info(run), start, &opts.frame_id);
     let t0 = ros_time_ns(start);
     w.write(&ts, t0, t0, &set)?;
 
@@ -97,29 +163,30 @@ pub fn write_simulation(
         .map_err(|e| OfflineError::Input(format!("truth interval: {e}")))?;
     // The truth at the first reception too: relative fixes (no pulse
     // numbers) have their origin there.
-    write_truth(&mut w, &tt, sim, start, &opts.frame_id)?;
+    write_truth(&mut w, &tt, run.truth, start, &opts.frame_id)?;
     let k0 = start.attos().div_euclid(step.attos()) + 1;
     let mut next = ClockTime::from_attos(k0 * step.attos());
-    let total = order.len() as u64;
-    for (n, &i) in order.iter().enumerate() {
-        let a = &sim.arrivals[i];
-        while next <= a.clock && next <= end {
-            write_truth(&mut w, &tt, sim, next, &opts.frame_id)?;
+    let mut n = 0u64;
+    for a in arrivals {
+        let mut a = a?;
+        // Truth samples up to this arrival (so none after the last one).
+        while next <= a.clock {
+            write_truth(&mut w, &tt, run.truth, next, &opts.frame_id)?;
             next += step;
         }
-        let mut a = *a;
         if !opts.pulse_numbers {
             a.pulse = None;
         }
-        let name = &sim.frame.sources()[a.source.0].name;
+        let name = &run.frame.sources()[a.source.0].name;
         let m = PulseArrival::from_arrival(&a, name, header_at(a.clock, &opts.receiver_frame_id))?;
         let lt = ros_time_ns(a.clock);
         w.write(&ta, lt, lt, &m)?;
-        if n % 8192 == 0 {
-            progress(n as u64, total);
+        if n.is_multiple_of(8192) {
+            progress(n, total.max(n));
         }
+        n += 1;
     }
-    progress(total, total);
+    progress(n, n);
     let summary = w.finish()?;
     part.commit()?;
     Ok(summary)
@@ -131,8 +198,8 @@ pub fn write_simulation(
 /// Earth), the model, coordinate time 0 (TDB MJD) and the clock's scale
 /// (TDB: the simulator's coordinate time is TDB, and its clock reads the
 /// receiver's proper time from it); other flat simulations have no date.
-fn set_info(sim: &Simulation) -> SourceSetInfo {
-    let g = &sim.gravity;
+fn set_info(sim: &RunParts) -> SourceSetInfo {
+    let g = sim.gravity;
     let about_a_body = sim
         .truth
         .worldline()
@@ -165,19 +232,19 @@ fn set_info(sim: &Simulation) -> SourceSetInfo {
 /// A TDB instant as MJD text: exact for whole seconds (`60800`,
 /// `60800.5`), else to 1e-12 day.
 fn mjd_text(t: Tdb) -> String {
-    crate::msg::beacon_text::tdb_mjd_text(t)
+    crate::msg::beacon_def::tdb_mjd_text(t)
 }
 
 fn write_truth(
     w: &mut BagWriter,
     tt: &crate::bag::Topic<Truth>,
-    sim: &Simulation,
+    truth: &crate::sim::truth::Truth,
     at: ClockTime,
     frame_id: &str,
 ) -> Result<(), OfflineError> {
     // Outside the simulated span (the clock's first and last moments) there
     // is no truth; skip such samples.
-    let Ok(s) = sim.truth.at_clock(at) else {
+    let Ok(s) = truth.at_clock(at) else {
         return Ok(());
     };
     let m = truth_msg(at, &s.event, &s.vel_m_s, frame_id)?;

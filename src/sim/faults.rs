@@ -207,76 +207,127 @@ pub(crate) fn corrupt(
     cfg: &FaultConfig,
     noise: &NoiseSettings,
 ) -> (Vec<Arrival>, Vec<Dd>, FaultLog) {
-    let mut r_timing = stream(noise.seed, STREAM_TIMING);
-    let mut r_clock = stream(noise.seed, STREAM_CLOCK);
-    let mut r_drop = stream(noise.seed, STREAM_DROPOUT);
-    let mut r_out = stream(noise.seed, STREAM_OUTLIER);
-    let gauss = |sigma: f64| Normal::new(0.0, sigma).ok().filter(|_| sigma > 0.0);
-    let timing = gauss(noise.timing_sigma_s);
-    let clock = gauss(noise.clock_sigma_s);
-    let total = noise.timing_sigma_s.hypot(noise.clock_sigma_s);
-    let sigma_s = if total > 0.0 {
-        total
-    } else {
-        NOISELESS_SIGMA_S
-    };
-
+    let mut c = Corrupter::new(cfg, noise);
     let mut arrivals = Vec::with_capacity(pending.len());
     let mut times = Vec::with_capacity(pending.len());
     let mut log = FaultLog::default();
     for p in pending {
+        let (arrival, fault) = c.apply(p, arrivals.len());
+        log.faults.extend(fault);
+        if let Some(a) = arrival {
+            arrivals.push(a);
+            times.push(p.t_s);
+        }
+    }
+    (arrivals, times, log)
+}
+
+/// The noise and faults of a run, applied one reception at a time in time
+/// order: [`corrupt`] for a run held in memory and the streaming simulator
+/// draw the same random numbers in the same order, so both give the same
+/// arrivals.
+pub(crate) struct Corrupter {
+    r_timing: ChaCha8Rng,
+    r_clock: ChaCha8Rng,
+    r_drop: ChaCha8Rng,
+    r_out: ChaCha8Rng,
+    timing: Option<Normal<f64>>,
+    clock: Option<Normal<f64>>,
+    sigma_s: f64,
+    dropout_prob: f64,
+    outlier_prob: f64,
+    outlier_s: f64,
+}
+
+impl Corrupter {
+    pub(crate) fn new(cfg: &FaultConfig, noise: &NoiseSettings) -> Corrupter {
+        let gauss = |sigma: f64| Normal::new(0.0, sigma).ok().filter(|_| sigma > 0.0);
+        let total = noise.timing_sigma_s.hypot(noise.clock_sigma_s);
+        Corrupter {
+            r_timing: stream(noise.seed, STREAM_TIMING),
+            r_clock: stream(noise.seed, STREAM_CLOCK),
+            r_drop: stream(noise.seed, STREAM_DROPOUT),
+            r_out: stream(noise.seed, STREAM_OUTLIER),
+            timing: gauss(noise.timing_sigma_s),
+            clock: gauss(noise.clock_sigma_s),
+            sigma_s: if total > 0.0 {
+                total
+            } else {
+                NOISELESS_SIGMA_S
+            },
+            dropout_prob: cfg.dropout_prob,
+            outlier_prob: cfg.outlier_prob,
+            outlier_s: cfg.outlier_s,
+        }
+    }
+
+    /// The largest shift of a reading from its noiseless value that can
+    /// reasonably occur: 12 sigma of the Gaussian noise (a chance of 4e-33
+    /// per reading) plus an outlier.
+    pub(crate) fn max_shift_s(&self) -> f64 {
+        let gaussian = if self.timing.is_some() || self.clock.is_some() {
+            self.sigma_s
+        } else {
+            0.0
+        };
+        12.0 * gaussian + self.outlier_s.abs()
+    }
+
+    /// Corrupts one reception; `index` is the arrival index it gets if
+    /// kept. Returns the arrival (None when dropped) and its fault, if any.
+    pub(crate) fn apply(&mut self, p: &Pending, index: usize) -> (Option<Arrival>, Option<Fault>) {
         let source = SourceId(p.source as usize);
         let genuine = p.pulse.is_some();
-        if genuine && cfg.dropout_prob > 0.0 && r_drop.random::<f64>() < cfg.dropout_prob {
-            log.faults.push(Fault {
+        if genuine && self.dropout_prob > 0.0 && self.r_drop.random::<f64>() < self.dropout_prob {
+            let fault = Fault {
                 kind: FaultKind::Dropped,
                 source,
                 pulse: p.pulse,
                 arrival: None,
                 true_clock: p.true_clock,
-            });
-            continue;
+            };
+            return (None, Some(fault));
         }
         let mut offset = 0.0;
-        if let Some(d) = timing {
-            offset += d.sample(&mut r_timing);
+        if let Some(d) = self.timing {
+            offset += d.sample(&mut self.r_timing);
         }
-        if let Some(d) = clock {
-            offset += d.sample(&mut r_clock);
+        if let Some(d) = self.clock {
+            offset += d.sample(&mut self.r_clock);
         }
         let mut kind = if genuine {
             None
         } else {
             Some(FaultKind::Spurious)
         };
-        if genuine && cfg.outlier_prob > 0.0 && r_out.random::<f64>() < cfg.outlier_prob {
-            let sign = if r_out.random::<bool>() { 1.0 } else { -1.0 };
-            let o = sign * cfg.outlier_s;
+        if genuine && self.outlier_prob > 0.0 && self.r_out.random::<f64>() < self.outlier_prob {
+            let sign = if self.r_out.random::<bool>() {
+                1.0
+            } else {
+                -1.0
+            };
+            let o = sign * self.outlier_s;
             offset += o;
             kind = Some(FaultKind::Outlier { offset_s: o });
         }
-        let index = arrivals.len();
-        if let Some(kind) = kind {
-            log.faults.push(Fault {
-                kind,
-                source,
-                pulse: p.pulse,
-                arrival: Some(index),
-                true_clock: p.true_clock,
-            });
-        }
+        let fault = kind.map(|kind| Fault {
+            kind,
+            source,
+            pulse: p.pulse,
+            arrival: Some(index),
+            true_clock: p.true_clock,
+        });
         // |offset| < 1e7 s (validated sizes, Gaussian tails), so this is exact
         // to the attosecond.
         let d = ClockDuration::from_attos((offset * 1e18).round() as i128);
-        arrivals.push(Arrival {
+        let arrival = Arrival {
             source,
             clock: p.true_clock + d,
             pulse: p.pulse,
-            sigma_s,
-        });
-        times.push(p.t_s);
+            sigma_s: self.sigma_s,
+        };
+        (Some(arrival), fault)
     }
-    (arrivals, times, log)
 }
 
 /// A step of the receiver clock: every reading at or after `at` (before the

@@ -62,6 +62,7 @@ pub mod proper_time;
 pub mod receptions;
 pub mod scenario;
 pub mod schedule;
+pub mod stream;
 pub mod sun_pass;
 mod trig;
 pub mod truth;
@@ -130,6 +131,15 @@ pub enum SimError {
     /// A clock reading could not be represented.
     #[error("a clock reading could not be represented: {0}")]
     Time(#[from] TimeError),
+    /// A streamed run met receptions out of time order.
+    #[error("{what}: receptions out of time order; a streamed run needs a clock that never runs backwards (simulate it in memory, under the reception limit)")]
+    NotTimeOrdered {
+        /// Which source or arrival.
+        what: String,
+    },
+    /// The reader of a streamed run stopped before the end.
+    #[error("the streamed run was abandoned by its reader")]
+    StreamClosed,
     /// The ephemeris could not give the gravitational delay.
     #[error("the simulated gravitational delay: {0}")]
     Ephemeris(#[from] EphemerisError),

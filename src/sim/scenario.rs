@@ -30,7 +30,8 @@ use super::SimError;
 
 /// Longest run accepted, s (400 days).
 pub const MAX_DURATION_S: f64 = 400.0 * 86_400.0;
-/// Most receptions one run may generate (memory guard, ~5 GB).
+/// Most receptions one run held in memory may generate (memory guard,
+/// ~5 GB); longer runs are streamed ([`super::stream`]).
 pub const MAX_RECEPTIONS: u64 = 50_000_000;
 
 /// One source's receptions, tagged with its index.
@@ -299,7 +300,7 @@ impl Scenario {
     }
 
     /// Upper estimate of the number of receptions.
-    fn estimate(&self) -> u64 {
+    pub(super) fn estimate(&self) -> u64 {
         let per_source = |s: &Source| match self.sampling {
             // Doppler shifts are < 1e-3 for anything this simulator models.
             Sampling::EveryPulse => self.duration_s / s.period_s() * 1.001 + 2.0,
@@ -315,24 +316,20 @@ impl Scenario {
         }
     }
 
-    /// Runs the simulation.
-    pub fn build(&self) -> Result<Simulation, SimError> {
+    /// What every run starts from: the checked sources' frame, the proper
+    /// time along the world-line and the spurious pulses; a run estimated
+    /// at more than `limit` receptions is refused.
+    pub(super) fn prepare(
+        &self,
+        limit: u64,
+    ) -> Result<(NullFrame, ProperTime, Vec<Pending>), SimError> {
         self.validate()?;
         let frame = NullFrame::new(self.sources.clone())?;
         let estimated = self.estimate();
-        if estimated > MAX_RECEPTIONS {
-            return Err(SimError::TooManyReceptions {
-                estimated,
-                limit: MAX_RECEPTIONS,
-            });
+        if estimated > limit {
+            return Err(SimError::TooManyReceptions { estimated, limit });
         }
-        let wl: &dyn WorldLine = &*self.worldline;
-        let proper = ProperTime::new(wl, self.duration_s + 1.0, self.knot_s)?;
-
-        let mut lists = self.receptions(wl, &proper)?;
-        for l in lists.iter_mut() {
-            l.retain(|p| self.is_visible(wl, p));
-        }
+        let proper = ProperTime::new(&*self.worldline, self.duration_s + 1.0, self.knot_s)?;
         let mut spurious = Vec::new();
         for (t, source) in spurious_times(&self.faults, self.duration_s, frame.len(), self.seed) {
             let t = Dd::from_f64(t);
@@ -343,15 +340,30 @@ impl Scenario {
                 pulse: None,
             });
         }
-        lists.push(spurious);
-        let pending = merge(lists);
+        Ok((frame, proper, spurious))
+    }
 
-        let noise = NoiseSettings {
+    /// The run's reading noise.
+    pub(super) fn noise(&self) -> NoiseSettings {
+        NoiseSettings {
             timing_sigma_s: self.noise_s,
             clock_sigma_s: self.clock.white_noise_s,
             seed: self.seed,
-        };
-        let (arrivals, times, faults) = corrupt(&pending, &self.faults, &noise);
+        }
+    }
+
+    /// Runs the simulation.
+    pub fn build(&self) -> Result<Simulation, SimError> {
+        let (frame, proper, spurious) = self.prepare(MAX_RECEPTIONS)?;
+        let wl: &dyn WorldLine = &*self.worldline;
+        let mut lists = self.receptions(wl, &proper)?;
+        for l in lists.iter_mut() {
+            l.retain(|p| self.is_visible(wl, p));
+        }
+        lists.push(spurious);
+        let pending = merge(lists);
+
+        let (arrivals, times, faults) = corrupt(&pending, &self.faults, &self.noise());
         drop(pending);
         Ok(Simulation {
             name: self.name.clone(),
@@ -364,13 +376,13 @@ impl Scenario {
     }
 
     /// Whether the reception `p` can be seen (hidden sources send nothing).
-    fn is_visible(&self, wl: &dyn WorldLine, p: &Pending) -> bool {
+    pub(super) fn is_visible(&self, wl: &dyn WorldLine, p: &Pending) -> bool {
         let nhat = self.sources[p.source as usize].nhat();
         self.visibility.hidden(&nhat, &wl.state(p.t_s)).is_none()
     }
 
     /// The noiseless clock reading at coordinate time t.
-    fn reading(&self, proper: &ProperTime, t: Dd) -> Result<ClockTime, SimError> {
+    pub(super) fn reading(&self, proper: &ProperTime, t: Dd) -> Result<ClockTime, SimError> {
         clock_time_of(self.clock.reading_s(proper.tau_s(t)?))
     }
 
@@ -429,21 +441,31 @@ impl Scenario {
             });
             Ok(())
         };
+        self.solve_source(wl, &beam, i, &mut sink)?;
+        Ok(out)
+    }
+
+    /// Solves source `i`'s receptions in time order, as the run samples
+    /// them, into `sink`.
+    pub(super) fn solve_source(
+        &self,
+        wl: &dyn WorldLine,
+        beam: &Beam,
+        i: usize,
+        sink: &mut impl FnMut(Reception) -> Result<(), SimError>,
+    ) -> Result<(), SimError> {
         match self.sampling {
-            Sampling::EveryPulse => {
-                every_pulse(wl, &beam, &self.gravity, i, self.duration_s, &mut sink)?
-            }
+            Sampling::EveryPulse => every_pulse(wl, beam, &self.gravity, i, self.duration_s, sink),
             Sampling::Every { interval_s } => sampled(
                 wl,
-                &beam,
+                beam,
                 &self.gravity,
                 i,
                 self.duration_s,
                 interval_s,
-                &mut sink,
-            )?,
+                sink,
+            ),
         }
-        Ok(out)
     }
 }
 

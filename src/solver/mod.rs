@@ -29,8 +29,6 @@ pub mod reanchor;
 pub mod running;
 pub mod window;
 
-use std::collections::VecDeque;
-
 use thiserror::Error;
 
 pub use combine::{combine, combine_propagated, CombineConfig, Prior};
@@ -40,7 +38,7 @@ use crate::dd::Dd;
 use crate::frame::{FrameError, NullFrame};
 use crate::gravity::{Propagation, PropagationError};
 use crate::time::{ClockDuration, ClockTime};
-use crate::tracker::TrackedPulse;
+use crate::tracker::PulseStore;
 
 /// A source's phase at the fix epoch, from its own pulses.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -193,11 +191,21 @@ pub trait Solver: Send + Sync {
     fn event_epoch(
         &self,
         frame: &NullFrame,
-        histories: &[&VecDeque<TrackedPulse>],
+        histories: &[&PulseStore],
         usable: &[bool],
         grid: ClockTime,
     ) -> Option<EventEpoch> {
         let _ = (frame, histories, usable);
+        self.event_at_grid(grid)
+    }
+
+    /// The event of grid epoch `grid` when it follows from the grid epoch
+    /// alone, whatever the histories: by default the grid epoch itself,
+    /// with data up to the look-ahead. `None` for a solver whose event is
+    /// in the data (the paper's octet), which [`Solver::event_epoch`] then
+    /// finds. Lets the navigator skip gathering the histories at every
+    /// arrival.
+    fn event_at_grid(&self, grid: ClockTime) -> Option<EventEpoch> {
         Some(EventEpoch {
             epoch: grid,
             data_until: grid + self.lookahead(),
@@ -208,9 +216,23 @@ pub trait Solver: Send + Sync {
     /// tracked; the caller applies origin and spin-down corrections).
     fn estimate(
         &self,
-        history: &VecDeque<TrackedPulse>,
+        history: &PulseStore,
         epoch: ClockTime,
     ) -> Result<PhaseEstimate, EstimateError>;
+
+    /// [`Solver::estimate`] for source `source` of the frame, asked at
+    /// every fix (RAIM's test of a source it has excluded from the fixes):
+    /// a solver that keeps per-source state between fixes reuses it, so the
+    /// cost does not grow with the window.
+    fn estimate_source(
+        &self,
+        source: usize,
+        history: &PulseStore,
+        epoch: ClockTime,
+    ) -> Result<PhaseEstimate, EstimateError> {
+        let _ = source;
+        self.estimate(history, epoch)
+    }
 
     /// Estimates every source and combines them into a fix. `offsets` are
     /// (phase, variance) pairs subtracted from the tracked counts (the
@@ -221,7 +243,7 @@ pub trait Solver: Send + Sync {
     fn solve(
         &self,
         frame: &NullFrame,
-        histories: &[&VecDeque<TrackedPulse>],
+        histories: &[&PulseStore],
         usable: &[bool],
         offsets: &[(f64, f64)],
         absolute: bool,

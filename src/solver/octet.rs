@@ -9,8 +9,6 @@
 //! i.e. X_b1 = n_2 − (n_6 − n_2) τ_21/τ_62); then r_1 = X_N f^N. With more
 //! than four sources every other source is treated like b, c and d.
 
-use std::collections::VecDeque;
-
 use super::octet_grid::through;
 use super::{
     combine_phases, CombineConfig, EstimateError, EventEpoch, Fix, PhaseEstimate, Prior,
@@ -19,7 +17,7 @@ use super::{
 use crate::frame::NullFrame;
 use crate::gravity::Propagation;
 use crate::time::{ClockDuration, ClockTime};
-use crate::tracker::TrackedPulse;
+use crate::tracker::{PulseStore, TrackedPulse};
 
 /// The paper's octet at reception events of the reference source.
 #[derive(Clone, Copy, Debug, Default)]
@@ -40,10 +38,16 @@ impl OctetSolver {
     /// The reference: the usable source with the largest period (the first
     /// in frame order on a tie).
     pub fn reference(frame: &NullFrame, usable: &[bool]) -> Option<usize> {
+        Self::reference_by(frame, |i| usable[i])
+    }
+
+    /// [`OctetSolver::reference`], with whether source `i` is usable
+    /// asked of `usable(i)`.
+    pub fn reference_by(frame: &NullFrame, usable: impl Fn(usize) -> bool) -> Option<usize> {
         let mut best: Option<(usize, f64)> = None;
         for (i, s) in frame.sources().iter().enumerate() {
             let p = s.period_s();
-            if usable[i] && best.is_none_or(|(_, q)| p > q) {
+            if usable(i) && best.is_none_or(|(_, q)| p > q) {
                 best = Some((i, p));
             }
         }
@@ -54,7 +58,7 @@ impl OctetSolver {
     /// (the next one), or why they are not there yet.
     pub fn reference_pair(
         frame: &NullFrame,
-        histories: &[&VecDeque<TrackedPulse>],
+        histories: &[&PulseStore],
         usable: &[bool],
         grid: ClockTime,
     ) -> Result<ReferencePair, String> {
@@ -75,21 +79,36 @@ impl OctetSolver {
     /// at every arrival while it waits for r_5).
     fn find_pair(
         frame: &NullFrame,
-        histories: &[&VecDeque<TrackedPulse>],
+        histories: &[&PulseStore],
         usable: &[bool],
         grid: ClockTime,
     ) -> Result<ReferencePair, PairMissing> {
         let source = Self::reference(frame, usable).ok_or(PairMissing::NoReference)?;
-        let h = histories[source];
-        let j = h.partition_point(|p| p.clock < grid);
-        match (h.get(j), h.get(j + 1)) {
-            (Some(r1), Some(r5)) => Ok(ReferencePair {
-                source,
-                r1: *r1,
-                r5: *r5,
-            }),
+        let (r1, r5) = Self::pair_in(histories[source], grid);
+        match (r1, r5) {
+            (Some(r1), Some(r5)) => Ok(ReferencePair { source, r1, r5 }),
             (None, _) => Err(PairMissing::R1(source)),
             (Some(_), None) => Err(PairMissing::R5(source)),
+        }
+    }
+
+    /// r_1 and r_5 in the reference's history `h`: its first reception at
+    /// or after `grid` and the next one.
+    fn pair_in(h: &PulseStore, grid: ClockTime) -> (Option<TrackedPulse>, Option<TrackedPulse>) {
+        let j = h.partition_by_clock(|c| c < grid);
+        (h.get(j), h.get(j + 1))
+    }
+
+    /// The event of grid epoch `grid` when the reference's history is `h`
+    /// ([`Solver::event_epoch`] with the reference already chosen, by
+    /// [`OctetSolver::reference_by`]).
+    pub fn event_in(h: &PulseStore, grid: ClockTime) -> Option<EventEpoch> {
+        match Self::pair_in(h, grid) {
+            (Some(r1), Some(r5)) => Some(EventEpoch {
+                epoch: r1.clock,
+                data_until: r5.clock - ClockDuration::from_attos(1),
+            }),
+            _ => None,
         }
     }
 }
@@ -114,17 +133,17 @@ pub fn at_reception(r1: &TrackedPulse, r5: &TrackedPulse) -> Result<PhaseEstimat
 /// τ_1 and τ_5 (sparse or dropped pulses) has one reception for both, and
 /// the recipe gives it no phase in this octet.
 pub fn through_pair(
-    h: &VecDeque<TrackedPulse>,
+    h: &PulseStore,
     t1: ClockTime,
     t5: ClockTime,
 ) -> Result<PhaseEstimate, EstimateError> {
-    let k = h.partition_point(|p| p.clock <= t1);
-    let k4 = h.partition_point(|p| p.clock <= t5);
+    let k = h.partition_by_clock(|c| c <= t1);
+    let k4 = h.partition_by_clock(|c| c <= t5);
     match (h.get(k), h.get(k4)) {
         (Some(_), Some(_)) if k4 == k => Err(EstimateError::Missing(
             "no reception between r_1 and r_5 of the reference: its pair is one reception".into(),
         )),
-        (Some(a), Some(b)) => through(a, b, t1),
+        (Some(a), Some(b)) => through(&a, &b, t1),
         (None, _) => Err(EstimateError::Missing(
             "no reception after r_1 of the reference yet".into(),
         )),
@@ -156,28 +175,26 @@ impl Solver for OctetSolver {
     fn event_epoch(
         &self,
         frame: &NullFrame,
-        histories: &[&VecDeque<TrackedPulse>],
+        histories: &[&PulseStore],
         usable: &[bool],
         grid: ClockTime,
     ) -> Option<EventEpoch> {
-        let pair = Self::find_pair(frame, histories, usable, grid).ok()?;
-        Some(EventEpoch {
-            epoch: pair.r1.clock,
-            data_until: pair.r5.clock - ClockDuration::from_attos(1),
-        })
+        let source = Self::reference(frame, usable)?;
+        Self::event_in(histories[source], grid)
+    }
+
+    /// `None`: the event is the reference's reception, in the data.
+    fn event_at_grid(&self, _: ClockTime) -> Option<EventEpoch> {
+        None
     }
 
     /// A source's phase at one of its own receptions (the reference's row):
     /// the integer count there. The other rows need the reference's
     /// receptions and are made by [`Solver::solve`].
-    fn estimate(
-        &self,
-        h: &VecDeque<TrackedPulse>,
-        epoch: ClockTime,
-    ) -> Result<PhaseEstimate, EstimateError> {
+    fn estimate(&self, h: &PulseStore, epoch: ClockTime) -> Result<PhaseEstimate, EstimateError> {
         let j = h.partition_point(|p| p.clock < epoch);
         match (h.get(j), h.get(j + 1)) {
-            (Some(r1), Some(r5)) if r1.clock == epoch => at_reception(r1, r5),
+            (Some(r1), Some(r5)) if r1.clock == epoch => at_reception(&r1, &r5),
             (Some(r1), None) if r1.clock == epoch => Err(EstimateError::Missing(
                 "no reception after this one yet (for the rate)".into(),
             )),
@@ -193,7 +210,7 @@ impl Solver for OctetSolver {
     fn solve(
         &self,
         frame: &NullFrame,
-        histories: &[&VecDeque<TrackedPulse>],
+        histories: &[&PulseStore],
         usable: &[bool],
         offsets: &[(f64, f64)],
         absolute: bool,
@@ -255,7 +272,7 @@ mod tests {
         }
     }
 
-    fn hist(v: &[TrackedPulse]) -> VecDeque<TrackedPulse> {
+    fn hist(v: &[TrackedPulse]) -> PulseStore {
         v.iter().copied().collect()
     }
 
@@ -270,7 +287,7 @@ mod tests {
             rx(1_000_000, n1, sigma),
             rx(1_008_000, n1 + 1, sigma),
         ]);
-        let e = OctetSolver.estimate(&h, h[1].clock).unwrap();
+        let e = OctetSolver.estimate(&h, h.get(1).unwrap().clock).unwrap();
         assert_eq!(e.phase, Dd::from_i64(n1), "p_1 = 0 exactly");
         let want = (sigma / t).powi(2);
         assert!((e.var / want - 1.0).abs() < 1e-12, "{} vs {want}", e.var);

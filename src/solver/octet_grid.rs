@@ -4,12 +4,10 @@
 //! linearly in receiver proper time between the two receptions that bracket
 //! it (a straight world-line between receptions), then r = X_N f^N.
 
-use std::collections::VecDeque;
-
 use super::{EstimateError, PhaseEstimate, Solver, SolverKind};
 use crate::dd::Dd;
 use crate::time::{ClockDuration, ClockTime};
-use crate::tracker::{bracket, TrackedPulse};
+use crate::tracker::{bracket, PulseStore, TrackedPulse};
 
 /// The grid-interpolating octet solver.
 #[derive(Clone, Copy, Debug, Default)]
@@ -61,16 +59,18 @@ impl Solver for GridOctetSolver {
         ClockDuration::ZERO
     }
 
-    fn estimate(
-        &self,
-        h: &VecDeque<TrackedPulse>,
-        epoch: ClockTime,
-    ) -> Result<PhaseEstimate, EstimateError> {
+    fn estimate(&self, h: &PulseStore, epoch: ClockTime) -> Result<PhaseEstimate, EstimateError> {
         match bracket(h, epoch) {
-            (Some(a), Some(b)) => through(a, b, epoch),
-            (None, Some(_)) if self.extrapolate && h.len() >= 2 => through(&h[0], &h[1], epoch),
+            (Some(a), Some(b)) => through(&a, &b, epoch),
+            (None, Some(_)) if self.extrapolate => match (h.get(0), h.get(1)) {
+                (Some(a), Some(b)) => through(&a, &b, epoch),
+                _ => Err(EstimateError::NoBracket),
+            },
             (Some(_), None) if self.extrapolate && h.len() >= 2 => {
-                through(&h[h.len() - 2], &h[h.len() - 1], epoch)
+                match (h.get(h.len() - 2), h.back()) {
+                    (Some(a), Some(b)) => through(&a, &b, epoch),
+                    _ => Err(EstimateError::NoBracket),
+                }
             }
             _ => Err(EstimateError::NoBracket),
         }

@@ -18,7 +18,6 @@
 //! covered range) and after every [`REBUILD_AFTER_WINDOWS`] windows' worth
 //! of removals, which bounds the rounding left over by removals.
 
-use std::collections::VecDeque;
 use std::sync::{Mutex, PoisonError};
 
 use super::polyfit::{FitError, PolyFit, MAX_DEGREE};
@@ -31,7 +30,7 @@ use crate::dd::Dd;
 use crate::frame::NullFrame;
 use crate::gravity::Propagation;
 use crate::time::{ClockDuration, ClockTime};
-use crate::tracker::TrackedPulse;
+use crate::tracker::{PulseStore, TrackedPulse};
 
 /// Moments Σ w t^k kept, k < this (2·degree at most, and 2 for the re-line).
 const T_MOMENTS: usize = 2 * MAX_DEGREE + 1;
@@ -131,13 +130,13 @@ impl WindowSums {
     pub fn estimate(
         &mut self,
         solver: &WindowSolver,
-        h: &VecDeque<TrackedPulse>,
+        h: &PulseStore,
         epoch: ClockTime,
     ) -> Result<PhaseEstimate, EstimateError> {
         let degree = solver.degree;
         let (from, to) = solver.window(epoch);
-        let a = h.partition_point(|p| p.clock < from);
-        let b = h.partition_point(|p| p.clock <= to).max(a);
+        let a = h.partition_by_clock(|c| c < from);
+        let b = h.partition_by_clock(|c| c <= to).max(a);
         let n = b - a;
         if n < degree + 2 {
             return Err(EstimateError::Fit(format!(
@@ -145,8 +144,11 @@ impl WindowSums {
                 degree + 2,
             )));
         }
-        let first = h[a];
-        let last = h[b - 1];
+        let (Some(first), Some(last)) = (h.get(a), h.get(b - 1)) else {
+            return Err(EstimateError::Fit(
+                "the window's pulses are not in the history".into(),
+            ));
+        };
         let span = (last.clock - first.clock).seconds_f64();
         if span <= 0.0 {
             return Err(EstimateError::Fit("all pulses at one time".into()));
@@ -190,7 +192,7 @@ impl WindowSums {
     /// and overlaps, else by a rebuild.
     fn cover(
         &mut self,
-        h: &VecDeque<TrackedPulse>,
+        h: &PulseStore,
         a: usize,
         b: usize,
         degree: usize,
@@ -230,26 +232,28 @@ impl WindowSums {
                 self.add(h.range(a..b), 1.0);
             }
         }
-        self.covered = Some(Covered {
-            first: h[a],
-            last: h[b - 1],
-            n: b - a,
-        });
+        if let (Some(first), Some(last)) = (h.get(a), h.get(b - 1)) {
+            self.covered = Some(Covered {
+                first,
+                last,
+                n: b - a,
+            });
+        }
     }
 
-    fn remove<'a>(&mut self, pulses: impl Iterator<Item = &'a TrackedPulse>) {
+    fn remove(&mut self, pulses: impl Iterator<Item = TrackedPulse>) {
         let before = self.removed_since_rebuild;
         let mut k = 0;
         for p in pulses {
-            self.accumulate(p, -1.0);
+            self.accumulate(&p, -1.0);
             k += 1;
         }
         self.removed_since_rebuild = before + k;
     }
 
-    fn add<'a>(&mut self, pulses: impl Iterator<Item = &'a TrackedPulse>, sign: f64) {
+    fn add(&mut self, pulses: impl Iterator<Item = TrackedPulse>, sign: f64) {
         for p in pulses {
-            self.accumulate(p, sign);
+            self.accumulate(&p, sign);
         }
     }
 
@@ -390,10 +394,10 @@ fn dd_from_attos(x: i128) -> Dd {
 /// Where the covered run sits in `h` now, `[ia, ie)`, if it is still there
 /// unchanged at both ends and in length (a re-count changes every count, a
 /// reset or an insertion inside the run changes an end or the length).
-fn locate(h: &VecDeque<TrackedPulse>, c: &Covered) -> Option<(usize, usize)> {
-    let ia = h.partition_point(|p| p.clock < c.first.clock);
+fn locate(h: &PulseStore, c: &Covered) -> Option<(usize, usize)> {
+    let ia = h.partition_by_clock(|t| t < c.first.clock);
     let ie = ia + c.n;
-    (h.get(ia) == Some(&c.first) && h.get(ie - 1) == Some(&c.last)).then_some((ia, ie))
+    (h.get(ia) == Some(c.first) && h.get(ie.checked_sub(1)?) == Some(c.last)).then_some((ia, ie))
 }
 
 /// The sliding-window solver with running sums: the same fixes as
@@ -445,16 +449,32 @@ impl Solver for RunningWindowSolver {
     /// built for this call.
     fn estimate(
         &self,
-        history: &VecDeque<TrackedPulse>,
+        history: &PulseStore,
         epoch: ClockTime,
     ) -> Result<PhaseEstimate, EstimateError> {
         WindowSums::new().estimate(&self.window, history, epoch)
     }
 
+    /// The source's running sums (the same the fixes use), kept up to date
+    /// while it is left out of the fixes: O(1) per arrival, not O(window)
+    /// per fix.
+    fn estimate_source(
+        &self,
+        source: usize,
+        history: &PulseStore,
+        epoch: ClockTime,
+    ) -> Result<PhaseEstimate, EstimateError> {
+        let mut sums = self.sums.lock().unwrap_or_else(PoisonError::into_inner);
+        match sums.get_mut(source) {
+            Some(s) => s.estimate(&self.window, history, epoch),
+            None => WindowSums::new().estimate(&self.window, history, epoch),
+        }
+    }
+
     fn solve(
         &self,
         frame: &NullFrame,
-        histories: &[&VecDeque<TrackedPulse>],
+        histories: &[&PulseStore],
         usable: &[bool],
         offsets: &[(f64, f64)],
         absolute: bool,

@@ -8,13 +8,11 @@
 //! running sums, and this one stays as the reference it is tested against
 //! (and for one-off estimates such as the relative origin).
 
-use std::collections::VecDeque;
-
 use super::polyfit::PolyFit;
 use super::{Alignment, EstimateError, PhaseEstimate, Solver, SolverKind};
 use crate::dd::Dd;
 use crate::time::{ClockDuration, ClockTime};
-use crate::tracker::{pulses_between, TrackedPulse};
+use crate::tracker::{pulses_between, PulseStore, TrackedPulse};
 
 /// The sliding-window least-squares solver.
 #[derive(Clone, Copy, Debug)]
@@ -59,13 +57,9 @@ impl Solver for WindowSolver {
         }
     }
 
-    fn estimate(
-        &self,
-        h: &VecDeque<TrackedPulse>,
-        epoch: ClockTime,
-    ) -> Result<PhaseEstimate, EstimateError> {
+    fn estimate(&self, h: &PulseStore, epoch: ClockTime) -> Result<PhaseEstimate, EstimateError> {
         let (from, to) = self.window(epoch);
-        let pts: Vec<&TrackedPulse> = pulses_between(h, from, to).collect();
+        let pts: Vec<TrackedPulse> = pulses_between(h, from, to).collect();
         if pts.len() < self.degree + 2 {
             return Err(EstimateError::Fit(format!(
                 "{} pulses in the window, need {} for degree {}",
@@ -129,7 +123,7 @@ mod tests {
             degree: 1,
             alignment: Alignment::Centred,
         };
-        let h: VecDeque<TrackedPulse> = [(0.0, i64::MIN + 1), (1.0, 0), (2.0, i64::MAX - 1)]
+        let h: PulseStore = [(0.0, i64::MIN + 1), (1.0, 0), (2.0, i64::MAX - 1)]
             .iter()
             .map(|&(t, count)| TrackedPulse {
                 clock: ClockTime::from_seconds_f64(t).unwrap(),
