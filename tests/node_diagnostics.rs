@@ -306,3 +306,263 @@ fn the_clock_task_counts_clock_steps_and_keeps_the_last_one() {
         c.message
     );
 }
+
+/// A node running the kinematic filter (solver.method filter) on a receiver
+/// in uniform motion, six pulsars, 100 ns every 10 s, the initial state from
+/// `filter.initial.*` (or from the first window fix with `window_fix`).
+fn filter_node(extra: &[(&str, ParamValue)], remove: &[&str]) -> (NodeState, Simulation) {
+    use nalgebra::Vector3;
+    use pulsar_nav::sim::worldline::Uniform;
+    let x0 = Vector3::new(1.496e11, 0.0, 0.0);
+    let v = Vector3::new(0.0, 29_780.0, 0.0);
+    let sim = Scenario::rest()
+        .sources(pulsar_nav::source::six_msp_set())
+        .worldline(Uniform::new(x0, v).unwrap())
+        .noise_s(1e-7)
+        .every_s(10.0)
+        .duration_s(4000.0)
+        .seed(7)
+        .build()
+        .unwrap();
+    let t = sim
+        .truth
+        .at_clock(pulsar_nav::time::ClockTime::ZERO)
+        .unwrap();
+    let mut m = ParamMap::new();
+    let d = |x: f64| ParamValue::Double(x);
+    let p = t.event.pos_m + Vector3::new(300.0, -400.0, 0.0);
+    let w = t.vel_m_s + Vector3::new(0.0, 0.3, -0.4);
+    m.insert("solver.method".into(), ParamValue::String("filter".into()));
+    m.insert("solver.fix_interval_s".into(), d(60.0));
+    m.insert("filter.initial.clock_s".into(), d(0.0));
+    m.insert("filter.initial.time_s".into(), d(t.t_s.to_f64()));
+    m.insert(
+        "filter.initial.position_m".into(),
+        ParamValue::DoubleArray(vec![p.x, p.y, p.z]),
+    );
+    m.insert(
+        "filter.initial.velocity_mps".into(),
+        ParamValue::DoubleArray(vec![w.x, w.y, w.z]),
+    );
+    m.insert("filter.initial.sigma_time_s".into(), d(1e-6));
+    m.insert("filter.initial.sigma_position_m".into(), d(500.0));
+    m.insert("filter.initial.sigma_velocity_mps".into(), d(0.5));
+    m.insert("filter.noise.acceleration_psd".into(), d(1e-12));
+    // A gate of 1e-6 false alarms: none expected in these runs, so every
+    // rejection counted is one the test made.
+    m.insert("filter.nis.alpha".into(), d(1e-6));
+    for (k, v) in extra {
+        m.insert((*k).into(), v.clone());
+    }
+    for k in remove {
+        m.remove(*k);
+    }
+    let names = Names {
+        node: "pulsar_nav".into(),
+        input_topic: "/pulse_arrivals".into(),
+        source_set_topic: "/source_set".into(),
+    };
+    let mut st = NodeState::new(names, ParamStore::new(&m).unwrap()).unwrap();
+    st.take_effects();
+    st.on_source_set(source_set(
+        &sim.frame,
+        &SourceSetInfo::default(),
+        sim.arrivals[0].clock,
+        "icrs",
+    ));
+    (st, sim)
+}
+
+/// Feeds the arrivals with clock readings in `range`, each shifted by the
+/// light time of a receiver displaced by `dx_m` (m, ICRS), returns the
+/// NavFix messages published.
+fn feed_filter(
+    st: &mut NodeState,
+    sim: &Simulation,
+    range: std::ops::Range<f64>,
+    dx_m: [f64; 3],
+) -> Vec<NavFix> {
+    let mut fixes = Vec::new();
+    for a in sim
+        .arrivals
+        .iter()
+        .filter(|a| range.contains(&a.clock.seconds_f64()))
+    {
+        let mut a = *a;
+        let n = sim.frame.source(a.source).nhat();
+        let shift_s = -(n.x * dx_m[0] + n.y * dx_m[1] + n.z * dx_m[2]) / 299_792_458.0;
+        if shift_s != 0.0 {
+            a.clock += pulsar_nav::time::ClockDuration::from_seconds_f64(shift_s).unwrap();
+        }
+        let name = &sim.frame.source(a.source).name;
+        let m = PulseArrival::from_arrival(&a, name, header_at(a.clock, "")).unwrap();
+        st.on_arrival(m, 0);
+        for e in st.take_effects() {
+            if let Effect::Fix(m) = e {
+                fixes.push(m.detail);
+            }
+        }
+    }
+    fixes
+}
+
+fn num(s: &DiagnosticStatus, key: &str) -> f64 {
+    value(s, key)
+        .parse()
+        .unwrap_or_else(|_| panic!("{key} = {:?} is not a number", value(s, key)))
+}
+
+#[test]
+fn the_filter_task_counts_rejections_and_resets_and_reports_sigma() {
+    let (mut st, sim) = filter_node(&[], &[]);
+    let fixes = feed_filter(&mut st, &sim, 0.0..1000.0, [0.0; 3]);
+    let d = st.diagnostics(stamp(), 1.0);
+    let names: Vec<&str> = d.status.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names.last(), Some(&"pulsar_nav: filter"), "{names:?}");
+    let f = task(&d, "filter");
+    assert_eq!(f.level, DiagnosticStatus::LEVEL_OK, "{f:?}");
+    assert_eq!(value(f, "start"), "from the parameters filter.initial.*");
+    // 1000 s of six sources every 10 s: 600 arrivals, those up to the
+    // newest fix epoch processed, every one used.
+    let n = num(f, "measurements");
+    assert!((540.0..=600.0).contains(&n), "{n}");
+    assert_eq!(num(f, "used"), n);
+    assert_eq!(num(f, "rejected"), 0.0);
+    assert_eq!(num(f, "resets"), 0.0);
+    assert_eq!(value(f, "excluded_sources"), "");
+    // The newest fix's sigma, as the NavFix says it; converged from 866 m
+    // to metres.
+    let last = fixes.last().unwrap();
+    let s3 = (last.covariance[5] + last.covariance[10] + last.covariance[15]).sqrt();
+    let sig = num(f, "sigma_3d_m");
+    assert!((sig - s3).abs() <= 1e-6 * s3, "{sig} vs {s3}");
+    assert!(sig > 1.0 && sig < 100.0, "{sig}");
+    // Fixes every 60 s, arrivals every 10 s: the newest measurement is at
+    // most one sampling interval before the fix.
+    let since = num(f, "since_last_measurement_s");
+    assert!((0.0..10.0).contains(&since), "{since}");
+
+    // One arrival 100 µs late (1000 sigma): rejected, WARN for one period.
+    let mut bad = *sim
+        .arrivals
+        .iter()
+        .find(|a| a.clock.seconds_f64() >= 1000.0)
+        .unwrap();
+    bad.clock += pulsar_nav::time::ClockDuration::from_seconds_f64(1e-4).unwrap();
+    let name = &sim.frame.source(bad.source).name;
+    st.on_arrival(
+        PulseArrival::from_arrival(&bad, name, header_at(bad.clock, "")).unwrap(),
+        0,
+    );
+    let first = bad.clock.seconds_f64();
+    feed_filter(&mut st, &sim, first + 1e-3..1500.0, [0.0; 3]);
+    let d = st.diagnostics(stamp(), 1.0);
+    let f = task(&d, "filter");
+    assert_eq!(f.level, DiagnosticStatus::LEVEL_WARN, "{f:?}");
+    assert_eq!(num(f, "rejected"), 1.0);
+    assert_eq!(num(f, "rejected_recent"), 1.0);
+    assert!(
+        f.message.contains("1 arrival(s) rejected by the NIS gate"),
+        "{}",
+        f.message
+    );
+    let nis = num(f, "last_nis");
+    assert!(nis < 24.0, "the newest NIS is a good arrival's: {nis}");
+    // The next period without a rejection: OK, the count kept.
+    feed_filter(&mut st, &sim, 1500.0..2000.0, [0.0; 3]);
+    let d = st.diagnostics(stamp(), 1.0);
+    let f = task(&d, "filter");
+    assert_eq!(f.level, DiagnosticStatus::LEVEL_OK, "{f:?}");
+    assert_eq!(num(f, "rejected"), 1.0);
+    assert_eq!(num(f, "rejected_recent"), 0.0);
+
+    // From 2000 s on the arrivals are those of a receiver 2 km further
+    // along x (up to 65 sigma): the state, not one source, is wrong:
+    // divergence, a reset, ERROR.
+    feed_filter(&mut st, &sim, 2000.0..2600.0, [2e3, 0.0, 0.0]);
+    let d = st.diagnostics(stamp(), 1.0);
+    let f = task(&d, "filter");
+    assert_eq!(f.level, DiagnosticStatus::LEVEL_ERROR, "{f:?}");
+    let resets = num(f, "resets");
+    assert!((1.0..=3.0).contains(&resets), "{resets}");
+    assert_eq!(num(f, "resets_recent"), resets);
+    assert!(f.message.contains("diverged"), "{}", f.message);
+    // After it the filter follows the shifted data: OK again next period.
+    feed_filter(&mut st, &sim, 2600.0..4000.0, [2e3, 0.0, 0.0]);
+    let d = st.diagnostics(stamp(), 1.0);
+    let f = task(&d, "filter");
+    assert_eq!(num(f, "resets_recent"), 0.0, "{f:?}");
+    assert_eq!(num(f, "resets"), resets);
+    assert_ne!(f.level, DiagnosticStatus::LEVEL_ERROR, "{f:?}");
+}
+
+#[test]
+fn the_filter_task_warns_while_sigma_exceeds_its_bound() {
+    let (mut st, sim) = filter_node(&[("filter.sigma_warn_m", ParamValue::Double(20.0))], &[]);
+    // After the first fix (60 s, 36 arrivals) the sigma is still above 20 m.
+    feed_filter(&mut st, &sim, 0.0..70.0, [0.0; 3]);
+    let d = st.diagnostics(stamp(), 1.0);
+    let f = task(&d, "filter");
+    let sig = num(f, "sigma_3d_m");
+    assert!(sig > 20.0 && sig < 866.0, "{sig}");
+    assert_eq!(f.level, DiagnosticStatus::LEVEL_WARN, "{f:?}");
+    assert!(
+        f.message.contains("exceeds filter.sigma_warn_m 20.0 m"),
+        "{}",
+        f.message
+    );
+    // Converged below it: OK.
+    feed_filter(&mut st, &sim, 70.0..2000.0, [0.0; 3]);
+    let d = st.diagnostics(stamp(), 1.0);
+    let f = task(&d, "filter");
+    assert!(num(f, "sigma_3d_m") < 20.0, "{f:?}");
+    assert_eq!(f.level, DiagnosticStatus::LEVEL_OK, "{f:?}");
+    // Other methods have no filter task.
+    let d = node().diagnostics(stamp(), 1.0);
+    assert!(d.status.iter().all(|s| !s.name.ends_with("filter")));
+}
+
+#[test]
+fn the_filter_task_says_it_waits_for_and_then_started_from_the_window_fix() {
+    let (mut st, sim) = filter_node(
+        &[
+            (
+                "filter.initial.from",
+                ParamValue::String("window_fix".into()),
+            ),
+            ("solver.window_s", ParamValue::Double(60.0)),
+            ("solver.degree", ParamValue::Integer(1)),
+        ],
+        &[
+            "filter.initial.clock_s",
+            "filter.initial.time_s",
+            "filter.initial.position_m",
+        ],
+    );
+    let fixes = feed_filter(&mut st, &sim, 0.0..50.0, [0.0; 3]);
+    assert!(fixes.is_empty());
+    let d = st.diagnostics(stamp(), 1.0);
+    let f = task(&d, "filter");
+    assert_eq!(f.level, DiagnosticStatus::LEVEL_OK, "{f:?}");
+    assert!(
+        value(f, "start").starts_with("waiting for the first OK window fix"),
+        "{f:?}"
+    );
+    assert!(f.message.contains("no state yet"), "{}", f.message);
+    let fixes = feed_filter(&mut st, &sim, 50.0..1000.0, [0.0; 3]);
+    let d = st.diagnostics(stamp(), 1.0);
+    let f = task(&d, "filter");
+    let start = value(f, "start");
+    let first = fixes[0].epoch.sec as f64 + fixes[0].epoch.attos as f64 * 1e-18;
+    assert!(
+        start.starts_with(&format!("from the window fix at clock {first:.6} s")),
+        "{start} (first fix at {first})"
+    );
+    assert!(
+        start.contains("velocity from the window's polynomial"),
+        "{start}"
+    );
+    assert!((60.0..=120.0).contains(&first), "{first}");
+    assert!(num(f, "before_initial") > 0.0);
+    assert_eq!(f.level, DiagnosticStatus::LEVEL_OK, "{f:?}");
+}

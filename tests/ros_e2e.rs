@@ -119,12 +119,17 @@ fn live_run(dir: &Path, domain: u16, topics: &[&str], replay_args: &[&str], sett
 /// replay BAG → node (parameter file `solver`, no sources) → record, and
 /// the comparison with `solve` (see the module docs).
 fn replay_node_record(name: &str, domain: u16, solver: &str) {
+    replay_node_record_with(
+        name,
+        domain,
+        &format!("{NODE_NAME}:\n  ros__parameters:\n    solver:\n{solver}"),
+    );
+}
+
+/// [`replay_node_record`] with the whole parameter file `params`.
+fn replay_node_record_with(name: &str, domain: u16, params: &str) {
     let dir = workdir(&format!("ros-e2e-{name}"));
-    std::fs::write(
-        dir.join("params.yaml"),
-        format!("{NODE_NAME}:\n  ros__parameters:\n    solver:\n{solver}"),
-    )
-    .unwrap();
+    std::fs::write(dir.join("params.yaml"), params).unwrap();
     let input = bag(name);
     let started = Instant::now();
     live_run(
@@ -239,22 +244,38 @@ fn replay_node_record(name: &str, domain: u16, solver: &str) {
         .collect();
     let last = diags.last().expect("no /diagnostics recorded");
     let names: Vec<&str> = last.status.iter().map(|s| s.name.as_str()).collect();
-    assert_eq!(
-        names,
-        [
-            "pulsar_nav: fix",
-            "pulsar_nav: sources",
-            "pulsar_nav: input",
-            "pulsar_nav: frame",
-            "pulsar_nav: clock"
-        ]
-    );
+    let mut want = vec![
+        "pulsar_nav: fix",
+        "pulsar_nav: sources",
+        "pulsar_nav: input",
+        "pulsar_nav: frame",
+        "pulsar_nav: clock",
+    ];
+    let filter = params.contains("method: filter");
+    if filter {
+        want.push("pulsar_nav: filter");
+    }
+    assert_eq!(names, want);
     let frame = &last.status[3];
     assert!(
         frame.message.contains("SourceSet")
             || frame.values.iter().any(|v| v.value.contains("SourceSet")),
         "the frame task says where the frame came from: {frame:?}"
     );
+    if filter {
+        // One TOA per dwell: a filter fix uses the one source heard since
+        // the previous fix; the filter task counts every arrival used.
+        let f = &last.status[5];
+        let get = |k: &str| f.values.iter().find(|v| v.key == k).unwrap().value.clone();
+        let used: u64 = get("used").parse().unwrap();
+        let sum: u64 = live
+            .iter()
+            .map(|x| x.sources.iter().filter(|s| s.used).count() as u64)
+            .sum();
+        assert!(used >= sum && used > 0, "{f:?}");
+        assert_eq!(get("resets"), "0", "{f:?}");
+        return;
+    }
     let n_sources = offline[0].sources.len().to_string();
     let used = last.status[0]
         .values
@@ -325,6 +346,20 @@ fn lunar_beacons_replay_node_record_equals_offline_solve() {
         22,
         "      method: window\n      window_s: 10.0\n      degree: 4\n      alignment: trailing\n      fix_interval_s: 10.0\n",
     );
+}
+
+#[test]
+fn xnav_iss_filter_replay_node_record_equals_offline_solve() {
+    if !in_private_netns("xnav_iss_filter_replay_node_record_equals_offline_solve") {
+        return;
+    }
+    // The orbit filter (solver.method filter) on one TOA per dwell, with the
+    // bag's own parameter file (initial state 10 km, 1 m/s off the truth).
+    let params = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("bags/xnav_iss_filter.yaml"),
+    )
+    .unwrap();
+    replay_node_record_with("xnav_iss", 23, &params);
 }
 
 /// `use_sim_time` with `/clock` from `replay --clock`: the node's own

@@ -29,6 +29,34 @@ crate::named_enum!(CentralBody, "filter central body", [
     CentralBody::Moon => "moon",
 ]);
 
+/// Where the filter's initial state comes from (`filter.initial.from`):
+/// never guessed, and said in the diagnostics either way.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InitialFrom {
+    /// `filter.initial.*` (all required).
+    Parameters,
+    /// The first OK fix of a window solver run on the same arrivals (the
+    /// `solver.window_s` and `solver.degree` settings, trailing alignment so
+    /// that no arrival is used twice); the filter waits for it.
+    WindowFix,
+}
+crate::named_enum!(InitialFrom, "filter initial state source", [
+    InitialFrom::Parameters => "parameters",
+    InitialFrom::WindowFix => "window_fix",
+]);
+
+/// The window solver that gives the initial state with
+/// [`InitialFrom::WindowFix`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WindowStart {
+    /// Full window width, s (`solver.window_s`).
+    pub width_s: f64,
+    /// Polynomial degree (`solver.degree`); with degree 0 the window gives
+    /// no velocity and `filter.initial.velocity_mps` ±
+    /// `filter.initial.sigma_velocity_mps` is used.
+    pub degree: usize,
+}
+
 /// The explicit initial state and its one-sigma values.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct InitialState {
@@ -109,6 +137,12 @@ pub struct FilterConfig {
     pub nis: NisConfig,
     /// Underweighting β: the update uses R + β H P Hᵀ (0: a plain update).
     pub underweighting: f64,
+    /// Where the initial state comes from.
+    pub initial_from: InitialFrom,
+    /// The window solver of [`InitialFrom::WindowFix`].
+    pub window_start: WindowStart,
+    /// The diagnostics warn while the 3-D position sigma exceeds this, m.
+    pub sigma_warn_m: f64,
 }
 
 impl Default for FilterConfig {
@@ -145,6 +179,12 @@ impl Default for FilterConfig {
                 reset_sigma_velocity_mps: 0.5,
             },
             underweighting: 0.1,
+            initial_from: InitialFrom::Parameters,
+            window_start: WindowStart {
+                width_s: 10.0,
+                degree: 2,
+            },
+            sigma_warn_m: 1e4,
         }
     }
 }
@@ -228,6 +268,20 @@ impl FilterConfig {
                 "filter.underweighting",
                 self.underweighting,
                 "must lie in [0, 10]",
+            ));
+        }
+        if !pos(self.sigma_warn_m) {
+            return Err(config_error(
+                "filter.sigma_warn_m",
+                self.sigma_warn_m,
+                "must be positive and finite, m",
+            ));
+        }
+        if self.initial_from == InitialFrom::WindowFix && !pos(self.window_start.width_s) {
+            return Err(config_error(
+                "solver.window_s",
+                self.window_start.width_s,
+                "must be positive and finite: filter.initial.from window_fix starts from a window fix of this width",
             ));
         }
         let g = &self.nis;

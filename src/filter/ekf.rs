@@ -3,7 +3,7 @@
 //! gate, and the divergence reset (back to the first failed measurement,
 //! covariance widened, the failed measurements re-applied).
 
-use nalgebra::{Vector3, Vector4};
+use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
 use super::bodies::{BodyPaths, Environment};
 use super::config::{FilterConfig, ProcessModel};
@@ -33,6 +33,25 @@ pub struct Processed {
     pub verdict: Verdict,
     /// Residual after the update, m (the innovation when not applied).
     pub postfit_m: f64,
+}
+
+/// An initial state: an event at a clock reading, a velocity, and their
+/// covariances.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Start {
+    /// The clock reading.
+    pub clock: ClockTime,
+    /// Coordinate time at it, s.
+    pub t_s: Dd,
+    /// Position, m (the fixes' frame).
+    pub position_m: Vector3<f64>,
+    /// Coordinate velocity, m/s.
+    pub velocity_mps: Vector3<f64>,
+    /// Covariance of (ct, x, y, z), m²; None: `filter.initial.sigma_time_s`
+    /// and `sigma_position_m`, uncorrelated in the state's own axes.
+    pub event_covariance: Option<Matrix4<f64>>,
+    /// Covariance of the velocity, (m/s)².
+    pub velocity_covariance: Matrix3<f64>,
 }
 
 /// Counters for diagnostics.
@@ -93,9 +112,32 @@ impl Ekf {
                 "must be a clock reading below 1e18 s",
             )
         })?;
-        let epoch0 = Epoch0 {
+        let start = Start {
             clock,
             t_s: Dd::from_f64(i.time_s),
+            position_m: Vector3::from(i.position_m),
+            velocity_mps: Vector3::from(i.velocity_mps),
+            event_covariance: None,
+            velocity_covariance: Matrix3::identity() * i.sigma_velocity_mps.powi(2),
+        };
+        Ekf::with_start(cfg, frame, propagation, &start)
+    }
+
+    /// A filter at `start` (the settings' `initial` gives only the clock
+    /// rate and its sigma, and, without an event covariance, the sigmas of
+    /// time and position).
+    pub fn with_start(
+        cfg: FilterConfig,
+        frame: NullFrame,
+        propagation: Propagation,
+        start: &Start,
+    ) -> Result<Ekf, FilterError> {
+        cfg.validate()?;
+        let i = cfg.initial;
+        let clock = start.clock;
+        let epoch0 = Epoch0 {
+            clock,
+            t_s: start.t_s,
         };
         let paths = match cfg.process_model {
             ProcessModel::Orbit => Some(BodyPaths::new(
@@ -106,12 +148,18 @@ impl Ekf {
             ProcessModel::Kinematic => None,
         };
         let dynamics = Dynamics::new(cfg, paths, epoch0)?;
-        let x = Vector3::from(i.position_m);
-        let v = Vector3::from(i.velocity_mps);
+        let x = start.position_m;
+        let v = start.velocity_mps;
         let mut s = Vec9::zeros();
-        let (p_rel, v_rel, x0) = match dynamics.environment(clock, &s)? {
-            Some(env) => (x - env.central_pos, v - env.central_vel, Vector3::zeros()),
-            None => (Vector3::zeros(), v, x),
+        let env = dynamics.environment(clock, &s)?;
+        let (p_rel, v_rel, x0, v_ref) = match &env {
+            Some(env) => (
+                x - env.central_pos,
+                v - env.central_vel,
+                Vector3::zeros(),
+                env.central_vel,
+            ),
+            None => (Vector3::zeros(), v, x, Vector3::zeros()),
         };
         for k in 0..3 {
             s[POS + k] = p_rel[k];
@@ -119,13 +167,40 @@ impl Ekf {
         }
         s[RATE] = C_M_PER_S * i.clock_rate;
         let mut p = Mat9::zeros();
-        p[(CT, CT)] = (C_M_PER_S * i.sigma_time_s).powi(2);
-        for k in 0..3 {
-            p[(POS + k, POS + k)] = i.sigma_position_m.powi(2);
-            p[(VEL + k, VEL + k)] = i.sigma_velocity_mps.powi(2);
+        match &start.event_covariance {
+            None => {
+                p[(CT, CT)] = (C_M_PER_S * i.sigma_time_s).powi(2);
+                for k in 0..3 {
+                    p[(POS + k, POS + k)] = i.sigma_position_m.powi(2);
+                }
+            }
+            Some(c) => {
+                // The event (ct, x) is J s (see the fix's covariance): ct =
+                // CT, x = reference + POS + (v_ref / c) CT; so s = J⁻¹ (ct, x).
+                let mut j_inv = Matrix4::<f64>::identity();
+                for k in 0..3 {
+                    j_inv[(1 + k, 0)] = -v_ref[k] / C_M_PER_S;
+                }
+                let q = j_inv * c * j_inv.transpose();
+                for a in 0..4 {
+                    for b in 0..4 {
+                        p[(CT + a, CT + b)] = q[(a, b)];
+                    }
+                }
+            }
+        }
+        for a in 0..3 {
+            for b in 0..3 {
+                p[(VEL + a, VEL + b)] = start.velocity_covariance[(a, b)];
+            }
         }
         p[(RATE, RATE)] = (C_M_PER_S * i.sigma_clock_rate).powi(2);
         p[(DRIFT, DRIFT)] = 0.0;
+        if !s.iter().chain(p.iter()).all(|x| x.is_finite()) {
+            return Err(FilterError::NotFinite {
+                clock_s: clock.seconds_f64(),
+            });
+        }
         let gate = NisGate::new(cfg.nis, frame.len());
         Ok(Ekf {
             cfg,

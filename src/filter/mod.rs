@@ -28,9 +28,12 @@ pub mod run;
 pub mod solver;
 pub mod state;
 
-pub use config::{CentralBody, FilterConfig, InitialState, NisConfig, ProcessModel, ProcessNoise};
+pub use config::{
+    CentralBody, FilterConfig, InitialFrom, InitialState, NisConfig, ProcessModel, ProcessNoise,
+    WindowStart,
+};
 pub use ekf::Ekf;
-pub use run::{FilterRun, FilterStats};
+pub use run::{FilterRun, FilterStats, StartState};
 
 use thiserror::Error;
 
@@ -60,6 +63,16 @@ pub enum FilterError {
         source_index: usize,
         /// Its clock reading, s.
         clock_s: f64,
+    },
+    /// `filter.initial.from: window_fix` and no OK window fix yet.
+    #[error("the filter waits for its initial state from the first OK window fix (filter.initial.from window_fix; solver.window_s {width_s} s, solver.degree {degree}, trailing): {why}")]
+    WaitingForWindowFix {
+        /// Window width, s.
+        width_s: f64,
+        /// Its degree.
+        degree: usize,
+        /// Why there is none yet.
+        why: String,
     },
     /// The state or covariance stopped being finite.
     #[error("the filter state is no longer finite at clock {clock_s} s; it was reset to filter.initial.*")]

@@ -3,11 +3,9 @@
 //! navigator asks of every solver (no look-back or look-ahead: each arrival
 //! is used once, in clock order).
 
-use std::collections::VecDeque;
-
 use crate::solver::{EstimateError, PhaseEstimate, Solver, SolverKind};
 use crate::time::{ClockDuration, ClockTime};
-use crate::tracker::TrackedPulse;
+use crate::tracker::PulseStore;
 
 /// The filter's solver entry.
 #[derive(Clone, Copy, Debug, Default)]
@@ -26,11 +24,7 @@ impl Solver for FilterSolver {
         ClockDuration::ZERO
     }
 
-    fn estimate(
-        &self,
-        _: &VecDeque<TrackedPulse>,
-        _: ClockTime,
-    ) -> Result<PhaseEstimate, EstimateError> {
+    fn estimate(&self, _: &PulseStore, _: ClockTime) -> Result<PhaseEstimate, EstimateError> {
         Err(EstimateError::Missing(
             "solver.method filter estimates the receiver state, not per-source phases".into(),
         ))

@@ -35,7 +35,7 @@ use crate::bag::{
 };
 use crate::engine::{Method, OriginMode};
 use crate::msg::convert::{fix_messages, header_at, source_set, sources_from_set, SourceSetInfo};
-use crate::msg::view::PulseArrivalView;
+use crate::msg::view::{KnownNames, PulseArrivalView};
 use crate::msg::{NavFix, PoseWithCovarianceStamped, PulseArrival, RosMessage, SourceSet, Truth};
 use crate::params::{adopt_declared_propagation, NavSetup, Resolved};
 use crate::pipeline::{
@@ -178,6 +178,7 @@ pub fn solve_bag(
     let mut last_ns = 0u64;
     let mut read = 0u64;
     let mut messages = reader.messages().tolerate_unfinished();
+    let mut names = KnownNames::new();
     while let Some(m) = messages.next_ref() {
         let m = m?;
         read += 1;
@@ -187,10 +188,12 @@ pub fn solve_bag(
         last_ns = last_ns.max(m.log_time_ns);
         if m.channel.message_encoding == "cdr" && m.channel.schema_name == PulseArrival::TYPE_NAME {
             // The bulk of a bag: read in place, no allocation per message.
-            let p = PulseArrivalView::decode(m.data).map_err(|source| BagError::Decode {
-                topic: m.channel.topic.clone(),
-                log_time_ns: m.log_time_ns,
-                source,
+            let p = PulseArrivalView::decode_with(m.data, &mut names).map_err(|source| {
+                BagError::Decode {
+                    topic: m.channel.topic.clone(),
+                    log_time_ns: m.log_time_ns,
+                    source,
+                }
             })?;
             sum.arrivals += 1;
             on_arrival(input, &m, &p, &mut pipe, &mut sum, &mut outputs)?;

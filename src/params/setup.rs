@@ -282,25 +282,40 @@ fn untyped(name: &str) -> ParamError {
     ))
 }
 
-/// The `filter.*` block; the initial state must be given (never guessed).
+/// The `filter.*` block; the initial state must be given (never guessed):
+/// by `filter.initial.*`, or (`filter.initial.from: window_fix`) by the
+/// first OK fix of the window solver of `solver.window_s` and
+/// `solver.degree`.
 fn filter_config(g: &Get) -> Result<crate::filter::FilterConfig, ParamError> {
-    use crate::filter::{CentralBody, FilterConfig, ProcessModel};
+    use crate::filter::{CentralBody, FilterConfig, InitialFrom, ProcessModel, WindowStart};
+    let from = g.named::<InitialFrom>("filter.initial.from")?;
     let required = |name: &str| -> Result<(), ParamError> {
         if g.map.contains_key(name) {
             Ok(())
         } else {
             Err(ParamError::Inconsistent(format!(
-                "solver.method filter starts from an explicit initial state, but {name} is not given: set filter.initial.clock_s, time_s, position_m and velocity_mps (and their sigma_*)"
+                "solver.method filter starts from an explicit initial state, but {name} is not given: set filter.initial.clock_s, time_s, position_m and velocity_mps (and their sigma_*), or filter.initial.from: window_fix to start from the first OK window fix"
             )))
         }
     };
-    for name in [
+    let given = [
         "filter.initial.clock_s",
         "filter.initial.time_s",
         "filter.initial.position_m",
-        "filter.initial.velocity_mps",
-    ] {
-        required(name)?;
+    ];
+    match from {
+        InitialFrom::Parameters => {
+            for name in given.iter().chain(&["filter.initial.velocity_mps"]) {
+                required(name)?;
+            }
+        }
+        InitialFrom::WindowFix => {
+            if let Some(name) = given.iter().find(|n| g.map.contains_key(**n)) {
+                return Err(ParamError::Inconsistent(format!(
+                    "filter.initial.from is window_fix, so the initial state is the first OK window fix, but {name} is given too: drop it, or set filter.initial.from: parameters"
+                )));
+            }
+        }
     }
     let triple = |name: &str| -> Result<[f64; 3], ParamError> {
         let v = g.doubles(name)?.unwrap_or_default();
@@ -324,10 +339,20 @@ fn filter_config(g: &Get) -> Result<crate::filter::FilterConfig, ParamError> {
         step_s: g.double("filter.step_s")?,
         ..d
     };
-    f.initial.clock_s = exact("filter.initial.clock_s")?;
-    f.initial.time_s = exact("filter.initial.time_s")?;
-    f.initial.position_m = triple("filter.initial.position_m")?;
-    f.initial.velocity_mps = triple("filter.initial.velocity_mps")?;
+    f.initial_from = from;
+    f.window_start = WindowStart {
+        width_s: g.double("solver.window_s")?,
+        degree: g.integer("solver.degree")? as usize,
+    };
+    f.sigma_warn_m = g.double("filter.sigma_warn_m")?;
+    if from == InitialFrom::Parameters {
+        f.initial.clock_s = exact("filter.initial.clock_s")?;
+        f.initial.time_s = exact("filter.initial.time_s")?;
+        f.initial.position_m = triple("filter.initial.position_m")?;
+    }
+    if g.map.contains_key("filter.initial.velocity_mps") {
+        f.initial.velocity_mps = triple("filter.initial.velocity_mps")?;
+    }
     f.initial.clock_rate = g.double("filter.initial.clock_rate")?;
     f.initial.sigma_time_s = g.double("filter.initial.sigma_time_s")?;
     f.initial.sigma_position_m = g.double("filter.initial.sigma_position_m")?;
@@ -853,6 +878,49 @@ mod tests {
             e.contains("filter.initial.position_m") && e.contains("three numbers"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn the_filter_can_start_from_the_first_window_fix_but_never_silently_from_both() {
+        let s = setup(
+            "    solver.method: filter\n    filter.initial.from: window_fix\n    solver.window_s: 30.0\n    solver.degree: 1\n    filter.sigma_warn_m: 250.0\n",
+        )
+        .unwrap();
+        let Method::Filter(f) = s.cfg.method else {
+            panic!("{:?}", s.cfg.method);
+        };
+        assert_eq!(f.initial_from, crate::filter::InitialFrom::WindowFix);
+        assert_eq!(f.window_start.width_s, 30.0);
+        assert_eq!(f.window_start.degree, 1);
+        assert_eq!(f.sigma_warn_m, 250.0);
+        assert_eq!(f.initial.velocity_mps, [0.0; 3]);
+        // The default is the parameters, which must then be given.
+        let e = setup("    solver.method: filter\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("filter.initial.clock_s is not given") && e.contains("window_fix"),
+            "{e}"
+        );
+        // An initial state given as well as window_fix is refused, naming it.
+        let e = setup(&format!(
+            "{FILTER_INIT}    filter.initial.from: window_fix\n"
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("filter.initial.from is window_fix")
+                && e.contains("filter.initial.clock_s is given too"),
+            "{e}"
+        );
+        let e = setup("    solver.method: filter\n    filter.initial.from: guess\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("must be one of: parameters, window_fix"), "{e}");
+        let e = setup(&format!("{FILTER_INIT}    filter.sigma_warn_m: 0.0\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("filter.sigma_warn_m"), "{e}");
     }
 
     #[test]

@@ -299,17 +299,20 @@ pub fn describe() -> Vec<ParamDescriptor> {
         solver("filter.step_s", V::Double(10.0),
             "Largest RK4 step of the orbit model, s of receiver clock.",
             d(1e-3, 600.0), &[]),
+        solver("filter.initial.from", V::String("parameters".into()),
+            "Where the filter's initial state comes from: parameters (filter.initial.clock_s, time_s, position_m, velocity_mps, all required) or window_fix (the first OK fix of a window solver of solver.window_s and solver.degree, trailing, on the same arrivals: its event and covariance, and its velocity when the degree is 1 or more, else filter.initial.velocity_mps +- sigma_velocity_mps; the filter gives no fix before it, and the diagnostics say which).",
+            None, crate::filter::InitialFrom::NAMES),
         ParamDescriptor { range: d(-1e17, 1e17), ..src("filter.initial.clock_s", Double,
-            "The receiver clock reading of the filter's initial epoch, s (required with solver.method filter: the initial state is never guessed).",
+            "The receiver clock reading of the filter's initial epoch, s (required with solver.method filter and filter.initial.from parameters: the initial state is never guessed).",
             None, &[]) },
         ParamDescriptor { range: d(-1e17, 1e17), ..src("filter.initial.time_s", Double,
-            "Coordinate time t at filter.initial.clock_s, s since the coordinate time origin (as NavFix.t; required with solver.method filter).",
+            "Coordinate time t at filter.initial.clock_s, s since the coordinate time origin (as NavFix.t; required with filter.initial.from parameters).",
             None, &[]) },
         src("filter.initial.position_m", DoubleArray,
-            "Initial position [x, y, z], m, ICRS axes in the fixes' own frame (the SSB as origin for absolute pulse numbers); required with solver.method filter.",
+            "Initial position [x, y, z], m, ICRS axes in the fixes' own frame (the SSB as origin for absolute pulse numbers); required with filter.initial.from parameters.",
             d(-1e14, 1e14), &[]),
         src("filter.initial.velocity_mps", DoubleArray,
-            "Initial coordinate velocity [vx, vy, vz], m/s, same frame; required with solver.method filter.",
+            "Initial coordinate velocity [vx, vy, vz], m/s, same frame; required with filter.initial.from parameters (with window_fix, the fallback velocity of a degree-0 window).",
             d(-1e7, 1e7), &[]),
         solver("filter.initial.clock_rate", V::Double(0.0),
             "Initial fractional clock-rate error dt/dtau - 1 beyond the modelled part (kinematic: all of it).",
@@ -326,6 +329,9 @@ pub fn describe() -> Vec<ParamDescriptor> {
         solver("filter.initial.sigma_clock_rate", V::Double(1e-8),
             "One sigma of filter.initial.clock_rate.",
             d(1e-18, 1e-3), &[]),
+        solver("filter.sigma_warn_m", V::Double(1e4),
+            "The /diagnostics filter task warns while the filter's 3-D position sigma exceeds this, m.",
+            d(1e-6, 1e13), &[]),
         solver("filter.noise.acceleration_psd", V::Double(1e-8),
             "Process noise: white-noise acceleration spectral density per axis, m^2/s^3 (unmodelled forces).",
             d(0.0, 1e6), &[]),
@@ -504,8 +510,8 @@ mod tests {
                 }
             }
         }
-        // 41 + 4 beacon rows (sources.*) + 25 filter.* rows.
-        assert_eq!(t.len(), 70);
+        // 41 + 4 beacon rows (sources.*) + 27 filter.* rows.
+        assert_eq!(t.len(), 72);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(
             m.constraints(),

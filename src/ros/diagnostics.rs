@@ -25,8 +25,21 @@
 //!   first clock reading after it; empty before any). WARN while the step is
 //!   recent (the newest fix's window holds it, or no fix came since), OK
 //!   after, the count kept.
+//! * `filter` (only with `solver.method: filter`): `start` (how the filter
+//!   started, or that it waits for its first window fix), `measurements`,
+//!   `used`, `rejected` (by the NIS gate), `kept_out` (arrivals of sources
+//!   excluded by the hysteresis), `excluded_sources`, `resets` (after
+//!   divergence), `unnumbered`, `before_initial`, `rejected_recent` and
+//!   `resets_recent` (the last period), `last_nis`,
+//!   `since_last_measurement_s` (receiver clock, from the newest
+//!   measurement to the newest fix), `sigma_3d_m` (the newest fix's) and
+//!   `sigma_warn_m`. ERROR while a divergence reset is recent (the last
+//!   period), WARN while a rejection is recent, a source is kept out or
+//!   the 3-D sigma exceeds `filter.sigma_warn_m`, else OK; the counts are
+//!   kept.
 
 use crate::engine::SourceStats;
+use crate::filter::{FilterStats, StartState};
 use crate::frame::NullFrame;
 use crate::msg::{DiagnosticStatus, KeyValue};
 use crate::solver::{Fix, FixStatus};
@@ -104,6 +117,21 @@ pub struct DiagInput<'a> {
     /// Receiver clock steps resolved so far, and the newest (first reading
     /// after it, step s): the navigator's `clock_steps()`.
     pub clock_steps: (Option<(ClockTime, f64)>, u64),
+    /// The filter's counters, with `solver.method: filter`.
+    pub filter: Option<FilterDiag>,
+}
+
+/// What the `filter` task reports.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FilterDiag {
+    /// The filter's counters now.
+    pub stats: FilterStats,
+    /// Measurements rejected by the NIS gate in the last period.
+    pub rejected_recent: u64,
+    /// Divergence resets in the last period.
+    pub resets_recent: u64,
+    /// `filter.sigma_warn_m`.
+    pub sigma_warn_m: f64,
 }
 
 fn kv(k: impl Into<String>, v: impl ToString) -> KeyValue {
@@ -119,13 +147,99 @@ fn g(x: f64) -> String {
 
 /// The statuses of one publication.
 pub fn statuses(d: &DiagInput) -> Vec<DiagnosticStatus> {
-    vec![
+    let mut v = vec![
         fix_status(d),
         sources_status(d),
         input_status(d),
         frame_status(d),
         clock_status(d),
-    ]
+    ];
+    if let Some(f) = &d.filter {
+        v.push(filter_status(d, f));
+    }
+    v
+}
+
+/// `filter`: the estimator's counters and health (see the module docs).
+fn filter_status(d: &DiagInput, f: &FilterDiag) -> DiagnosticStatus {
+    let e = &f.stats.ekf;
+    let excluded: Vec<&str> = f
+        .stats
+        .kept_out
+        .iter()
+        .enumerate()
+        .filter(|(_, k)| **k)
+        .filter_map(|(i, _)| d.frame.sources().get(i).map(|s| s.name.as_str()))
+        .collect();
+    let fix = d
+        .last_fix
+        .filter(|x| x.method == crate::solver::SolverKind::Filter);
+    let sigma = fix.map(|x| x.position_sigma().norm());
+    let since = match (fix, f.stats.last_measurement) {
+        (Some(x), Some(m)) => Some((x.epoch - m).seconds_f64()),
+        _ => None,
+    };
+    let values = vec![
+        kv("start", f.stats.start.describe()),
+        kv("measurements", e.measurements),
+        kv("used", e.applied),
+        kv("rejected", e.rejected),
+        kv("rejected_recent", f.rejected_recent),
+        kv("kept_out", e.kept_out),
+        kv("excluded_sources", excluded.join(",")),
+        kv("resets", e.resets),
+        kv("resets_recent", f.resets_recent),
+        kv("unnumbered", f.stats.unnumbered),
+        kv("before_initial", f.stats.before_initial),
+        kv("last_nis", f.stats.last_nis.map_or(String::new(), g)),
+        kv(
+            "since_last_measurement_s",
+            since.map_or("never".into(), |s| format!("{s:.3}")),
+        ),
+        kv("sigma_3d_m", sigma.map_or(String::new(), g)),
+        kv("sigma_warn_m", g(f.sigma_warn_m)),
+    ];
+    let counts = format!(
+        "{} of {} measurements used, {} rejected by the NIS gate, {} resets",
+        e.applied, e.measurements, e.rejected, e.resets
+    );
+    let (level, msg) = if f.resets_recent > 0 {
+        (
+            ERROR,
+            format!(
+                "the filter diverged: {} reset(s) in the last period (the state went back to the first failed arrival, its covariance widened); {counts}",
+                f.resets_recent
+            ),
+        )
+    } else if let StartState::WaitingForWindowFix { .. } = f.stats.start {
+        (OK, format!("no state yet: {}", f.stats.start.describe()))
+    } else {
+        let mut why = Vec::new();
+        if f.rejected_recent > 0 {
+            why.push(format!(
+                "{} arrival(s) rejected by the NIS gate in the last period",
+                f.rejected_recent
+            ));
+        }
+        if !excluded.is_empty() {
+            why.push(format!(
+                "kept out by the NIS hysteresis: [{}]",
+                excluded.join(", ")
+            ));
+        }
+        if let Some(s) = sigma.filter(|s| *s > f.sigma_warn_m) {
+            why.push(format!(
+                "3-D sigma {s:.1} m exceeds filter.sigma_warn_m {:.1} m",
+                f.sigma_warn_m
+            ));
+        }
+        if why.is_empty() {
+            (OK, format!("filter healthy: {counts}"))
+        } else {
+            (WARN, format!("{}; {counts}", why.join("; ")))
+        }
+    };
+    status(d, "filter", level, msg, values)
 }
 
 /// `clock`: the steps resolved so far and the newest one, always; WARN

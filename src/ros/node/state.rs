@@ -105,6 +105,10 @@ pub struct NodeState {
     /// and what they resolved to; `None` until one came.
     declared: Option<(SourceSetInfo, Resolved)>,
     counters_at_diag: Counters,
+    /// The filter's (rejected, resets) at the previous diagnostics.
+    filter_at_diag: (u64, u64),
+    /// The filter's start, as last logged.
+    filter_start: Option<crate::filter::StartState>,
     accepted_at_diag: HashMap<String, u64>,
     arrivals_total: u64,
     last_arrival: Option<Instant>,
@@ -144,6 +148,8 @@ impl NodeState {
             last_change: String::new(),
             last_rejected: String::new(),
             counters_at_diag: Counters::default(),
+            filter_at_diag: (0, 0),
+            filter_start: None,
             accepted_at_diag: HashMap::new(),
             arrivals_total: 0,
             last_arrival: None,
@@ -328,9 +334,31 @@ impl NodeState {
         }
     }
 
+    /// Logs how the filter started, once it did (or that it waits for a
+    /// window fix, once).
+    fn log_filter_start(&mut self) {
+        let Some(start) = self
+            .pipe
+            .navigator()
+            .and_then(|n| n.filter_stats())
+            .map(|s| s.start)
+        else {
+            return;
+        };
+        let kind = |s: &crate::filter::StartState| std::mem::discriminant(s);
+        if self.filter_start.as_ref().map(kind) != Some(kind(&start)) {
+            self.log
+                .info(&format!("filter start: {}", start.describe()));
+            self.filter_start = Some(start);
+        }
+    }
+
     /// Turns the pipeline's outputs into effects, exactly as `solve` writes
     /// them.
     fn flush_outputs(&mut self) {
+        if !self.outputs.is_empty() {
+            self.log_filter_start();
+        }
         let outputs = std::mem::take(&mut self.outputs);
         for o in outputs {
             self.last_attempt = Some(Instant::now());
@@ -400,6 +428,19 @@ impl NodeState {
             .map(|(s, st)| (s.name.clone(), st.accepted))
             .collect();
         let method = nav.config().method.to_string();
+        let filter = match (nav.filter_stats(), &nav.config().method) {
+            (Some(stats), crate::engine::Method::Filter(cfg)) => {
+                let (rej, resets) = self.filter_at_diag;
+                self.filter_at_diag = (stats.ekf.rejected, stats.ekf.resets);
+                Some(diagnostics::FilterDiag {
+                    rejected_recent: stats.ekf.rejected.saturating_sub(rej),
+                    resets_recent: stats.ekf.resets.saturating_sub(resets),
+                    sigma_warn_m: cfg.sigma_warn_m,
+                    stats,
+                })
+            }
+            _ => None,
+        };
         let d = DiagInput {
             node_name: &self.names.node,
             hardware_id: &self.setup.node.hardware_id,
@@ -424,6 +465,7 @@ impl NodeState {
             last_rejected: &self.last_rejected,
             ephemeris_error: self.ephemeris_error.as_deref(),
             clock_steps: nav.clock_steps(),
+            filter,
         };
         DiagnosticArray {
             header,
