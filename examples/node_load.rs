@@ -370,7 +370,25 @@ struct Received {
 
 fn spawn_node(args: &Args, params: &Path, domain: u16, tag: &str) -> Result<Child, Error> {
     let log = std::fs::File::create(args.work.join(format!("node-{tag}.log")))?;
-    Ok(Command::new(&args.bin)
+    // NODE_LOAD_PERF="record -F 1999 -g" (for example) runs the node of
+    // the phase NODE_LOAD_PERF_PHASE (default "fast") under `perf`, writing
+    // WORK/perf-TAG.data; perf forwards the SIGTERM that ends the phase.
+    let perf = std::env::var("NODE_LOAD_PERF")
+        .ok()
+        .filter(|_| std::env::var("NODE_LOAD_PERF_PHASE").unwrap_or_else(|_| "fast".into()) == tag);
+    let mut cmd = match &perf {
+        Some(p) => {
+            let mut c = Command::new("perf");
+            c.args(p.split_whitespace())
+                .arg("-o")
+                .arg(args.work.join(format!("perf-{tag}.data")))
+                .arg("--")
+                .arg(&args.bin);
+            c
+        }
+        None => Command::new(&args.bin),
+    };
+    Ok(cmd
         .args(["node", "--localhost-only", "--ros-args", "--params-file"])
         .arg(params)
         .env("ROS_DOMAIN_ID", domain.to_string())

@@ -40,11 +40,16 @@ pub mod time_jump;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::task::Poll as TaskPoll;
 use std::time::{Duration, Instant};
 
+use futures::Stream;
+
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
+
 use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue as RclValue,
+    ReadError,
 };
 use thiserror::Error;
 
@@ -145,6 +150,11 @@ const T_SUB: Token = Token(0);
 const T_SOURCE_SET: Token = Token(1);
 const T_PARAMS: [Token; 6] = [Token(2), Token(3), Token(4), Token(5), Token(6), Token(7)];
 const T_LIFECYCLE: [Token; 5] = [Token(8), Token(9), Token(10), Token(11), Token(12)];
+
+/// Arrivals taken per wake-up before the services and diagnostics get a
+/// turn: at 300 k arrivals/s about 14 ms of input, so a flood cannot hold
+/// a service request or `/diagnostics` back by more than that.
+const BATCH: usize = 4096;
 
 /// Runs the node until SIGINT or SIGTERM.
 pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
@@ -425,30 +435,53 @@ impl Loop<'_> {
         }
     }
 
-    /// Edge-triggered: every wake-up drains everything, whatever woke it;
-    /// the source set first, since arrivals may wait for it.
+    /// Edge-triggered: a wake-up drains what woke it. The arrivals are
+    /// taken at every wake-up, in batches of at most [`BATCH`] (with the
+    /// rest taken right after the services had their turn); the source set
+    /// (first, since arrivals may wait for it) and the eleven services only
+    /// when their own token fired, or when the poll timed out (which also
+    /// catches anything an edge might have missed). Polling the services
+    /// costs a `recv` system call each (RustDDS' notification socket), so
+    /// doing it at every arrival's wake-up cost more than the arrival.
     fn run(&mut self, stop: &AtomicBool) {
         let mut events = Events::with_capacity(64);
         let mut clock = time_jump::ClockWatch::default();
         let mut next_diag = Instant::now();
         let mut last_diag = Instant::now();
+        let mut more = false;
         while !stop.load(Ordering::Relaxed) {
-            let timeout = next_diag
-                .saturating_duration_since(Instant::now())
-                .min(Duration::from_millis(100));
+            let timeout = if more {
+                Duration::ZERO
+            } else {
+                next_diag
+                    .saturating_duration_since(Instant::now())
+                    .min(Duration::from_millis(100))
+            };
             if let Err(e) = self.poll.poll(&mut events, Some(timeout)) {
                 if e.kind() != std::io::ErrorKind::Interrupted {
                     self.st.log().warn(&format!("poll failed: {e}"));
                 }
             }
+            let quiet = events.is_empty();
+            let fired = |t: &[Token]| events.iter().any(|e| t.contains(&e.token()));
+            let set_due = quiet || fired(&[T_SOURCE_SET]);
+            let params_due = quiet || fired(&T_PARAMS);
+            let lifecycle_due = quiet || fired(&T_LIFECYCLE);
             self.watch_clock(&mut clock);
-            self.take_inputs();
-            services::serve(&mut self.st, &self.base.params);
-            let steps = {
-                let (st, base, mut hooks) = self.split();
-                lifecycle_services::serve(st, &base.lifecycle, &mut hooks)
-            };
-            self.publish_steps(&steps);
+            if set_due {
+                self.take_source_sets();
+            }
+            more = self.take_arrivals();
+            if params_due {
+                services::serve(&mut self.st, &self.base.params);
+            }
+            if lifecycle_due {
+                let steps = {
+                    let (st, base, mut hooks) = self.split();
+                    lifecycle_services::serve(st, &base.lifecycle, &mut hooks)
+                };
+                self.publish_steps(&steps);
+            }
             self.perform();
             if Instant::now() >= next_diag {
                 let period = self.st.store().value("diagnostics.period_s");
@@ -494,7 +527,7 @@ impl Loop<'_> {
         }
     }
 
-    fn take_inputs(&mut self) {
+    fn take_source_sets(&mut self) {
         let Some(c) = self.configured.as_mut() else {
             return;
         };
@@ -508,26 +541,61 @@ impl Loop<'_> {
                 }
             }
         }
-        loop {
-            let Some(c) = self.configured.as_mut() else {
-                return;
+    }
+
+    /// Takes the arrivals waiting, at most [`BATCH`]; true when it stopped
+    /// at the limit (more may be waiting, and no edge will say so).
+    ///
+    /// The first sample comes from `Subscription::take`, which drains
+    /// RustDDS' notification socket (one `recv` system call or more) and so
+    /// re-arms the edge-triggered poll; the rest come from the
+    /// subscription's stream polled with a no-op waker, which takes from
+    /// the same reader cache with the same decoder but without touching the
+    /// socket. No arrival can be missed: RustDDS adds a sample to the cache
+    /// before it writes its notification byte, so a sample whose byte the
+    /// drain consumed is in the cache now, and any later one writes a byte
+    /// after the drain, which wakes the poll again. Each arrival's fix (if
+    /// it completes one) is published before the next arrival is taken.
+    fn take_arrivals(&mut self) -> bool {
+        let waker = std::task::Waker::noop();
+        let mut cx = std::task::Context::from_waker(waker);
+        // The node's clock, read once per batch: it only matters for the
+        // first arrival of an unstamped stream (the clock zero).
+        let mut now_ns: Option<i64> = None;
+        for k in 0..BATCH {
+            let Some(sub) = self.configured.as_ref().and_then(|c| c.arrivals.as_ref()) else {
+                return false;
             };
-            let Some(sub) = c.arrivals.as_mut() else {
-                return;
-            };
-            match sub.take() {
-                Ok(Some((m, _info))) => {
-                    let now = self.node.time_now().to_nanos();
-                    self.st.on_arrival(m, now)
+            let next = if k == 0 {
+                sub.take().transpose()
+            } else {
+                let mut stream = std::pin::pin!(sub.async_stream());
+                match stream.as_mut().poll_next(&mut cx) {
+                    TaskPoll::Ready(r) => r,
+                    TaskPoll::Pending => None,
                 }
-                Ok(None) => break,
-                Err(e) => {
+            };
+            match next {
+                Some(Ok((m, _info))) => {
+                    let now = *now_ns.get_or_insert_with(|| self.node.time_now().to_nanos());
+                    self.st.on_arrival(m, now);
+                }
+                // RustDDS advances its read pointer past a sample that did
+                // not decode, so the next one can be taken.
+                Some(Err(e @ ReadError::Deserialization { .. })) => {
+                    self.st.on_undecodable("PulseArrival", format!("{e:?}"))
+                }
+                // Anything else is RustDDS failing (as before: reported,
+                // and the next wake-up tries again).
+                Some(Err(e)) => {
                     self.st.on_undecodable("PulseArrival", format!("{e:?}"));
-                    break;
+                    return false;
                 }
+                None => return false,
             }
             self.perform();
         }
+        true
     }
 
     /// Carries out what the state asked for.

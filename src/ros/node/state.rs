@@ -294,7 +294,6 @@ impl NodeState {
     }
 
     fn report(&mut self, name: &str, r: Result<Admitted, Refusal>) {
-        let name = name.to_string();
         match r {
             Ok(Admitted::Slip(reason)) => self.log.limited("slip", || {
                 let what = match reason {
