@@ -30,7 +30,9 @@ use std::time::{Duration, Instant};
 use clap::Parser;
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
-use ros2_client::{Publisher, QosProfile, Subscription};
+use ros2_client::rcl_interfaces::{GetParametersRequest, GetParametersResponse};
+use ros2_client::service::{Client, ServiceMapping};
+use ros2_client::{Name, Publisher, QosProfile, ServiceTypeName, Subscription};
 
 use pulsar_nav::bag::BagReader;
 use pulsar_nav::msg::{
@@ -218,7 +220,8 @@ fn bench(args: &Args) -> Result<(), Error> {
     let node_rate = n as f64 / fast.elapsed_s;
     println!(
         "node       {:>10} arrivals in {:>7.3} s: {:>9.0} arrivals/s, {:.2} x the transport; \
-         fixes {} of solve's {} (all equal: {}); node counted {} arrivals (lost {})",
+         fixes {} of solve's {} (all equal: {}); node counted {} arrivals (lost {}); \
+         get_parameters during the stream answered in {}",
         n,
         fast.elapsed_s,
         node_rate,
@@ -228,6 +231,7 @@ fn bench(args: &Args) -> Result<(), Error> {
         fast.mismatches == 0,
         fast.node_arrivals,
         n as i64 - fast.node_arrivals as i64,
+        answered(fast.service_ms),
     );
 
     // 3. Paced: latency.
@@ -269,7 +273,7 @@ fn bench(args: &Args) -> Result<(), Error> {
     ms.sort_by(f64::total_cmp);
     println!(
         "latency at {:.0} arrivals/s (achieved {:.0}/s), {} fixes: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms; \
-         fixes equal to solve: {}; lost arrivals {}",
+         fixes equal to solve: {}; lost arrivals {}; get_parameters answered in {}",
         args.rate,
         m as f64 / lat.publish_s,
         ms.len(),
@@ -278,8 +282,12 @@ fn bench(args: &Args) -> Result<(), Error> {
         ms.last().copied().unwrap_or(f64::NAN),
         lat.mismatches == 0,
         m as i64 - lat.node_arrivals as i64,
+        answered(lat.service_ms),
     );
     let lost = (n as i64 - fast.node_arrivals as i64) + (m as i64 - lat.node_arrivals as i64);
+    if fast.service_ms.is_none() || lat.service_ms.is_none() {
+        return Err("the node did not answer get_parameters while taking the stream".into());
+    }
     if fast.mismatches + lat.mismatches > 0 || lost != 0 {
         return Err(format!(
             "the node lost {lost} arrival(s) or published {} fix(es) unlike solve's",
@@ -288,6 +296,10 @@ fn bench(args: &Args) -> Result<(), Error> {
         .into());
     }
     Ok(())
+}
+
+fn answered(ms: Option<f64>) -> String {
+    ms.map_or("(never)".to_string(), |ms| format!("{ms:.1} ms"))
 }
 
 /// What the transport phase measured.
@@ -360,6 +372,9 @@ struct NodeRun {
     mismatches: usize,
     node_arrivals: u64,
     latencies_ms: Vec<f64>,
+    /// How long a `get_parameters` request sent while the arrivals
+    /// stream took to be answered, ms (`None`: never answered).
+    service_ms: Option<f64>,
 }
 
 struct Received {
@@ -501,6 +516,44 @@ fn drive_node(
         }
         std::thread::sleep(Duration::from_millis(20));
     }
+    // The node must keep serving its services while it takes the stream:
+    // one `get_parameters` request, sent once a tenth of the arrivals are
+    // out (again every second until answered: a request sent before the
+    // service's reader matched ours is lost, as Volatile), answered before
+    // the run ends.
+    let svc_qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
+    let client: Client<GetParametersRequest, GetParametersResponse> = node
+        .create_client(
+            ServiceMapping::Enhanced,
+            &Name::new("/pulsar_nav", "get_parameters").map_err(|e| format!("{e:?}"))?,
+            &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
+            svc_qos.clone(),
+            svc_qos,
+        )
+        .map_err(|e| format!("get_parameters client: {e:?}"))?;
+    let ask_at = input.arrivals.len() / 10;
+    let mut asked: Option<Instant> = None;
+    let mut service_ms: Option<f64> = None;
+    // True once answered.
+    let mut probe = |i: usize| -> Result<bool, Error> {
+        if service_ms.is_some() || i < ask_at {
+            return Ok(service_ms.is_some());
+        }
+        if let Ok(Some((_, r))) = client.receive_response() {
+            if let (Some(t), 1) = (asked, r.values.len()) {
+                service_ms = Some(t.elapsed().as_secs_f64() * 1e3);
+                return Ok(true);
+            }
+        }
+        if asked.is_none_or(|t| t.elapsed() > Duration::from_secs(1)) {
+            let names = vec!["solver.window_s".to_string()];
+            client
+                .send_request(GetParametersRequest { names })
+                .map_err(|e| format!("get_parameters: {e:?}"))?;
+            asked = Some(Instant::now());
+        }
+        Ok(false)
+    };
     // Publication instants of each log time (first message with it).
     let mut published: HashMap<u64, Instant> = HashMap::with_capacity(input.arrivals.len());
     let t0 = Instant::now();
@@ -510,6 +563,9 @@ fn drive_node(
         }
         published.entry(*log).or_insert_with(Instant::now);
         publish_blocking(&p, a.clone())?;
+        if i % 64 == 0 {
+            probe(i)?;
+        }
     }
     let publish_s = t0.elapsed().as_secs_f64();
     // Trailing alignment: all but the last one or two epochs come live.
@@ -522,7 +578,8 @@ fn drive_node(
             last_count = c;
             last_change = Instant::now();
         }
-        if c >= expected
+        let answered = probe(usize::MAX)?;
+        if (c >= expected && answered)
             || last_change.elapsed() > Duration::from_secs(3)
             || Instant::now() > deadline
         {
@@ -602,5 +659,6 @@ fn drive_node(
         mismatches,
         node_arrivals: r.arrivals_total,
         latencies_ms,
+        service_ms,
     })
 }

@@ -236,6 +236,12 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
         })?;
     }
     let poll = register(&mut base)?;
+    let arrival_waker = ros2_client::dds::rustdds::mio1::Waker::new(poll.registry(), T_SUB)
+        .map(|w| std::task::Waker::from(Arc::new(PollWake(w))))
+        .map_err(|source| NodeError::Io {
+            what: "creating the poll set's waker",
+            source,
+        })?;
     let mut configured: Option<Configured> = None;
     st.log().info(&format!(
         "lifecycle services ~/change_state, ~/get_state, ~/get_available_states, ~/get_available_transitions, ~/get_transition_graph; ~/transition_event; once configured: subscribing {} and {} (active only); publishing {}, {}, {} (fixes while active), /diagnostics",
@@ -248,6 +254,7 @@ pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
         configured: &mut configured,
         topic_set: &topic_set,
         poll,
+        arrival_waker,
         fqn: &fqn,
     };
     if autostart {
@@ -373,18 +380,19 @@ impl EndpointHooks for DdsHooks<'_> {
             return Err("activate without the configured endpoints".into());
         };
         let depth = nav.setup().node.queue_depth.max(1);
-        let mut s = endpoints::create_arrivals(self.node, self.topic_set, depth)?;
-        self.poll
-            .registry()
-            .register(&mut s, T_SUB, Interest::READABLE)
-            .map_err(|e| format!("registering pulse_arrivals with the poll set: {e}"))?;
-        c.arrivals = Some(s);
+        // Not registered with the poll set: RustDDS wakes the loop through
+        // the waker of `Loop::take_arrivals`.
+        c.arrivals = Some(endpoints::create_arrivals(
+            self.node,
+            self.topic_set,
+            depth,
+        )?);
         Ok(())
     }
 
     fn deactivated(&mut self) {
-        if let Some(mut s) = self.configured.as_mut().and_then(|c| c.arrivals.take()) {
-            let _ = self.poll.registry().deregister(&mut s);
+        if let Some(c) = self.configured.as_mut() {
+            c.arrivals = None;
         }
     }
 
@@ -404,7 +412,24 @@ struct Loop<'a> {
     configured: &'a mut Option<Configured>,
     topic_set: &'a TopicSet,
     poll: Poll,
+    /// Wakes the poll (token [`T_SUB`]) from RustDDS' thread when an
+    /// arrival comes ([`Loop::take_arrivals`]).
+    arrival_waker: std::task::Waker,
     fqn: &'a str,
+}
+
+/// A [`std::task::Waker`] that wakes a mio poll.
+struct PollWake(ros2_client::dds::rustdds::mio1::Waker);
+
+impl std::task::Wake for PollWake {
+    fn wake(self: Arc<Self>) {
+        self.wake_by_ref();
+    }
+    fn wake_by_ref(self: &Arc<Self>) {
+        // Fails only if the eventfd cannot be written: the loop's timeout
+        // (at most 100 ms) takes the arrivals then.
+        let _ = self.0.wake();
+    }
 }
 
 impl Loop<'_> {
@@ -481,6 +506,9 @@ impl Loop<'_> {
                     lifecycle_services::serve(st, &base.lifecycle, &mut hooks)
                 };
                 self.publish_steps(&steps);
+                // An activation made a subscription whose stream has not
+                // left its waker yet: look at it without waiting.
+                more |= !steps.is_empty();
             }
             self.perform();
             if Instant::now() >= next_diag {
@@ -544,31 +572,32 @@ impl Loop<'_> {
     }
 
     /// Takes the arrivals waiting, at most [`BATCH`]; true when it stopped
-    /// at the limit (more may be waiting, and no edge will say so).
+    /// at the limit (more may be waiting, and nothing will wake the poll
+    /// for them).
     ///
-    /// The first sample comes from `Subscription::take`, which drains
-    /// RustDDS' notification socket (one `recv` system call or more) and so
-    /// re-arms the edge-triggered poll; the rest come from the
-    /// subscription's stream polled with a no-op waker, which takes from
-    /// the same reader cache with the same decoder but without touching the
-    /// socket. No arrival can be missed: RustDDS adds a sample to the cache
-    /// before it writes its notification byte, so a sample whose byte the
-    /// drain consumed is in the cache now, and any later one writes a byte
-    /// after the drain, which wakes the poll again. Each arrival's fix (if
-    /// it completes one) is published before the next arrival is taken.
+    /// They come from the subscription's stream, polled with a waker that
+    /// wakes the poll set (an eventfd): when the stream has nothing, it
+    /// leaves that waker with the reader and looks once more, and RustDDS'
+    /// thread calls it on the next sample (after adding the sample to the
+    /// reader's cache), so no arrival waits for the poll's timeout. The
+    /// waker is one-shot: left once per empty stream, i.e. one wake-up per
+    /// batch. `Subscription::take` would instead read RustDDS' per-sample
+    /// notification socket (one or two `recv` system calls per take); that
+    /// socket is not registered and not read (once its buffer is full,
+    /// RustDDS' write to it fails, which it ignores). The samples, their
+    /// order and their decoding are `take`'s. Each arrival's fix (if it
+    /// completes one) is published before the next arrival is taken.
     fn take_arrivals(&mut self) -> bool {
-        let waker = std::task::Waker::noop();
-        let mut cx = std::task::Context::from_waker(waker);
+        let waker = self.arrival_waker.clone();
+        let mut cx = std::task::Context::from_waker(&waker);
         // The node's clock, read once per batch: it only matters for the
         // first arrival of an unstamped stream (the clock zero).
         let mut now_ns: Option<i64> = None;
-        for k in 0..BATCH {
+        for _ in 0..BATCH {
             let Some(sub) = self.configured.as_ref().and_then(|c| c.arrivals.as_ref()) else {
                 return false;
             };
-            let next = if k == 0 {
-                sub.take().transpose()
-            } else {
+            let next = {
                 let mut stream = std::pin::pin!(sub.async_stream());
                 match stream.as_mut().poll_next(&mut cx) {
                     TaskPoll::Ready(r) => r,
@@ -586,7 +615,7 @@ impl Loop<'_> {
                     self.st.on_undecodable("PulseArrival", format!("{e:?}"))
                 }
                 // Anything else is RustDDS failing (as before: reported,
-                // and the next wake-up tries again).
+                // and the loop's timeout tries again).
                 Some(Err(e)) => {
                     self.st.on_undecodable("PulseArrival", format!("{e:?}"));
                     return false;
