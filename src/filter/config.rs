@@ -137,6 +137,12 @@ pub struct FilterConfig {
     pub nis: NisConfig,
     /// Underweighting β: the update uses R + β H P Hᵀ (0: a plain update).
     pub underweighting: f64,
+    /// `orbit`: while the 3-D position sigma exceeds this, m, each applied
+    /// arrival re-solves the arc from the initial epoch by batch
+    /// Gauss-Newton ([`super::batch`]); below it, the sequential update.
+    /// 0 (or a value above the initial sigma): the sequential update
+    /// throughout.
+    pub batch_until_sigma_m: f64,
     /// Where the initial state comes from.
     pub initial_from: InitialFrom,
     /// The window solver of [`InitialFrom::WindowFix`].
@@ -179,6 +185,7 @@ impl Default for FilterConfig {
                 reset_sigma_velocity_mps: 0.5,
             },
             underweighting: 0.1,
+            batch_until_sigma_m: 2e3,
             initial_from: InitialFrom::Parameters,
             window_start: WindowStart {
                 width_s: 10.0,
@@ -268,6 +275,13 @@ impl FilterConfig {
                 "filter.underweighting",
                 self.underweighting,
                 "must lie in [0, 10]",
+            ));
+        }
+        if !(self.batch_until_sigma_m.is_finite() && self.batch_until_sigma_m >= 0.0) {
+            return Err(config_error(
+                "filter.batch_until_sigma_m",
+                self.batch_until_sigma_m,
+                "must be finite and >= 0, m",
             ));
         }
         if !pos(self.sigma_warn_m) {

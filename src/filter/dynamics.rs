@@ -231,6 +231,44 @@ impl Dynamics {
         Ok(())
     }
 
+    /// Carries states alone (no covariance) from clock reading `from` to
+    /// `to` (forward only), in the steps [`Dynamics::propagate`] takes over
+    /// that span, the environments read along the first state (a few metres
+    /// of difference between the states change them by nothing that
+    /// matters: the ephemeris moves ~1e-6 of that in the light time). The
+    /// model's own trajectories: what the state transition of a batch
+    /// estimate is differenced from.
+    pub fn propagate_states(
+        &self,
+        states: &mut [Vec9],
+        from: ClockTime,
+        to: ClockTime,
+    ) -> Result<(), FilterError> {
+        if to <= from || states.is_empty() {
+            return Ok(());
+        }
+        let total = (to - from).seconds_f64();
+        let n_steps = match self.cfg.process_model {
+            ProcessModel::Kinematic => 1,
+            ProcessModel::Orbit => (total / self.cfg.step_s).ceil().max(1.0) as u64,
+        };
+        let h = total / n_steps as f64;
+        let mut tau = from;
+        for k in 0..n_steps {
+            let envs = self.step_environments(&states[0], tau, h)?;
+            for s in states.iter_mut() {
+                *s = self.rk4(s, h, &envs);
+            }
+            tau = if k + 1 == n_steps {
+                to
+            } else {
+                from + ClockDuration::from_seconds_f64(h * (k + 1) as f64)
+                    .unwrap_or(ClockDuration::ZERO)
+            };
+        }
+        Ok(())
+    }
+
     /// The environments at a step's start, middle and end.
     fn step_environments(
         &self,

@@ -5,7 +5,8 @@
 
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
-use super::bodies::{BodyPaths, Environment};
+use super::batch::{position_sigma, BatchArc, MAX_ARRIVALS};
+use super::bodies::BodyPaths;
 use super::config::{FilterConfig, ProcessModel};
 use super::dynamics::Dynamics;
 use super::measurement::{innovation, Innovation, PulseObservation};
@@ -67,6 +68,11 @@ pub struct EkfCounters {
     pub kept_out: u64,
     /// Divergence resets.
     pub resets: u64,
+    /// Arrivals applied by the batch orbit determination (before the
+    /// hand-over to the sequential update).
+    pub batch_solves: u64,
+    /// Of which the Gauss-Newton iterations did not converge.
+    pub batch_unconverged: u64,
 }
 
 #[derive(Clone, Debug)]
@@ -93,6 +99,8 @@ pub struct Ekf {
     gate: NisGate,
     snapshot: Option<Snapshot>,
     counters: EkfCounters,
+    /// The batch arc while `filter.batch_until_sigma_m` holds.
+    batch: Option<BatchArc>,
 }
 
 impl Ekf {
@@ -202,6 +210,10 @@ impl Ekf {
             });
         }
         let gate = NisGate::new(cfg.nis, frame.len());
+        let batch = (cfg.process_model == ProcessModel::Orbit
+            && cfg.batch_until_sigma_m > 0.0
+            && position_sigma(&p) > cfg.batch_until_sigma_m)
+            .then(|| BatchArc::new(clock, s, p));
         Ok(Ekf {
             cfg,
             frame,
@@ -215,6 +227,7 @@ impl Ekf {
             gate,
             snapshot: None,
             counters: EkfCounters::default(),
+            batch,
         })
     }
 
@@ -253,6 +266,12 @@ impl Ekf {
         &self.gate
     }
 
+    /// Whether the batch orbit determination is still on (before the
+    /// hand-over).
+    pub fn in_batch(&self) -> bool {
+        self.batch.is_some()
+    }
+
     /// Carries the state forward to clock reading `to` (never back).
     pub fn advance(&mut self, to: ClockTime) -> Result<(), FilterError> {
         if to > self.tau {
@@ -268,25 +287,49 @@ impl Ekf {
         Ok(())
     }
 
-    fn environment(&self) -> Result<Option<Environment>, FilterError> {
-        self.dynamics.environment(self.tau, &self.s)
+    /// The process model.
+    pub fn dynamics(&self) -> &Dynamics {
+        &self.dynamics
     }
 
     /// The event, 4-velocity dr/dτ and the reference's velocity at the
     /// current state.
     pub fn kinematics(&self) -> Result<(Event, Vector4<f64>, Vector3<f64>), FilterError> {
-        let env = self.environment()?;
-        let g = self.dynamics.dt_dtau(&self.s, env.as_ref());
+        self.kinematics_at(self.tau, &self.s)
+    }
+
+    /// The event, 4-velocity dr/dτ and the reference's velocity of state
+    /// `s` at clock reading `tau`.
+    pub fn kinematics_at(
+        &self,
+        tau: ClockTime,
+        s: &Vec9,
+    ) -> Result<(Event, Vector4<f64>, Vector3<f64>), FilterError> {
+        let env = self.dynamics.environment(tau, s)?;
+        let g = self.dynamics.dt_dtau(s, env.as_ref());
         let (x_ref, v_ref) = match &env {
             Some(e) => (e.central_pos, e.central_vel),
             None => (self.x0, Vector3::zeros()),
         };
         let event = Event {
-            ct_m: self.epoch0.ct_m(self.tau, self.s[CT]),
-            pos_m: x_ref + pos(&self.s),
+            ct_m: self.epoch0.ct_m(tau, s[CT]),
+            pos_m: x_ref + pos(s),
         };
-        let v = (v_ref + vel(&self.s)) * g;
+        let v = (v_ref + vel(s)) * g;
         Ok((event, Vector4::new(C_M_PER_S * g, v.x, v.y, v.z), v_ref))
+    }
+
+    /// The measurement of `obs` linearised at state `s` at the arrival's
+    /// clock reading, without underweighting: its residual, row and
+    /// variance.
+    pub fn measurement_at(
+        &self,
+        obs: &PulseObservation,
+        s: &Vec9,
+    ) -> Result<Innovation, FilterError> {
+        let (event, u, v_ref) = self.kinematics_at(obs.clock, s)?;
+        innovation(&self.frame, &self.propagation, obs, &event, &u, &v_ref)
+            .map_err(|e| FilterError::Ephemeris(e.to_string()))
     }
 
     /// The innovation of `obs` at the current state (no update).
@@ -300,8 +343,12 @@ impl Ekf {
         // (the orbit's uncertainty is not Gaussian in Cartesian axes at tens
         // of km); a fraction of H P Hᵀ added to R keeps the filter honest
         // during convergence and vanishes once H P Hᵀ << R.
+        // The batch phase re-linearises instead (and is not a linear
+        // update): no underweighting there.
         let mut inn = inn;
-        inn.r_m2 += self.cfg.underweighting * hph;
+        if self.batch.is_none() {
+            inn.r_m2 += self.cfg.underweighting * hph;
+        }
         Ok((inn, hph + inn.r_m2))
     }
 
@@ -327,7 +374,24 @@ impl Ekf {
             Verdict::Apply => {
                 self.snapshot = None;
                 self.counters.applied += 1;
-                self.apply(&inn, s_m2)
+                match self.batch.take() {
+                    Some(mut arc) => {
+                        let sol = arc.add_and_solve(self, obs)?;
+                        self.s = sol.s;
+                        self.p = sol.p;
+                        self.counters.batch_solves += 1;
+                        if !sol.converged {
+                            self.counters.batch_unconverged += 1;
+                        }
+                        if position_sigma(&self.p) > self.cfg.batch_until_sigma_m
+                            && arc.len() < MAX_ARRIVALS
+                        {
+                            self.batch = Some(arc);
+                        }
+                        self.measurement_at(&obs, &self.s)?.y_m
+                    }
+                    None => self.apply(&inn, s_m2),
+                }
             }
             Verdict::KeptOut { .. } => {
                 self.snapshot = None;
@@ -373,6 +437,9 @@ impl Ekf {
             return Ok(Vec::new());
         };
         self.counters.resets += 1;
+        // A divergence during the batch phase ends it: the sequential
+        // filter goes on from the widened state.
+        self.batch = None;
         self.tau = snap.tau;
         self.s = snap.s;
         self.p = snap.p;

@@ -17,6 +17,7 @@
 //! part the [`crate::engine::Navigator`] drives (queue, clock order, fix
 //! grid).
 
+pub mod batch;
 pub mod bodies;
 pub mod config;
 pub mod dynamics;

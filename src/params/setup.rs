@@ -336,6 +336,7 @@ fn filter_config(g: &Get) -> Result<crate::filter::FilterConfig, ParamError> {
         j2: g.boolean("filter.j2"),
         pole_of_date: g.boolean("filter.pole_of_date"),
         underweighting: g.double("filter.underweighting")?,
+        batch_until_sigma_m: g.double("filter.batch_until_sigma_m")?,
         step_s: g.double("filter.step_s")?,
         ..d
     };
