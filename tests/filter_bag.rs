@@ -113,7 +113,7 @@ fn solve_with_the_filter_converges_from_10_km_on_one_toa_per_dwell() {
     assert_eq!(fixes.len(), 359);
     assert_eq!(scored.len(), fixes.len());
     assert!((9e3..11e3).contains(&first.1), "{}", first.1);
-    // Measured: RMS 153 m, RMS sigma 244 m (one orbit solution's error,
+    // Measured: RMS 184 m, RMS sigma 252 m (one orbit solution's error,
     // strongly correlated from fix to fix: the ratio is one draw).
     assert!((120.0..190.0).contains(&rms), "{rms}");
     assert!((200.0..290.0).contains(&sig), "{sig}");

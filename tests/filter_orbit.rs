@@ -94,7 +94,9 @@ fn converges_from_one_source_at_a_time() {
     );
     assert_eq!(s.len(), fixes.len());
     assert!(s.len() > 300, "{}", s.len());
-    assert!(last_above > 1.0 && last_above < 16.0, "{last_above}");
+    // < 10 km within 7.5 h (the batch orbit determination; the
+    // sequential update alone took 10-16 h).
+    assert!(last_above > 1.0 && last_above < 7.5, "{last_above}");
     assert!(srms > 100.0 && srms <= 1.7e3, "{srms}");
     assert!((0.5..=1.5).contains(&nees), "{nees}");
     assert!(
