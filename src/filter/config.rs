@@ -185,6 +185,13 @@ impl Default for FilterConfig {
                 reset_sigma_velocity_mps: 0.5,
             },
             underweighting: 0.1,
+            // Below ~2 km (3-D) the prior, carried over a 40-min dwell of
+            // the SEXTANT schedule, stays within a few km along the track,
+            // whose curvature over ±3 sigma, (9 km)² / (2 × 6.8e6 m) ≈ 6 m,
+            // is far below one arrival's sigma (300 m at 1 µs): the linear
+            // update is then as good as the batch. From 50 km the
+            // along-track spread after a dwell is ~100 km and more, and the
+            // curvature (~1 km) is not.
             batch_until_sigma_m: 2e3,
             initial_from: InitialFrom::Parameters,
             window_start: WindowStart {

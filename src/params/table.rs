@@ -513,8 +513,8 @@ mod tests {
                 }
             }
         }
-        // 41 + 4 beacon rows (sources.*) + 27 filter.* rows.
-        assert_eq!(t.len(), 72);
+        // 41 + 4 beacon rows (sources.*) + 28 filter.* rows.
+        assert_eq!(t.len(), 73);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(
             m.constraints(),
