@@ -33,10 +33,9 @@ const MAX_ITERATIONS: usize = 12;
 /// component.
 const CONVERGED: f64 = 1e-3;
 /// The arc is handed over to the sequential filter after this many
-/// arrivals whatever its sigma: the cost of a re-solve grows with the arc
-/// (each arrival re-integrates it from the initial epoch), and after this
-/// many the orbit is determined far below the 10-km nonlinearity scale in
-/// any geometry the gate lets through.
+/// arrivals whatever its sigma: a bound on the cost, which grows with the
+/// arc (each arrival re-integrates it from the initial epoch). In the
+/// SEXTANT-like case the sigma threshold is met after 10-16 arrivals.
 pub const MAX_ARRIVALS: usize = 64;
 /// The process noise is added over sub-steps of at most this, s (its
 /// discrete form assumes the transition is near identity over a sub-step;
