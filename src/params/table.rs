@@ -296,6 +296,9 @@ pub fn describe() -> Vec<ParamDescriptor> {
         solver("filter.underweighting", V::Double(0.1),
             "Underweighting beta: each update uses R + beta H P H' (keeps the filter honest while its prior is far wider than one arrival's sigma; no effect once converged). 0: a plain update.",
             d(0.0, 10.0), &[]),
+        solver("filter.batch_until_sigma_m", V::Double(2e3),
+            "Orbit model: while the filter's 3-D position sigma exceeds this, m, each applied arrival re-solves the arc from the initial epoch by batch Gauss-Newton orbit determination (the prior and every arrival so far, the dynamics re-linearised at each iteration, then a linear Kalman pass for the process noise) instead of one linear update; below it (or after 64 arrivals) the sequential filter goes on. 0: sequential throughout.",
+            d(0.0, 1e13), &[]),
         solver("filter.step_s", V::Double(10.0),
             "Largest RK4 step of the orbit model, s of receiver clock.",
             d(1e-3, 600.0), &[]),
@@ -510,8 +513,8 @@ mod tests {
                 }
             }
         }
-        // 41 + 4 beacon rows (sources.*) + 27 filter.* rows.
-        assert_eq!(t.len(), 72);
+        // 41 + 4 beacon rows (sources.*) + 28 filter.* rows.
+        assert_eq!(t.len(), 73);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(
             m.constraints(),
