@@ -139,6 +139,7 @@ fn an_outlier_of_100_sigma_is_excluded_and_the_state_is_unharmed() {
         .zip(&ref_fixes)
         .map(|(a, b)| (a.event.pos_m - b.event.pos_m).norm())
         .fold(0.0, f64::max);
+    eprintln!("worst difference from the run without the outlier: {worst:.2e} m");
     // Not applied; only the extra stop at its clock reading changes the
     // integrator's steps (sub-mm).
     assert!(worst < 1e-2, "the outlier moved the state by {worst} m");
