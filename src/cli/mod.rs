@@ -62,6 +62,19 @@ pub enum Command {
     Report(report::ReportArgs),
 }
 
+impl Command {
+    /// Commands that write their results and exit. A closed standard output
+    /// (`pulsar-nav demo | head`) ends them quietly, as it ends `cat`,
+    /// instead of a panic in `println!`. The DDS commands are left alone:
+    /// they print no results (`echo` stops by itself when its reader goes).
+    pub fn ends_on_closed_stdout(&self) -> bool {
+        !matches!(
+            self,
+            Command::Node(_) | Command::Record(_) | Command::Replay(_) | Command::Echo(_)
+        )
+    }
+}
+
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     match cli.command {

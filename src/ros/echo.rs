@@ -104,8 +104,16 @@ fn echo_typed<T: RosMessage + Serialize + 'static>(
         let _ = poll.poll(&mut events, Some(Duration::from_millis(100)));
         while let Ok(Some((m, _))) = sub.take() {
             let text = if o.csv { csv(&m) } else { yaml(&m) };
-            let _ = out.write_all(text.as_bytes());
-            let _ = out.flush();
+            if let Err(source) = out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+                // The reader went away (`| head`): done, as `ros2 topic echo`.
+                if source.kind() == std::io::ErrorKind::BrokenPipe {
+                    return Ok(n);
+                }
+                return Err(BagIoError::Io {
+                    what: "writing to standard output",
+                    source,
+                });
+            }
             n += 1;
             if o.once {
                 return Ok(n);
