@@ -94,7 +94,9 @@ fn converges_from_one_source_at_a_time() {
     );
     assert_eq!(s.len(), fixes.len());
     assert!(s.len() > 300, "{}", s.len());
-    assert!(last_above > 1.0 && last_above < 16.0, "{last_above}");
+    // < 10 km within 7.5 h (the batch orbit determination; the
+    // sequential update alone took 10-16 h).
+    assert!(last_above > 1.0 && last_above < 7.5, "{last_above}");
     assert!(srms > 100.0 && srms <= 1.7e3, "{srms}");
     assert!((0.5..=1.5).contains(&nees), "{nees}");
     assert!(
@@ -137,6 +139,7 @@ fn an_outlier_of_100_sigma_is_excluded_and_the_state_is_unharmed() {
         .zip(&ref_fixes)
         .map(|(a, b)| (a.event.pos_m - b.event.pos_m).norm())
         .fold(0.0, f64::max);
+    eprintln!("worst difference from the run without the outlier: {worst:.2e} m");
     // Not applied; only the extra stop at its clock reading changes the
     // integrator's steps (sub-mm).
     assert!(worst < 1e-2, "the outlier moved the state by {worst} m");
