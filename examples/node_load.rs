@@ -5,7 +5,10 @@
 //! 1. **transport**: this process publishes every `PulseArrival` of the bag
 //!    (Reliable, KeepAll, blocking when full, as `replay --fast` does) to a
 //!    child process that only subscribes with the node's input QoS
-//!    (Reliable, KeepLast `input.queue_depth`) and decodes them;
+//!    (Reliable, KeepLast `input.queue_depth`) and decodes them, once with
+//!    `Subscription::take` after each poll wake-up and once through the
+//!    subscription's stream with a waker on the poll set (the node's way);
+//!    the node is compared with the faster of the two;
 //! 2. **node, fast**: the same stream into `pulsar-nav node`; the run ends at
 //!    the last fix, and every fix must equal the offline `solve` of the same
 //!    bag with the same parameters, while the node's `arrivals_total`
@@ -28,7 +31,8 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
+use futures::Stream;
+use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, Waker};
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::rcl_interfaces::{GetParametersRequest, GetParametersResponse};
 use ros2_client::service::{Client, ServiceMapping};
@@ -76,6 +80,10 @@ struct Args {
     /// Internal: the sink measures latency from the header stamps.
     #[arg(long, hide = true)]
     stamped: bool,
+    /// Internal: the sink takes its arrivals through the subscription's
+    /// stream with a waker on its poll set (the node's way), not `take`.
+    #[arg(long, hide = true)]
+    stream: bool,
     /// Internal: the sink's queue depth.
     #[arg(long, hide = true, default_value_t = 100_000)]
     depth: usize,
@@ -102,17 +110,35 @@ fn sink(args: &Args, n: u64) -> Result<(), Error> {
     let mut sub: Subscription<PulseArrival> =
         subscription(&mut node, "/pulse_arrivals", &input_qos(args.depth))?;
     let mut poll = Poll::new()?;
-    poll.registry()
-        .register(&mut sub, Token(0), Interest::READABLE)?;
+    // `take` reads RustDDS' per-sample notification socket; the stream is
+    // woken through a waker (an eventfd on the poll set) once per batch.
+    let waker = std::task::Waker::from(Arc::new(PollWake(Waker::new(poll.registry(), Token(1))?)));
+    if !args.stream {
+        poll.registry()
+            .register(&mut sub, Token(0), Interest::READABLE)?;
+    }
     let mut events = Events::with_capacity(8);
     let (mut got, mut first, mut last) = (0u64, 0u128, 0u128);
     // Paced runs stamp each message with its publication time (same host,
     // same clock): the one-way latency.
     let mut lat_ms = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(600);
+    let next = |sub: &Subscription<PulseArrival>| -> Option<PulseArrival> {
+        if !args.stream {
+            return sub.take().ok().flatten().map(|(m, _)| m);
+        }
+        let mut cx = std::task::Context::from_waker(&waker);
+        match std::pin::pin!(sub.async_stream())
+            .as_mut()
+            .poll_next(&mut cx)
+        {
+            std::task::Poll::Ready(Some(Ok((m, _)))) => Some(m),
+            _ => None,
+        }
+    };
     while got < n && Instant::now() < deadline {
         poll.poll(&mut events, Some(Duration::from_millis(100)))?;
-        while let Ok(Some((m, _))) = sub.take() {
+        while let Some(m) = next(&sub) {
             let now = unix_ns();
             if got == 0 {
                 first = now;
@@ -134,6 +160,15 @@ fn sink(args: &Args, n: u64) -> Result<(), Error> {
         lat_ms.last().copied().unwrap_or(f64::NAN)
     );
     Ok(())
+}
+
+/// A [`std::task::Waker`] that wakes a mio poll.
+struct PollWake(Waker);
+
+impl std::task::Wake for PollWake {
+    fn wake(self: Arc<Self>) {
+        let _ = self.0.wake();
+    }
 }
 
 /// The bag's messages, for publishing.
@@ -207,19 +242,28 @@ fn bench(args: &Args) -> Result<(), Error> {
             .join(" ")
     );
 
-    // 1. The transport alone.
-    let transport = transport_phase(args, &input.arrivals, depth, args.domain, None)?;
-    let transport_rate = n as f64 / transport.elapsed_s;
-    println!(
-        "transport  {:>10} arrivals in {:>7.3} s: {:>9.0} arrivals/s (subscriber got {})",
-        n, transport.elapsed_s, transport_rate, transport.got
-    );
+    // 1. The transport alone, read both ways ros2-client offers: `take`
+    // after each poll wake-up, and the subscription's stream (the node's
+    // way). The node is compared with the faster.
+    let mut transport_rate: f64 = 0.0;
+    for (stream, domain, how) in [
+        (false, args.domain, "take"),
+        (true, args.domain + 4, "stream"),
+    ] {
+        let t = transport_phase(args, &input.arrivals, depth, domain, None, stream)?;
+        let rate = n as f64 / t.elapsed_s;
+        transport_rate = transport_rate.max(rate);
+        println!(
+            "transport  {:>10} arrivals in {:>7.3} s: {:>9.0} arrivals/s (subscriber got {}; {how})",
+            n, t.elapsed_s, rate, t.got
+        );
+    }
 
     // 2. Through the node, as fast as it takes them.
     let fast = node_phase(args, &input, &params, &offline, args.domain + 1, None)?;
     let node_rate = n as f64 / fast.elapsed_s;
     println!(
-        "node       {:>10} arrivals in {:>7.3} s: {:>9.0} arrivals/s, {:.2} x the transport; \
+        "node       {:>10} arrivals in {:>7.3} s: {:>9.0} arrivals/s, {:.2} x the faster transport; \
          fixes {} of solve's {} (all equal: {}); node counted {} arrivals (lost {}); \
          get_parameters during the stream answered in {}",
         n,
@@ -256,6 +300,7 @@ fn bench(args: &Args) -> Result<(), Error> {
         depth,
         args.domain + 3,
         Some(args.rate),
+        true,
     )?;
     println!(
         "transport at {:.0} arrivals/s, {} messages: one-way p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
@@ -318,6 +363,7 @@ fn transport_phase(
     depth: usize,
     domain: u16,
     rate: Option<f64>,
+    stream: bool,
 ) -> Result<TransportRun, Error> {
     let exe = std::env::current_exe()?;
     let log = std::fs::File::create(args.work.join(format!("sink-{domain}.log")))?;
@@ -327,6 +373,9 @@ fn transport_phase(
         .args(["--domain", &domain.to_string()]);
     if rate.is_some() {
         cmd.arg("--stamped");
+    }
+    if stream {
+        cmd.arg("--stream");
     }
     let child = cmd.stdout(Stdio::piped()).stderr(log).spawn()?;
     let ctx = dds(domain)?;
