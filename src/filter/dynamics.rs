@@ -191,14 +191,7 @@ impl Dynamics {
         if to <= from {
             return Ok(());
         }
-        let total = (to - from).seconds_f64();
-        let n_steps = match self.cfg.process_model {
-            ProcessModel::Kinematic => 1,
-            ProcessModel::Orbit => (total / self.cfg.step_s).ceil().max(1.0) as u64,
-        };
-        let h = total / n_steps as f64;
-        let mut tau = from;
-        for k in 0..n_steps {
+        for (tau, h) in self.steps(from, to) {
             let envs = self.step_environments(s, tau, h)?;
             let root = sqrt_psd(p) * (N as f64).sqrt();
             let mut mean = Vec9::zeros();
@@ -221,12 +214,6 @@ impl Dynamics {
             *s = mean;
             *p = cov + self.process_noise(h);
             *p = (*p + p.transpose()) * 0.5;
-            tau = if k + 1 == n_steps {
-                to
-            } else {
-                from + ClockDuration::from_seconds_f64(h * (k + 1) as f64)
-                    .unwrap_or(ClockDuration::ZERO)
-            };
         }
         Ok(())
     }
@@ -247,26 +234,33 @@ impl Dynamics {
         if to <= from || states.is_empty() {
             return Ok(());
         }
+        for (tau, h) in self.steps(from, to) {
+            let envs = self.step_environments(&states[0], tau, h)?;
+            for s in states.iter_mut() {
+                *s = self.rk4(s, h, &envs);
+            }
+        }
+        Ok(())
+    }
+
+    /// The steps both propagations take from `from` to `to`: each step's
+    /// start and its length, s. One step for `kinematic` (exact), steps of
+    /// at most `filter.step_s` for `orbit` (RK4).
+    fn steps(&self, from: ClockTime, to: ClockTime) -> impl Iterator<Item = (ClockTime, f64)> {
         let total = (to - from).seconds_f64();
         let n_steps = match self.cfg.process_model {
             ProcessModel::Kinematic => 1,
             ProcessModel::Orbit => (total / self.cfg.step_s).ceil().max(1.0) as u64,
         };
         let h = total / n_steps as f64;
-        let mut tau = from;
-        for k in 0..n_steps {
-            let envs = self.step_environments(&states[0], tau, h)?;
-            for s in states.iter_mut() {
-                *s = self.rk4(s, h, &envs);
-            }
-            tau = if k + 1 == n_steps {
-                to
+        (0..n_steps).map(move |k| {
+            let start = if k == 0 {
+                from
             } else {
-                from + ClockDuration::from_seconds_f64(h * (k + 1) as f64)
-                    .unwrap_or(ClockDuration::ZERO)
+                from + ClockDuration::from_seconds_f64(h * k as f64).unwrap_or(ClockDuration::ZERO)
             };
-        }
-        Ok(())
+            (start, h)
+        })
     }
 
     /// The environments at a step's start, middle and end.
