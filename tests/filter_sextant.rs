@@ -22,6 +22,23 @@ pub struct Run {
     pub fixes: Vec<Fix>,
 }
 
+impl Run {
+    /// The last time, h, the 3-D error was at least `m` metres.
+    fn last_at_least(&self, m: f64) -> f64 {
+        self.hours
+            .iter()
+            .zip(&self.err)
+            .filter(|(_, e)| **e >= m)
+            .map(|(h, _)| *h)
+            .fold(0.0, f64::max)
+    }
+
+    /// The mean 3-D NEES over the run, divided by 3.
+    fn mean_nees3(&self) -> f64 {
+        self.nees3.iter().sum::<f64>() / self.nees3.len() as f64
+    }
+}
+
 /// The initial error: 50 km and 5 m/s.
 fn dx() -> Vector3<f64> {
     Vector3::new(0.6, -0.48, 0.64) * 50e3
@@ -105,16 +122,10 @@ fn sextant_like_acceptance() {
                 .map(|(_, e)| *e)
         };
         let worst_after = |h: f64| at(h).fold(0.0, f64::max);
-        let last_above_10km = r
-            .hours
-            .iter()
-            .zip(&r.err)
-            .filter(|(_, e)| **e >= 10e3)
-            .map(|(h, _)| *h)
-            .fold(0.0, f64::max);
+        let last_above_10km = r.last_at_least(10e3);
         let steady: Vec<f64> = at(26.4).collect();
         let srms = (steady.iter().map(|e| e * e).sum::<f64>() / steady.len() as f64).sqrt();
-        let nees = r.nees3.iter().sum::<f64>() / r.nees3.len() as f64;
+        let nees = r.mean_nees3();
         // At 7.5 h: the filter's error and 3-D sigma against the bound.
         let k75 = r.hours.iter().rposition(|h| *h <= 7.5).unwrap();
         let sigma75 = r.fixes[k75]
@@ -191,14 +202,8 @@ fn the_sequential_update_alone_is_slower() {
     f.pole_of_date = false;
     f.batch_until_sigma_m = 0.0;
     let r = run(&sim, f);
-    let last_above_10km = r
-        .hours
-        .iter()
-        .zip(&r.err)
-        .filter(|(_, e)| **e >= 10e3)
-        .map(|(h, _)| *h)
-        .fold(0.0, f64::max);
-    let nees = r.nees3.iter().sum::<f64>() / r.nees3.len() as f64;
+    let last_above_10km = r.last_at_least(10e3);
+    let nees = r.mean_nees3();
     eprintln!(
         "sequential only: last >= 10 km at {last_above_10km:.2} h, NEES/3 {nees:.3}, {:?}",
         r.ekf
