@@ -55,23 +55,23 @@ fn the_bag_carries_the_lunar_beacons_exactly() {
     }
 }
 
+/// The window solver the bag's figures are quoted for (README, bags/README.md).
+const WINDOW_10S_DEGREE_4: [&str; 8] = [
+    "--method",
+    "window",
+    "--window-s",
+    "10",
+    "--degree",
+    "4",
+    "--fix-interval-s",
+    "10",
+];
+
 #[test]
 fn solving_the_bag_gives_fixes_at_their_sigma() {
     let dir = tmp("solve");
     for (k, (flags, min_fixes)) in [
-        (
-            &[
-                "--method",
-                "window",
-                "--window-s",
-                "10",
-                "--degree",
-                "4",
-                "--fix-interval-s",
-                "10",
-            ][..],
-            140,
-        ),
+        (&WINDOW_10S_DEGREE_4[..], 140),
         (&["--params", "launch_params/lunar.yaml"][..], 140),
     ]
     .into_iter()
@@ -386,16 +386,7 @@ fn an_old_layout_bag_reads_and_solves_as_before() {
     }
     assert_eq!(old_set, new_set);
     // And the same fixes (5 over the minute, as the v1 pulsar-nav made).
-    let flags = [
-        "--method",
-        "window",
-        "--window-s",
-        "10",
-        "--degree",
-        "4",
-        "--fix-interval-s",
-        "10",
-    ];
+    let flags = WINDOW_10S_DEGREE_4;
     let (fa, fb) = (dir.join("fixes_old.mcap"), dir.join("fixes_new.mcap"));
     for (bag, out) in [(&old, &fa), (&new, &fb)] {
         let mut args = vec!["solve", bag.to_str().unwrap(), "-o", out.to_str().unwrap()];
