@@ -277,17 +277,11 @@ fn each_beacon_preset_survives_the_bag_to_a_millimetre() {
                 &arrivals.display().to_string(),
                 "-o",
                 &fixes.display().to_string(),
-                "--method",
-                "window",
-                "--window-s",
-                "10",
-                "--degree",
-                "4",
-                "--fix-interval-s",
-                "10",
             ]
+            .into_iter()
+            .chain(WINDOW_10S_DEGREE_4)
             .map(str::to_string)
-            .to_vec(),
+            .collect(),
         ] {
             let out = Command::new(BIN).args(&args).output().unwrap();
             assert!(
