@@ -419,14 +419,26 @@ impl PulseStore {
         self.len += 1;
         if !self.blocks[k].try_insert(j, &p) {
             // Full, or `p` does not fit the block's base: re-pack the block
-            // with `p` in place (into as many blocks as that takes).
+            // with `p` in place (into as many blocks as that takes). A
+            // partly filled next block joins the re-pack, so that fill-ins
+            // into full blocks coalesce instead of leaving a trail of
+            // one-pulse blocks.
             let old = &self.blocks[k];
+            let vstart = old.vstart;
             let mut pulses: Vec<TrackedPulse> =
                 (old.head..old.entries.len()).map(|e| old.at(e)).collect();
             pulses.insert(j - old.head, p);
-            let fresh = pack_blocks(&pulses, old.vstart);
+            let with_next = self
+                .blocks
+                .get(k + 1)
+                .is_some_and(|b| b.entries.len() - b.head < BLOCK);
+            if with_next {
+                let next = &self.blocks[k + 1];
+                pulses.extend((next.head..next.entries.len()).map(|e| next.at(e)));
+            }
+            let fresh = pack_blocks(&pulses, vstart);
             let m = fresh.len();
-            self.blocks.remove(k);
+            self.blocks.drain(k..k + 1 + usize::from(with_next));
             for (n, b) in fresh.into_iter().enumerate() {
                 self.blocks.insert(k + n, b);
             }
@@ -482,6 +494,11 @@ fn pack_blocks(pulses: &[TrackedPulse], vstart: u64) -> Vec<Block> {
         let pushed = b.try_push(p);
         debug_assert!(pushed);
         out.push(b);
+    }
+    // Blocks made for a few pulses keep only what they hold.
+    for b in out.iter_mut().filter(|b| b.entries.len() < BLOCK / 2) {
+        b.entries.shrink_to_fit();
+        b.sigmas.shrink_to_fit();
     }
     out
 }
@@ -791,6 +808,37 @@ mod tests {
         assert_eq!(s.clone().revision(), revision);
         s.truncate_front(0);
         assert_eq!(s.revision(), revision, "nothing removed, nothing changed");
+    }
+
+    #[test]
+    fn filling_in_between_the_pulses_of_full_blocks_keeps_the_store_compact() {
+        // Even counts first (four full blocks), then every odd one in order:
+        // each fill-in lands in a full block.
+        let step: i128 = 1_000_000_000_000_000;
+        let mut s = PulseStore::new();
+        let mut model = VecDeque::new();
+        for k in (0..4096i64).step_by(2) {
+            let p = pulse(i128::from(k) * step, k, 1e-6);
+            s.push_back(p);
+            model.push_back(p);
+        }
+        for k in (1..4096i64).step_by(2) {
+            let p = pulse(i128::from(k) * step, k, 1e-6);
+            let i = model
+                .iter()
+                .position(|q| q.count > k)
+                .unwrap_or(model.len());
+            s.insert(i, p);
+            model.insert(i, p);
+        }
+        same(&s, &model);
+        let packed = 4096 * 16;
+        assert!(s.blocks() <= 2 * 4096 / BLOCK + 2, "{} blocks", s.blocks());
+        assert!(
+            s.capacity_bytes() <= 3 * packed,
+            "{} bytes for {packed} of pulses",
+            s.capacity_bytes()
+        );
     }
 
     #[test]

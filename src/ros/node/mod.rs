@@ -156,6 +156,10 @@ const T_LIFECYCLE: [Token; 5] = [Token(8), Token(9), Token(10), Token(11), Token
 /// a service request or `/diagnostics` back by more than that.
 const BATCH: usize = 4096;
 
+/// The longest the source set and the services go unlooked-at while
+/// arrivals keep the loop busy (their edges are the fast path).
+const SWEEP: Duration = Duration::from_millis(100);
+
 /// Runs the node until SIGINT or SIGTERM.
 pub fn run(cfg: NodeConfig) -> Result<(), NodeError> {
     let node_name = cfg
@@ -464,8 +468,9 @@ impl Loop<'_> {
     /// taken at every wake-up, in batches of at most [`BATCH`] (with the
     /// rest taken right after the services had their turn); the source set
     /// (first, since arrivals may wait for it) and the eleven services only
-    /// when their own token fired, or when the poll timed out (which also
-    /// catches anything an edge might have missed). Polling the services
+    /// when their own token fired, when the poll timed out, or when
+    /// [`SWEEP`] has passed (which catch anything an edge missed, also under
+    /// a continuous stream of arrivals). Polling the services
     /// costs a `recv` system call each (RustDDS' notification socket), so
     /// doing it at every arrival's wake-up cost more than the arrival.
     fn run(&mut self, stop: &AtomicBool) {
@@ -474,6 +479,7 @@ impl Loop<'_> {
         let mut next_diag = Instant::now();
         let mut last_diag = Instant::now();
         let mut more = false;
+        let mut last_sweep = Instant::now();
         while !stop.load(Ordering::Relaxed) {
             let timeout = if more {
                 Duration::ZERO
@@ -487,11 +493,18 @@ impl Loop<'_> {
                     self.st.log().warn(&format!("poll failed: {e}"));
                 }
             }
-            let quiet = events.is_empty();
+            // Everything is looked at when the poll timed out, and at least
+            // every SWEEP however busy the arrivals keep it: a drain that
+            // stopped at an unreadable sample leaves the next one waiting
+            // with no new edge to announce it.
+            let sweep = events.is_empty() || last_sweep.elapsed() >= SWEEP;
+            if sweep {
+                last_sweep = Instant::now();
+            }
             let fired = |t: &[Token]| events.iter().any(|e| t.contains(&e.token()));
-            let set_due = quiet || fired(&[T_SOURCE_SET]);
-            let params_due = quiet || fired(&T_PARAMS);
-            let lifecycle_due = quiet || fired(&T_LIFECYCLE);
+            let set_due = sweep || fired(&[T_SOURCE_SET]);
+            let params_due = sweep || fired(&T_PARAMS);
+            let lifecycle_due = sweep || fired(&T_LIFECYCLE);
             self.watch_clock(&mut clock);
             if set_due {
                 self.take_source_sets();
