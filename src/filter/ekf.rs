@@ -71,7 +71,9 @@ pub struct EkfCounters {
     /// Arrivals applied by the batch orbit determination (before the
     /// hand-over to the sequential update).
     pub batch_solves: u64,
-    /// Of which the Gauss-Newton iterations did not converge.
+    /// Of which the Gauss-Newton iterations did not converge, or the solve
+    /// failed (a singular arc, a model the ephemeris cannot answer): such an
+    /// arrival takes the sequential update and the batch phase ends.
     pub batch_unconverged: u64,
 }
 
@@ -374,9 +376,14 @@ impl Ekf {
             Verdict::Apply => {
                 self.snapshot = None;
                 self.counters.applied += 1;
-                match self.batch.take() {
-                    Some(mut arc) => {
-                        let sol = arc.add_and_solve(self, obs)?;
+                // A failed batch solve (the arc is dropped: the batch phase
+                // ends) leaves this arrival to the sequential update.
+                let solved = self
+                    .batch
+                    .take()
+                    .map(|mut arc| arc.add_and_solve(self, obs).map(|sol| (arc, sol)));
+                match solved {
+                    Some(Ok((arc, sol))) => {
                         self.s = sol.s;
                         self.p = sol.p;
                         self.counters.batch_solves += 1;
@@ -389,6 +396,11 @@ impl Ekf {
                             self.batch = Some(arc);
                         }
                         self.measurement_at(&obs, &self.s)?.y_m
+                    }
+                    Some(Err(_)) => {
+                        self.counters.batch_solves += 1;
+                        self.counters.batch_unconverged += 1;
+                        self.apply(&inn, s_m2)
                     }
                     None => self.apply(&inn, s_m2),
                 }

@@ -270,7 +270,13 @@ impl Corrupter {
         } else {
             0.0
         };
-        12.0 * gaussian + self.outlier_s.abs()
+        // An outlier size with no outliers shifts nothing.
+        let outlier = if self.outlier_prob > 0.0 {
+            self.outlier_s.abs()
+        } else {
+            0.0
+        };
+        12.0 * gaussian + outlier
     }
 
     /// Corrupts one reception; `index` is the arrival index it gets if
@@ -362,5 +368,29 @@ impl ClockStep {
         } else {
             reading
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_outlier_size_with_no_outliers_widens_no_reordering_horizon() {
+        let noise = NoiseSettings {
+            timing_sigma_s: 1e-6,
+            clock_sigma_s: 0.0,
+            seed: 1,
+        };
+        let sized = |outlier_prob| FaultConfig {
+            outlier_prob,
+            outlier_s: 1e5,
+            ..FaultConfig::NONE
+        };
+        assert_eq!(Corrupter::new(&sized(0.0), &noise).max_shift_s(), 12e-6);
+        assert_eq!(
+            Corrupter::new(&sized(0.01), &noise).max_shift_s(),
+            12e-6 + 1e5
+        );
     }
 }
