@@ -1,27 +1,30 @@
 //! A closed standard output ends an offline command quietly (as it ends
 //! `cat`), not with a panic: `pulsar-nav demo | head -1`.
+//!
+//! The pipe's reading end is closed before the command starts, so its first
+//! write meets a closed pipe whatever the machine's speed. (Closing it after
+//! one line raced: a fast run wrote its whole table into the pipe's buffer
+//! first and ended with status 0.)
 
-use std::io::{BufRead, BufReader, Read};
+use std::io::Read;
 use std::os::unix::process::ExitStatusExt;
 use std::process::{Command, Stdio};
 
 #[test]
-fn demo_into_a_pipe_closed_after_one_line_ends_by_sigpipe_without_a_panic() {
+fn demo_into_a_closed_pipe_ends_by_sigpipe_without_a_panic() {
     let dir = std::env::temp_dir().join(format!("pulsar_nav_broken_pipe_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_pulsar-nav"))
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let mut command = Command::new(env!("CARGO_BIN_EXE_pulsar-nav"));
+    command
         .args(["demo", "--out"])
         .arg(dir.join("out"))
         .current_dir(&dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut first = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut first)
-        .unwrap();
-    // The reader is dropped here: the demo's next table row meets a closed pipe.
+        .stdout(Stdio::from(writer))
+        .stderr(Stdio::piped());
+    let mut child = command.spawn().unwrap();
+    drop(command);
     let mut stderr = String::new();
     child
         .stderr
