@@ -4,15 +4,17 @@
 //! place (the committed bag's Earth is the simulator's Kepler ellipse,
 //! undated: see the README's issue-13 section).
 
+use pulsar_nav::arrival::Arrival;
 use pulsar_nav::dd::Dd;
 use pulsar_nav::engine::{Method, NavConfig, OriginMode};
 use pulsar_nav::filter::{FilterConfig, InitialFrom, ProcessModel, WindowStart};
 use pulsar_nav::gravity::{Propagation, PropagationModel, ReceiverSite};
 use pulsar_nav::pipeline::{fixes, Pipeline, PipelineConfig};
-use pulsar_nav::sim::faults::FaultConfig;
+use pulsar_nav::sim::faults::{ClockStep, FaultConfig};
 use pulsar_nav::sim::scenario::{Scenario, Simulation};
 use pulsar_nav::solver::{Alignment, Fix};
 use pulsar_nav::source::six_msp_set;
+use pulsar_nav::time::ClockDuration;
 use pulsar_nav::timescale::Tdb;
 
 fn propagation() -> Propagation {
@@ -38,6 +40,12 @@ fn dense(sc: Scenario) -> Simulation {
 }
 
 fn run(sim: &Simulation, method: Method) -> Vec<Fix> {
+    run_on(sim, method, &sim.arrivals).0
+}
+
+/// The fixes of `method` on `arrivals` (the simulation's, or altered), and
+/// the filter's divergence resets (0 for the other solvers).
+fn run_on(sim: &Simulation, method: Method, arrivals: &[Arrival]) -> (Vec<Fix>, u64) {
     let nav = NavConfig {
         method,
         fix_interval_s: 5.0,
@@ -50,7 +58,12 @@ fn run(sim: &Simulation, method: Method) -> Vec<Fix> {
         sim.frame.sources().to_vec(),
     ))
     .unwrap();
-    fixes(pipe.run(&sim.arrivals, |_| {}))
+    let out = fixes(pipe.run(arrivals, |_| {}));
+    let resets = pipe
+        .navigator()
+        .and_then(|n| n.filter_stats())
+        .map_or(0, |s| s.ekf.resets);
+    (out, resets)
 }
 
 /// (fixes, RMS 3-D error, RMS 3-D sigma) over the fixes at or after clock
@@ -213,4 +226,53 @@ fn xnav_iss_dense_twin_of_leo_dropouts() {
         &sim,
         filter(&sim, true, true, false),
     );
+}
+
+/// A receiver clock step halfway through the dense run (forward and back,
+/// from 1 µs, ten arrival sigmas, to a leap second): every arrival after it
+/// is late (or early) alike, which no position explains, so the NIS test
+/// declares divergence and the reset widens the clock offset with the
+/// position and velocity. The filter recovers in at most three resets and,
+/// from 100 s after the step, is as good and as honest as before it.
+/// (With only position and velocity widened, the 1 µs step gave 91 resets
+/// and errors of ~1 km to the end of the run; 10 µs, 119 resets and
+/// ~10 km.)
+#[test]
+fn the_filter_recovers_from_a_receiver_clock_step() {
+    let sim = xnav_dense();
+    let at = sim.arrivals[0].clock + ClockDuration::from_seconds_f64(450.0).unwrap();
+    for by_s in [1e-6, 1e-5, -1e-5, 1e-3, 1.0] {
+        let step = ClockStep {
+            at,
+            by: ClockDuration::from_seconds_f64(by_s).unwrap(),
+        };
+        let mut arrivals = sim.arrivals.clone();
+        step.apply(&mut arrivals);
+        let (fixes, resets) = run_on(&sim, filter(&sim, true, true, true), &arrivals);
+        let (mut e2, mut s2, mut n, mut worst) = (0.0, 0.0, 0usize, 0.0f64);
+        let from = at + ClockDuration::from_seconds_f64(100.0 + by_s.max(0.0)).unwrap();
+        for f in fixes.iter().filter(|f| f.epoch >= from) {
+            let t = sim.truth.at_clock(step.unstepped(f.epoch)).unwrap();
+            let e = (f.event.pos_m - t.event.pos_m).norm();
+            let sigma = f.covariance.fixed_view::<3, 3>(1, 1).trace().sqrt();
+            e2 += e * e;
+            s2 += sigma * sigma;
+            n += 1;
+            worst = worst.max(e / sigma);
+        }
+        let (rms, sig) = ((e2 / n as f64).sqrt(), (s2 / n as f64).sqrt());
+        eprintln!(
+            "clock step {by_s} s: {resets} resets; from 100 s after it {n} fixes RMS {rms:.2} m sigma {sig:.2} m (ratio {:.2}), worst error/sigma {worst:.2}",
+            rms / sig
+        );
+        assert!((1..=3).contains(&resets), "{by_s}: {resets} resets");
+        assert!(n >= 65, "{by_s}: {n} fixes");
+        assert!((2.0..10.0).contains(&rms), "{by_s}: RMS {rms} m");
+        assert!(
+            (0.6..=1.4).contains(&(rms / sig)),
+            "{by_s}: RMS/sigma {}",
+            rms / sig
+        );
+        assert!(worst < 4.0, "{by_s}: worst error/sigma {worst}");
+    }
 }

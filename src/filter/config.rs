@@ -107,7 +107,7 @@ pub struct NisConfig {
     /// many of one) mean the state, not the data, is wrong: divergence.
     pub divergence_after: u32,
     /// On divergence the state goes back to the first failed measurement,
-    /// its position and velocity covariance is scaled by the failed
+    /// its clock-offset, position and velocity covariance is scaled by the failed
     /// arrivals' largest NIS and widened by this, m (per axis), and the
     /// failed measurements are re-applied.
     pub reset_sigma_position_m: f64,

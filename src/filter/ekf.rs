@@ -441,9 +441,9 @@ impl Ekf {
     }
 
     /// The divergence reset: back to the state at the first failed
-    /// measurement, the position and velocity covariance scaled by the
-    /// failed arrivals' largest NIS and widened by the reset sigmas, and the
-    /// failed measurements applied without the gate.
+    /// measurement, the clock-offset, position and velocity covariance
+    /// scaled by the failed arrivals' largest NIS and widened by the reset
+    /// sigmas, and the failed measurements applied without the gate.
     fn reset(&mut self) -> Result<Vec<Processed>, FilterError> {
         let Some(snap) = self.snapshot.take() else {
             return Ok(Vec::new());
@@ -455,9 +455,14 @@ impl Ekf {
         self.tau = snap.tau;
         self.s = snap.s;
         self.p = snap.p;
-        // Widen the position and velocity covariance so that the failed
-        // arrivals become ~1 sigma: scaled by their largest NIS (judged at
-        // the snapshot's covariance), plus the configured floor.
+        // Widen the clock-offset, position and velocity covariance so that
+        // the failed arrivals become ~1 sigma: scaled by their largest NIS
+        // (judged at the snapshot's covariance), plus the configured floor.
+        // The clock offset is in the block because a receiver clock step
+        // moves every source's arrivals alike, which no position explains:
+        // with only position and velocity widened, a 1 µs step under 100 ns
+        // arrivals left the filter diverging again and again (91 resets,
+        // errors of ~1 km for the rest of the run; `tests/filter_dense.rs`).
         let mut scale: f64 = 1.0;
         {
             let mut probe = self.clone();
@@ -468,8 +473,8 @@ impl Ekf {
             }
         }
         let g = self.cfg.nis;
-        for i in POS..VEL + 3 {
-            for j in POS..VEL + 3 {
+        for i in CT..VEL + 3 {
+            for j in CT..VEL + 3 {
                 self.p[(i, j)] *= scale;
             }
         }
