@@ -87,10 +87,35 @@ fn messages(path: &Path, schema: &str) -> Vec<BagMessage> {
         .collect()
 }
 
+/// How many messages of `schema` the recorder has flushed so far to
+/// `rec.mcap.partial` in `dir` (it flushes at least once a second), up to
+/// the first unreadable record (0 before the file exists).
+fn recorded_so_far(dir: &Path, schema: &str) -> usize {
+    let Ok(reader) = BagReader::open(dir.join("rec.mcap.partial")) else {
+        return 0;
+    };
+    reader
+        .messages()
+        .tolerate_unfinished()
+        .map_while(Result::ok)
+        .filter(|m| m.channel.schema_name == schema)
+        .count()
+}
+
 /// Runs the node (with `params.yaml` in `dir`) and `record` of `topics` to
-/// `rec.mcap`, replays `replay_args`, lets the last messages settle, then
-/// stops record (SIGINT) and the node (SIGTERM), both of which must exit 0.
-fn live_run(dir: &Path, domain: u16, topics: &[&str], replay_args: &[&str], settle_ms: u64) {
+/// `rec.mcap`, replays `replay_args`, waits until the recorder has flushed
+/// at least `want` messages of each (schema, count) (at most 120 s: a hang
+/// guard, not a pace; a fixed wait raced a slow or loaded machine), lets
+/// the last messages settle for `settle_ms`, then stops record (SIGINT)
+/// and the node (SIGTERM), both of which must exit 0.
+fn live_run(
+    dir: &Path,
+    domain: u16,
+    topics: &[&str],
+    replay_args: &[&str],
+    want: &[(&str, usize)],
+    settle_ms: u64,
+) {
     let node = spawn(
         dir,
         domain,
@@ -109,6 +134,20 @@ fn live_run(dir: &Path, domain: u16, topics: &[&str], replay_args: &[&str], sett
         .status()
         .unwrap();
     assert!(st.success(), "replay {replay_args:?} failed");
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while !want
+        .iter()
+        .all(|&(schema, n)| recorded_so_far(dir, schema) >= n)
+    {
+        if Instant::now() > deadline {
+            let got: Vec<(&str, usize)> = want
+                .iter()
+                .map(|&(schema, _)| (schema, recorded_so_far(dir, schema)))
+                .collect();
+            panic!("the recorder had {got:?} of {want:?} 120 s after the replay ended");
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
     std::thread::sleep(Duration::from_millis(settle_ms));
     signal(&rec, "-INT");
     wait_ok(rec, "record", dir, "record.log");
@@ -131,6 +170,20 @@ fn replay_node_record_with(name: &str, domain: u16, params: &str) {
     let dir = workdir(&format!("ros-e2e-{name}"));
     std::fs::write(dir.join("params.yaml"), params).unwrap();
     let input = bag(name);
+    // solve first: its fix count is what the live run waits for.
+    let setup = nav_setup(&load_params_file(dir.join("params.yaml"), NODE_NAME).unwrap()).unwrap();
+    let opts = SolveOptions {
+        setup,
+        skip_unknown: false,
+    };
+    solve_bag(&input, &dir.join("offline.mcap"), &opts, &mut |_, _| {}).unwrap();
+    let off = dir.join("offline.mcap");
+    // Trailing alignment: every epoch but the last one(s) is ready live.
+    let want: Vec<(&str, usize)> = [NavFix::TYPE_NAME, PoseWithCovarianceStamped::TYPE_NAME]
+        .into_iter()
+        .map(|schema| (schema, messages(&off, schema).len().saturating_sub(2)))
+        .collect();
+
     let started = Instant::now();
     live_run(
         &dir,
@@ -142,19 +195,12 @@ fn replay_node_record_with(name: &str, domain: u16, params: &str) {
             "/diagnostics",
         ],
         &[input.to_str().unwrap(), "--fast"],
+        &want,
         2500,
     );
     let live_s = started.elapsed().as_secs_f64();
 
-    let setup = nav_setup(&load_params_file(dir.join("params.yaml"), NODE_NAME).unwrap()).unwrap();
-    let opts = SolveOptions {
-        setup,
-        skip_unknown: false,
-    };
-    solve_bag(&input, &dir.join("offline.mcap"), &opts, &mut |_, _| {}).unwrap();
-
     let rec = dir.join("rec.mcap");
-    let off = dir.join("offline.mcap");
     for schema in [NavFix::TYPE_NAME, PoseWithCovarianceStamped::TYPE_NAME] {
         let live = messages(&rec, schema);
         let offline = messages(&off, schema);
@@ -383,6 +429,7 @@ fn use_sim_time_follows_replayed_clock() {
         20,
         &["/diagnostics", "/clock"],
         &[bag("rest_1ns").to_str().unwrap(), "--rate", "5", "--clock"],
+        &[(DiagnosticArray::TYPE_NAME, 2)],
         1500,
     );
     let diags: Vec<DiagnosticArray> = messages(&dir.join("rec.mcap"), DiagnosticArray::TYPE_NAME)
