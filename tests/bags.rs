@@ -187,7 +187,16 @@ fn messages_come_in_log_time_order_across_chunks() {
 #[test]
 fn periodic_flush_survives_a_killed_writer() {
     let path = tmp("killed.mcap");
-    let mut w = BagWriter::create(&path).unwrap();
+    // The log-time flush only: a wall-time flush (default 1 s) during a
+    // pause of the loop would flush the last message too.
+    let mut w = BagWriter::create_with(
+        &path,
+        WriterOptions {
+            flush_interval_wall: std::time::Duration::MAX,
+            ..WriterOptions::default()
+        },
+    )
+    .unwrap();
     let t = w
         .add_topic::<PulseArrival>("/arrivals", Qos::DEFAULT)
         .unwrap();

@@ -134,17 +134,22 @@ fn sigkilled_writer_loses_at_most_a_second_and_recover_then_solve_work() {
         .unwrap();
     let out = child.stdout.take().unwrap();
     let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
+    let lines = std::thread::spawn(move || {
         for line in BufReader::new(out).lines().map_while(Result::ok) {
             if let Some((_, rest)) = line.split_once("WROTE ") {
-                let mut it = rest.split(' ').map(|x| x.parse::<u64>().unwrap());
-                let _ = tx.send((it.next().unwrap(), it.next().unwrap()));
+                // A line the kill cut short is left out.
+                let mut it = rest.split(' ').map(|x| x.parse::<u64>());
+                if let (Some(Ok(n)), Some(Ok(ns))) = (it.next(), it.next()) {
+                    let _ = tx.send((n, ns));
+                }
             }
         }
     });
     std::thread::sleep(Duration::from_secs_f64(KILL_AFTER_S));
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
+    // Every line the child wrote before the kill (the thread ends at EOF).
+    lines.join().unwrap();
     let reported: Vec<(u64, u64)> = rx.try_iter().collect();
     let &(written, written_log_ns) = reported.last().expect("the child reported nothing");
     assert!(written > 1000, "the child wrote only {written} messages");

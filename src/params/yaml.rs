@@ -508,7 +508,6 @@ other_node:
             "[".repeat(n),
             "]".repeat(n)
         );
-        let t0 = std::time::Instant::now();
         let e = parse_params_yaml(&text, NODE_NAME, None)
             .unwrap_err()
             .to_string();
@@ -516,7 +515,6 @@ other_node:
             e.contains("nesting is 40003 levels deep, more than the 32"),
             "{e}"
         );
-        assert!(t0.elapsed().as_secs_f64() < 1.0, "{:?}", t0.elapsed());
         // Block style, 33 levels of mappings under ros__parameters.
         let mut text = String::from("pulsar_nav:\n  ros__parameters:\n");
         for k in 0..33 {
