@@ -67,6 +67,7 @@ case "$DISTRO" in
 esac
 WORK=$BASE/$DISTRO
 mkdir -p "$WORK"
+rm -f "$WORK"/*.ready
 export ROS_DISTRO=$DISTRO
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=23
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp ROS_LOG_DIR=$WORK/roslog
@@ -87,6 +88,10 @@ stop_node() { # LOG
   if wait "$NODE"; then echo "PASS: node shut down cleanly on SIGTERM"; else echo "FAIL: node exit status $? (log: $1)"; RC=1; fi
 }
 peer() { "$V/bin/python" "$ROOT/tests/peers/ros_peer.py" "$@"; }
+wait_ready() { # FILE: the echo peer's subscriptions are matched (at most 60 s)
+  for _ in $(seq 600); do [ -e "$1" ] && return 0; sleep 0.1; done
+  echo "FAIL: $1 not written within 60 s"; RC=1
+}
 
 echo "== 0. the rosidl-built SourceSet/SourceDef/BeaconDef: constants, bounds, rclpy (de)serialization of a beacon SourceSet (no DDS)"
 peer msgs --fixture "$FX" || RC=1
@@ -94,10 +99,11 @@ peer msgs --fixture "$FX" || RC=1
 echo "== 1. rclpy publisher -> node -> rclpy echo (fix, odom, fix_detail, diagnostics, /tf with publish_tf) and pulsar-nav echo --once"
 start_node "$WORK/node1.log" params.yaml -p publish_tf:=true
 N=$(python3 -c "import json;print(len(json.load(open('$FX/offline.json'))['fixes'])-2)")
-peer echo --fixture "$FX" --out "$WORK/echo1.json" --expect "$N" --timeout 60 --tf > "$WORK/echo1.log" 2>&1 &
+peer echo --fixture "$FX" --out "$WORK/echo1.json" --expect "$N" --timeout 60 --tf --ready "$WORK/echo1.ready" > "$WORK/echo1.log" 2>&1 &
 ECHO=$!
-"$BIN" echo /pulsar_nav/fix --once > "$WORK/cli_echo.yaml" 2> "$WORK/cli_echo.log" &
+timeout 120 "$BIN" echo /pulsar_nav/fix --once > "$WORK/cli_echo.yaml" 2> "$WORK/cli_echo.log" &
 CLI=$!
+wait_ready "$WORK/echo1.ready"
 peer publish --fixture "$FX" || RC=1
 wait "$ECHO" || RC=1
 wait "$CLI" || { RC=1; cat "$WORK/cli_echo.log"; }
@@ -108,8 +114,9 @@ peer cli_echo_check --fixture "$FX" --out "$WORK/cli_echo.yaml" --echo "$WORK/ec
 
 echo "== 2. rclpy parameter client; a source dropped mid-stream; /parameter_events"
 start_node "$WORK/node2.log"
-peer echo --fixture "$FX" --out "$WORK/echo2.json" --timeout 40 --expect 40 --events > "$WORK/echo2.log" 2>&1 &
+peer echo --fixture "$FX" --out "$WORK/echo2.json" --timeout 40 --expect 40 --events --ready "$WORK/echo2.ready" > "$WORK/echo2.log" 2>&1 &
 ECHO=$!
+wait_ready "$WORK/echo2.ready"
 peer params --fixture "$FX" --out "$WORK/params.json" --after 8 --drop J0437-4715 > "$WORK/params.log" 2>&1 &
 PAR=$!
 peer publish --fixture "$FX" --rate 3 || RC=1
@@ -121,8 +128,9 @@ peer check --fixture "$FX" --echo "$WORK/echo2.json" --params "$WORK/params.json
 echo "== 3. relative origin (solver.origin: first_reception): fixes and /tf under relative_frame_id"
 start_node "$WORK/node4.log" params_relative.yaml -p publish_tf:=true
 NR=$(python3 -c "import json;print(len(json.load(open('$FX/offline_relative.json'))['fixes'])-2)")
-peer echo --fixture "$FX" --out "$WORK/echo4.json" --expect "$NR" --timeout 60 --tf > "$WORK/echo4.log" 2>&1 &
+peer echo --fixture "$FX" --out "$WORK/echo4.json" --expect "$NR" --timeout 60 --tf --ready "$WORK/echo4.ready" > "$WORK/echo4.log" 2>&1 &
 ECHO=$!
+wait_ready "$WORK/echo4.ready"
 peer publish --fixture "$FX" || RC=1
 wait "$ECHO" || RC=1
 stop_node "$WORK/node4.log"
@@ -130,8 +138,9 @@ peer check --fixture "$FX" --echo "$WORK/echo4.json" --relative --tf || RC=1
 
 echo "== 4. a best-effort QoS override on ~/fix (rclcpp's qos_overrides parameters)"
 start_node "$WORK/node5.log" params.yaml -p qos_overrides./pulsar_nav/fix.publisher.reliability:=best_effort
-peer qos --fixture "$FX" --out "$WORK/qos.json" --expect "$N" --timeout 60 > "$WORK/qos.log" 2>&1 &
+peer qos --fixture "$FX" --out "$WORK/qos.json" --expect "$N" --timeout 60 --ready "$WORK/qos.ready" > "$WORK/qos.log" 2>&1 &
 QOS=$!
+wait_ready "$WORK/qos.ready"
 peer publish --fixture "$FX" --rate 3 || RC=1
 wait "$QOS" || RC=1
 stop_node "$WORK/node5.log"
@@ -151,8 +160,9 @@ if [ "${SKIP_CYCLONE:-0}" != 1 ]; then
   echo "== 6. Cyclone DDS publisher -> node -> rclpy echo"
   export CYCLONEDDS_URI="<CycloneDDS><Domain><General><Interfaces><NetworkInterface address=\"127.0.0.1\"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>"
   start_node "$WORK/node3.log"
-  peer echo --fixture "$FX" --out "$WORK/echo3.json" --expect "$N" --timeout 60 > "$WORK/echo3.log" 2>&1 &
+  peer echo --fixture "$FX" --out "$WORK/echo3.json" --expect "$N" --timeout 60 --ready "$WORK/echo3.ready" > "$WORK/echo3.log" 2>&1 &
   ECHO=$!
+  wait_ready "$WORK/echo3.ready"
   "$VC/bin/python" "$ROOT/tests/peers/cyclone_pub.py" --fixture "$FX" --domain "$ROS_DOMAIN_ID" || RC=1
   wait "$ECHO" || RC=1
   stop_node "$WORK/node3.log"

@@ -85,6 +85,26 @@ def qos(depth=1000):
     )
 
 
+def wait_matched(rclpy, node, subs, ready, timeout=30.0):
+    """Spins until every subscription in `subs` is matched to a publisher
+    (a fixed pause raced the publisher on a slow machine), then writes
+    `ready` for the script to start publishing. Messages that arrive
+    meanwhile go to the callbacks as usual."""
+    def matched(s):
+        if hasattr(s, "get_publisher_count"):
+            return s.get_publisher_count() > 0
+        return node.count_publishers(s.topic_name) > 0
+    t_end = time.time() + timeout
+    while not all(matched(s) for s in subs) and time.time() < t_end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    if not all(matched(s) for s in subs):
+        print(f"FAIL: not matched within {timeout} s: "
+              f"{[s.topic_name for s in subs if not matched(s)]}", flush=True)
+    if ready:
+        with open(ready, "w") as f:
+            f.write("ready\n")
+
+
 def cmd_echo(a):
     import rclpy
     from geometry_msgs.msg import PoseWithCovarianceStamped
@@ -139,21 +159,24 @@ def cmd_echo(a):
                                   "values": {kv.key: kv.value for kv in s.values}} for s in m.status])
         return f
 
-    node.create_subscription(PoseWithCovarianceStamped, "/pulsar_nav/fix", cb("fix"), qos())
-    node.create_subscription(Odometry, "/pulsar_nav/odom", cb("odom"), qos())
-    node.create_subscription(NavFix, "/pulsar_nav/fix_detail", cb("fix_detail"), qos())
-    node.create_subscription(DiagnosticArray, "/diagnostics", cb("diagnostics"), qos(100))
+    subs = [
+        node.create_subscription(PoseWithCovarianceStamped, "/pulsar_nav/fix", cb("fix"), qos()),
+        node.create_subscription(Odometry, "/pulsar_nav/odom", cb("odom"), qos()),
+        node.create_subscription(NavFix, "/pulsar_nav/fix_detail", cb("fix_detail"), qos()),
+        node.create_subscription(DiagnosticArray, "/diagnostics", cb("diagnostics"), qos(100)),
+    ]
     if a.tf:
         from tf2_msgs.msg import TFMessage
 
-        node.create_subscription(TFMessage, "/tf", cb("tf"), qos(100))
+        subs.append(node.create_subscription(TFMessage, "/tf", cb("tf"), qos(100)))
     if a.events:
         from rcl_interfaces.msg import ParameterEvent
         from rclpy.qos import DurabilityPolicy
 
         q = qos(1000)
         q.durability = DurabilityPolicy.TRANSIENT_LOCAL
-        node.create_subscription(ParameterEvent, "/parameter_events", cb("events"), q)
+        subs.append(node.create_subscription(ParameterEvent, "/parameter_events", cb("events"), q))
+    wait_matched(rclpy, node, subs, a.ready)
     deadline = time.time() + a.timeout
     done_at = None
     while time.time() < deadline:
@@ -319,12 +342,14 @@ def cmd_qos(a):
 
     be = qos()
     be.reliability = ReliabilityPolicy.BEST_EFFORT
-    node.create_subscription(PoseWithCovarianceStamped, "/pulsar_nav/fix", count("best_effort"), be)
+    s_be = node.create_subscription(PoseWithCovarianceStamped, "/pulsar_nav/fix", count("best_effort"), be)
     ev = SubscriptionEventCallbacks(
         incompatible_qos=lambda e: got["incompatible"].append(int(e.last_policy_kind)))
     node.create_subscription(PoseWithCovarianceStamped, "/pulsar_nav/fix", count("reliable"), qos(),
                              event_callbacks=ev)
-    node.create_subscription(NavFix, "/pulsar_nav/fix_detail", count("detail"), qos())
+    s_detail = node.create_subscription(NavFix, "/pulsar_nav/fix_detail", count("detail"), qos())
+    # The reliable one never matches the best-effort publisher: not waited for.
+    wait_matched(rclpy, node, [s_be, s_detail], a.ready)
     deadline = time.time() + a.timeout
     done_at = None
     while time.time() < deadline:
@@ -589,6 +614,7 @@ def main():
     ap.add_argument("--expect", type=int, default=0)
     ap.add_argument("--timeout", type=float, default=60.0)
     ap.add_argument("--settle", type=float, default=2.5)
+    ap.add_argument("--ready", help="echo, qos: a file written once every subscription is matched")
     ap.add_argument("--rate", type=float, default=0.0)
     ap.add_argument("--after", type=int, default=8, help="params: fixes to wait for before the drop")
     ap.add_argument("--drop", default="J0437-4715")
