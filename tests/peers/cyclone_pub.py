@@ -80,7 +80,15 @@ def main():
             pulse_number=r["pulse_number"],
             sigma_s=r["sigma_s"],
         ))
-    time.sleep(2.0)
+    # Reliable KeepAll: stay until the node has acknowledged every sample
+    # (a fixed pause could drop the tail when the node is slow to take it).
+    from cyclonedds.util import duration
+
+    try:
+        w.wait_for_acks(duration(seconds=60))
+    except Exception as e:  # an older binding without wait_for_acks
+        print(f"note: wait_for_acks unavailable ({e}); pausing 2 s", flush=True)
+        time.sleep(2.0)
     print(f"PASS: Cyclone DDS published {len(rows)} PulseArrival messages", flush=True)
 
 

@@ -234,6 +234,15 @@ def cmd_publish(a):
         m.clock.attos = rows[-1]["attos"]
         m.sigma_s = sigma
         pub.publish(m)
+    # Stay until the node has acknowledged every message (Reliable), then a
+    # little longer; a fixed pause alone could drop the tail.
+    from rclpy.duration import Duration
+
+    try:
+        if not pub.wait_for_all_acked(Duration(seconds=60)):
+            print("publish: not every arrival was acknowledged within 60 s", flush=True)
+    except Exception as e:  # an RMW without the call
+        print(f"publish: wait_for_all_acked unavailable ({e})", flush=True)
     end = time.time() + 2.0
     while time.time() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
