@@ -168,28 +168,52 @@ pub(crate) struct Pending {
     pub pulse: Option<i64>,
 }
 
-/// Coordinate times and sources of spurious pulses over [0, duration).
-pub(crate) fn spurious_times(
-    cfg: &FaultConfig,
+/// Coordinate times and sources of spurious pulses over [0, duration), in
+/// time order, drawn as they are asked for (a streamed run of 1e9
+/// receptions may be mostly spurious: a list made up front would hold them
+/// all).
+pub(crate) struct SpuriousTimes {
+    rng: ChaCha8Rng,
+    /// `None` once the run's end is reached (or there are none).
+    exp: Option<Exp<f64>>,
+    t: f64,
     duration_s: f64,
-    n_sources: usize,
-    seed: u64,
-) -> Vec<(f64, u32)> {
-    let mut out = Vec::new();
-    if cfg.spurious_rate_hz <= 0.0 || n_sources == 0 {
-        return out;
-    }
-    let mut rng = stream(seed, STREAM_SPURIOUS);
-    let Ok(exp) = Exp::new(cfg.spurious_rate_hz) else {
-        return out;
-    };
-    let mut t = 0.0;
-    loop {
-        t += exp.sample(&mut rng);
-        if t >= duration_s {
-            return out;
+    n_sources: u32,
+}
+
+impl SpuriousTimes {
+    pub(crate) fn new(
+        cfg: &FaultConfig,
+        duration_s: f64,
+        n_sources: usize,
+        seed: u64,
+    ) -> SpuriousTimes {
+        let exp = if cfg.spurious_rate_hz > 0.0 && n_sources > 0 {
+            Exp::new(cfg.spurious_rate_hz).ok()
+        } else {
+            None
+        };
+        SpuriousTimes {
+            rng: stream(seed, STREAM_SPURIOUS),
+            exp,
+            t: 0.0,
+            duration_s,
+            n_sources: u32::try_from(n_sources).unwrap_or(u32::MAX),
         }
-        out.push((t, rng.random_range(0..n_sources as u32)));
+    }
+}
+
+impl Iterator for SpuriousTimes {
+    type Item = (f64, u32);
+
+    fn next(&mut self) -> Option<(f64, u32)> {
+        let exp = self.exp.as_ref()?;
+        self.t += exp.sample(&mut self.rng);
+        if self.t >= self.duration_s {
+            self.exp = None;
+            return None;
+        }
+        Some((self.t, self.rng.random_range(0..self.n_sources)))
     }
 }
 

@@ -18,7 +18,7 @@ use crate::source::{paper_quartet, six_msp_set, Source};
 use crate::time::ClockTime;
 
 use super::clock::{clock_time_of, ClockModel};
-use super::faults::{corrupt, spurious_times, FaultConfig, FaultLog, NoiseSettings, Pending};
+use super::faults::{corrupt, FaultConfig, FaultLog, NoiseSettings, Pending, SpuriousTimes};
 use super::kepler::{KeplerElements, KeplerOrbit};
 use super::observatory::{EarthOrbiter, Observatory};
 use super::proper_time::ProperTime;
@@ -316,13 +316,10 @@ impl Scenario {
         }
     }
 
-    /// What every run starts from: the checked sources' frame, the proper
-    /// time along the world-line and the spurious pulses; a run estimated
-    /// at more than `limit` receptions is refused.
-    pub(super) fn prepare(
-        &self,
-        limit: u64,
-    ) -> Result<(NullFrame, ProperTime, Vec<Pending>), SimError> {
+    /// What every run starts from: the checked sources' frame and the
+    /// proper time along the world-line; a run estimated at more than
+    /// `limit` receptions is refused.
+    pub(super) fn prepare(&self, limit: u64) -> Result<(NullFrame, ProperTime), SimError> {
         self.validate()?;
         let frame = NullFrame::new(self.sources.clone())?;
         let estimated = self.estimate();
@@ -330,17 +327,25 @@ impl Scenario {
             return Err(SimError::TooManyReceptions { estimated, limit });
         }
         let proper = ProperTime::new(&*self.worldline, self.duration_s + 1.0, self.knot_s)?;
-        let mut spurious = Vec::new();
-        for (t, source) in spurious_times(&self.faults, self.duration_s, frame.len(), self.seed) {
-            let t = Dd::from_f64(t);
-            spurious.push(Pending {
-                true_clock: self.reading(&proper, t)?,
-                t_s: t,
-                source,
-                pulse: None,
-            });
-        }
-        Ok((frame, proper, spurious))
+        Ok((frame, proper))
+    }
+
+    /// The run's spurious pulses in time order, drawn as they are taken.
+    pub(super) fn spurious<'a>(
+        &'a self,
+        proper: &'a ProperTime,
+    ) -> impl Iterator<Item = Result<Pending, SimError>> + 'a {
+        SpuriousTimes::new(&self.faults, self.duration_s, self.sources.len(), self.seed).map(
+            move |(t, source)| {
+                let t = Dd::from_f64(t);
+                Ok(Pending {
+                    true_clock: self.reading(proper, t)?,
+                    t_s: t,
+                    source,
+                    pulse: None,
+                })
+            },
+        )
     }
 
     /// The run's reading noise.
@@ -354,13 +359,13 @@ impl Scenario {
 
     /// Runs the simulation.
     pub fn build(&self) -> Result<Simulation, SimError> {
-        let (frame, proper, spurious) = self.prepare(MAX_RECEPTIONS)?;
+        let (frame, proper) = self.prepare(MAX_RECEPTIONS)?;
         let wl: &dyn WorldLine = &*self.worldline;
         let mut lists = self.receptions(wl, &proper)?;
         for l in lists.iter_mut() {
             l.retain(|p| self.is_visible(wl, p));
         }
-        lists.push(spurious);
+        lists.push(self.spurious(&proper).collect::<Result<Vec<_>, _>>()?);
         let pending = merge(lists);
 
         let (arrivals, times, faults) = corrupt(&pending, &self.faults, &self.noise());

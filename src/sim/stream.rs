@@ -80,7 +80,7 @@ impl Scenario {
         &self,
         consume: impl FnOnce(&mut StreamedRun) -> R,
     ) -> Result<R, SimError> {
-        let (frame, proper, spurious) = self.prepare(MAX_STREAMED_RECEPTIONS)?;
+        let (frame, proper) = self.prepare(MAX_STREAMED_RECEPTIONS)?;
         let estimated = self.estimate();
         let wl: &dyn WorldLine = &*self.worldline;
         let corrupter = Corrupter::new(&self.faults, &self.noise());
@@ -101,7 +101,9 @@ impl Scenario {
                 scope.spawn(move || self.produce(wl, proper, i, tx));
                 heads.push(Head::from_channel(rx));
             }
-            heads.push(Head::from_list(spurious));
+            let (tx, rx) = sync_channel::<Block>(BLOCKS_IN_FLIGHT);
+            scope.spawn(move || self.produce_spurious(proper, tx));
+            heads.push(Head::from_channel(rx));
             let mut run = StreamedRun {
                 name: self.name.clone(),
                 frame,
@@ -154,10 +156,34 @@ impl Scenario {
             Err(e) => tx.send(Err(e)),
         };
     }
+
+    /// Draws the spurious pulses in time order and sends them in blocks;
+    /// stops quietly once nobody listens.
+    fn produce_spurious(&self, proper: &ProperTime, tx: SyncSender<Block>) {
+        let mut block = Vec::with_capacity(BLOCK);
+        for p in self.spurious(proper) {
+            match p {
+                Ok(p) => block.push(p),
+                Err(e) => {
+                    let _ = tx.send(Err(e));
+                    return;
+                }
+            }
+            if block.len() == BLOCK {
+                let full = std::mem::replace(&mut block, Vec::with_capacity(BLOCK));
+                if tx.send(Ok(full)).is_err() {
+                    return;
+                }
+            }
+        }
+        if !block.is_empty() {
+            let _ = tx.send(Ok(block));
+        }
+    }
 }
 
 /// One source's receptions as they come: the current block and the
-/// channel the next ones come through (none for a list made up front).
+/// channel the next ones come through (none once it has ended).
 struct Head {
     block: Vec<Pending>,
     at: usize,
@@ -170,14 +196,6 @@ impl Head {
             block: Vec::new(),
             at: 0,
             rx: Some(rx),
-        }
-    }
-
-    fn from_list(block: Vec<Pending>) -> Head {
-        Head {
-            block,
-            at: 0,
-            rx: None,
         }
     }
 
@@ -405,6 +423,27 @@ mod tests {
         assert_eq!(outliers, log.outliers() as u64);
         assert_eq!(spurious, log.spurious() as u64);
         assert!(dropped > 10_000 && outliers > 1000 && spurious > 500);
+    }
+
+    #[test]
+    fn spurious_pulses_of_several_blocks_stream_the_same() {
+        // Mostly spurious pulses: they are drawn on their own thread as
+        // they are taken (blocks of BLOCK), not listed up front.
+        let sc = Scenario::rest()
+            .duration_s(100.0)
+            .every_s(1.0)
+            .noise_s(1e-6)
+            .faults(FaultConfig {
+                spurious_rate_hz: 500.0,
+                ..FaultConfig::default()
+            })
+            .seed(5);
+        let want = built_in_bag_order(&sc);
+        let (got, (_, _, spurious)) = streamed(&sc);
+        assert!(spurious > 3 * BLOCK as u64, "{spurious} spurious pulses");
+        assert_eq!(spurious, sc.build().unwrap().faults.spurious() as u64);
+        assert_eq!(got.len(), want.len());
+        assert!(got == want, "the streamed arrivals differ");
     }
 
     #[test]
