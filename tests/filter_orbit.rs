@@ -323,3 +323,76 @@ fn observations_two_hours_apart_one_source_at_a_time() {
     assert!(rms_end > 200.0 && rms_end < 10e3, "{rms_end}");
     assert!((0.3..=2.0).contains(&nees), "{nees}");
 }
+
+/// An outage longer than the batch arc's span bound during the batch phase:
+/// three TOAs in the first hour (the 50 km prior is still far above the
+/// 2 km hand-over), then none for two days. Each batch arrival
+/// re-integrates the arc from its start, so an arrival after the outage
+/// ends the batch phase (`filter::batch::MAX_SPAN_S`) and is left to the
+/// sequential update, which crosses the gap once: the cost per arrival is
+/// bounded by the span, whatever the outage. The price, measured here: the
+/// sequential update across the outage needs 2 divergence resets and ends
+/// with a 3-D σ of 12.4 km (error 2.6 km); re-solving the whole arc at each
+/// arrival after it (no bound) gave σ 0.93 km (error 1.6 km) for 3 re-solves
+/// of a two-day arc, about 1.3 s each on the caller's thread, and an outage
+/// of a year would cost minutes per arrival.
+#[test]
+fn an_outage_beyond_the_batch_span_bound_ends_the_batch_phase() {
+    // No drag in the truth: the filter's model then predicts across the
+    // outage well enough for the arrivals after it to pass the NIS gate
+    // (a rejected one ends the batch phase by the divergence reset anyway).
+    let frame = NullFrame::new(sextant_pulsars()).unwrap();
+    let dur = 2.2 * DAY;
+    let truth = Truth::iss(T0, dur + 3600.0, 30.0, 0.0, None);
+    let mut sched = vec![(0, T0 + 600.0), (1, T0 + 1800.0), (2, T0 + 3000.0)];
+    let mut t = T0 + 2.05 * DAY;
+    while t < T0 + dur {
+        sched.push((sched.len() % 3, t));
+        t += 600.0;
+    }
+    let arrivals = toas(&truth, &frame, &sched, 1e-6, 5e-6, 8);
+    let start = truth.clock_s(T0);
+    let c = Case {
+        frame,
+        truth,
+        arrivals,
+        start,
+    };
+    assert!(c.arrivals.len() > 15, "{}", c.arrivals.len());
+    // A prior that keeps the batch phase on (above 2 km) through the three
+    // TOAs.
+    let dx = Vector3::new(0.6, -0.48, 0.64) * 2e3;
+    let dv = Vector3::new(-0.36, 0.8, 0.48) * 0.002;
+    let f = orbit_filter(
+        &c.truth,
+        c.start,
+        dx,
+        dv,
+        15e3 / 3f64.sqrt(),
+        0.02 / 3f64.sqrt(),
+    );
+    let (fixes, pipe) = run_filter(&c.frame, f, &c.arrivals, 3600.0);
+    let stats = pipe.navigator().unwrap().filter_stats().unwrap();
+    let s = score(&c.truth, &fixes);
+    let last = s.last().unwrap();
+    eprintln!(
+        "{} arrivals; last fix error {:.0} m, 3-D sigma {:.0} m; {:?}",
+        c.arrivals.len(),
+        last.err.norm(),
+        last.sigma3d,
+        stats.ekf
+    );
+    assert_eq!(stats.ekf.batch_solves, 3, "{:?}", stats.ekf);
+    // Every arrival up to the last fix epoch was judged.
+    let last_epoch = fixes.last().unwrap().epoch;
+    let judged = c.arrivals.iter().filter(|a| a.clock <= last_epoch).count();
+    assert_eq!(stats.ekf.measurements as usize, judged, "{:?}", stats.ekf);
+    assert!(judged > 15, "{judged}");
+    // The covariance carried across the outage is honest.
+    assert!(
+        last.err.norm() < 3.0 * last.sigma3d,
+        "{} {}",
+        last.err.norm(),
+        last.sigma3d
+    );
+}

@@ -37,6 +37,15 @@ const CONVERGED: f64 = 1e-3;
 /// arc (each arrival re-integrates it from the initial epoch). In the
 /// SEXTANT-like case the sigma threshold is met after 10-16 arrivals.
 pub const MAX_ARRIVALS: usize = 64;
+/// Nor does an arc span more than this, s (two days: the SEXTANT-like arcs
+/// hand over within hours). Each arrival re-integrates the arc from its
+/// start, so its span, not its arrivals alone, sets the cost: an arrival a
+/// year after the first one (a long outage during the batch phase) would
+/// otherwise cost ~1e9 RK4 steps on the caller's thread. Such an arrival
+/// is left to the sequential update, which carries the state across the
+/// gap once, at the price of a wider covariance (and resets) than the arc
+/// would give (`tests/filter_orbit.rs`, outage).
+pub const MAX_SPAN_S: f64 = 2.0 * 86_400.0;
 /// The process noise is added over sub-steps of at most this, s (its
 /// discrete form assumes the transition is near identity over a sub-step;
 /// 60 s is 1 % of a low orbit).
@@ -92,6 +101,12 @@ impl BatchArc {
             x_ref: s0,
             obs: Vec::new(),
         }
+    }
+
+    /// Whether an arrival at clock reading `clock` would stretch the arc
+    /// beyond [`MAX_SPAN_S`].
+    pub fn would_span_too_long(&self, clock: ClockTime) -> bool {
+        (clock - self.tau0).seconds_f64() > MAX_SPAN_S
     }
 
     /// Arrivals in the arc.

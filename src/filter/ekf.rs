@@ -378,9 +378,12 @@ impl Ekf {
                 self.counters.applied += 1;
                 // A failed batch solve (the arc is dropped: the batch phase
                 // ends) leaves this arrival to the sequential update.
+                // An arrival beyond the arc's span bound ends the batch
+                // phase too (see `batch::MAX_SPAN_S`).
                 let solved = self
                     .batch
                     .take()
+                    .filter(|arc| !arc.would_span_too_long(obs.clock))
                     .map(|mut arc| arc.add_and_solve(self, obs).map(|sol| (arc, sol)));
                 match solved {
                     Some(Ok((arc, sol))) => {
