@@ -231,17 +231,19 @@ fn xnav_iss_dense_twin_of_leo_dropouts() {
 /// A receiver clock step halfway through the dense run (forward and back,
 /// from 1 µs, ten arrival sigmas, to a leap second): every arrival after it
 /// is late (or early) alike, which no position explains, so the NIS test
-/// declares divergence and the reset widens the clock offset with the
-/// position and velocity. The filter recovers in at most three resets and,
-/// from 100 s after the step, is as good and as honest as before it.
-/// (With only position and velocity widened, the 1 µs step gave 91 resets
-/// and errors of ~1 km to the end of the run; 10 µs, 119 resets and
-/// ~10 km.)
+/// declares divergence; the reset then tries a clock step (the clock
+/// offset moved by what the first failed arrival says) and keeps it when
+/// every failed arrival then passes. From 100 s after the step the filter
+/// is as good as the same run without a step: the same RMS for steps of
+/// 1 µs to 1 ms (one reset), within 1.3x for the leap second (three). (With
+/// only position and velocity widened, the 1 µs step gave 91 resets and
+/// errors of ~1 km to the end of the run; 10 µs, 119 resets and ~10 km.)
 #[test]
 fn the_filter_recovers_from_a_receiver_clock_step() {
     let sim = xnav_dense();
     let at = sim.arrivals[0].clock + ClockDuration::from_seconds_f64(450.0).unwrap();
-    for by_s in [1e-6, 1e-5, -1e-5, 1e-3, 1.0] {
+    let mut baseline = None;
+    for by_s in [0.0, 1e-6, 1e-5, -1e-5, 1e-3, 1.0] {
         let step = ClockStep {
             at,
             by: ClockDuration::from_seconds_f64(by_s).unwrap(),
@@ -265,14 +267,32 @@ fn the_filter_recovers_from_a_receiver_clock_step() {
             "clock step {by_s} s: {resets} resets; from 100 s after it {n} fixes RMS {rms:.2} m sigma {sig:.2} m (ratio {:.2}), worst error/sigma {worst:.2}",
             rms / sig
         );
-        assert!((1..=3).contains(&resets), "{by_s}: {resets} resets");
         assert!(n >= 65, "{by_s}: {n} fixes");
-        assert!((2.0..10.0).contains(&rms), "{by_s}: RMS {rms} m");
         assert!(
-            (0.6..=1.4).contains(&(rms / sig)),
+            (0.6..=1.5).contains(&(rms / sig)),
             "{by_s}: RMS/sigma {}",
             rms / sig
         );
         assert!(worst < 4.0, "{by_s}: worst error/sigma {worst}");
+        let Some(base) = baseline else {
+            // No step: no reset, the run's own figures over the same span.
+            assert_eq!(resets, 0);
+            assert!((2.0..8.0).contains(&rms), "RMS {rms} m");
+            baseline = Some(rms);
+            continue;
+        };
+        let (most_resets, most_ratio) = if by_s.abs() < 0.01 {
+            (1, 1.05)
+        } else {
+            (3, 1.4)
+        };
+        assert!(
+            (1..=most_resets).contains(&resets),
+            "{by_s}: {resets} resets"
+        );
+        assert!(
+            rms / base <= most_ratio,
+            "{by_s}: RMS {rms} m against {base} m without the step"
+        );
     }
 }

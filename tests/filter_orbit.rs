@@ -332,7 +332,7 @@ fn observations_two_hours_apart_one_source_at_a_time() {
 /// sequential update, which crosses the gap once: the cost per arrival is
 /// bounded by the span, whatever the outage. The price, measured here: the
 /// sequential update across the outage needs 2 divergence resets and ends
-/// with a 3-D σ of 12.4 km (error 2.6 km); re-solving the whole arc at each
+/// with a 3-D σ of 8.0 km (error 3.3 km); re-solving the whole arc at each
 /// arrival after it (no bound) gave σ 0.93 km (error 1.6 km) for 3 re-solves
 /// of a two-day arc, about 1.3 s each on the caller's thread, and an outage
 /// of a year would cost minutes per arrival.

@@ -19,6 +19,13 @@ use crate::gravity::Propagation;
 use crate::source::C_M_PER_S;
 use crate::time::ClockTime;
 
+/// A divergence is taken for a receiver clock step only when the first
+/// failed arrival misses by more than this many times what the state's own
+/// uncertainty makes (its H P Hᵀ): a 1 µs step under a converged 100 ns
+/// filter misses by ~75 of them, an orbit carried across a two-day outage
+/// by ~3.
+const CLOCK_STEP_MISS: f64 = 10.0;
+
 /// What became of one measurement.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Processed {
@@ -443,10 +450,28 @@ impl Ekf {
         Ok(out)
     }
 
+    /// Whether `failed`, applied in turn from this state, all pass the
+    /// gate.
+    fn explains(&mut self, failed: &[PulseObservation]) -> Result<bool, FilterError> {
+        let threshold = self.gate.threshold();
+        for obs in failed {
+            self.advance(obs.clock)?;
+            let (inn, s_m2) = self.innovation(obs)?;
+            let nis = inn.y_m * inn.y_m / s_m2;
+            if nis.is_nan() || nis > threshold {
+                return Ok(false);
+            }
+            self.apply(&inn, s_m2);
+        }
+        Ok(failed.len() >= 2)
+    }
+
     /// The divergence reset: back to the state at the first failed
-    /// measurement, the clock-offset, position and velocity covariance
-    /// scaled by the failed arrivals' largest NIS and widened by the reset
-    /// sigmas, and the failed measurements applied without the gate.
+    /// measurement, the covariance widened (the clock offset's alone when
+    /// that explains the failed arrivals, a clock step; else the position
+    /// and velocity's, scaled by the failed arrivals' largest NIS and
+    /// widened by the reset sigmas), and the failed measurements applied
+    /// without the gate.
     fn reset(&mut self) -> Result<Vec<Processed>, FilterError> {
         let Some(snap) = self.snapshot.take() else {
             return Ok(Vec::new());
@@ -458,32 +483,69 @@ impl Ekf {
         self.tau = snap.tau;
         self.s = snap.s;
         self.p = snap.p;
-        // Widen the clock-offset, position and velocity covariance so that
-        // the failed arrivals become ~1 sigma: scaled by their largest NIS
-        // (judged at the snapshot's covariance), plus the configured floor.
-        // The clock offset is in the block because a receiver clock step
-        // moves every source's arrivals alike, which no position explains:
-        // with only position and velocity widened, a 1 µs step under 100 ns
-        // arrivals left the filter diverging again and again (91 resets,
-        // errors of ~1 km for the rest of the run; `tests/filter_dense.rs`).
+        // How far off the failed arrivals are: their largest NIS, judged at
+        // the snapshot's covariance, and the first one's innovation.
         let mut scale: f64 = 1.0;
+        let mut first = None;
         {
             let mut probe = self.clone();
             for obs in &snap.failed {
                 probe.advance(obs.clock)?;
                 let (inn, s_m2) = probe.innovation(obs)?;
                 scale = scale.max(inn.y_m * inn.y_m / s_m2);
+                first.get_or_insert((inn, s_m2));
             }
         }
-        let g = self.cfg.nis;
-        for i in CT..VEL + 3 {
-            for j in CT..VEL + 3 {
-                self.p[(i, j)] *= scale;
+        // Two explanations. A receiver clock step moves every source's
+        // arrivals alike, which no position explains: with only position
+        // and velocity widened, a 1 µs step under 100 ns arrivals left the
+        // filter diverging again and again (91 resets, errors of ~1 km for
+        // the rest of the run; `tests/filter_dense.rs`). So first a clock
+        // step is tried: the clock offset moved by what the first failed
+        // arrival says (its innovation over its clock-offset coefficient)
+        // and its variance widened by that arrival's innovation variance;
+        // that is kept if every failed arrival then passes the gate. (A
+        // step is estimated, not covered by a variance: a leap second's
+        // 3e8 m in one variance next to metres in the others leaves the
+        // covariance to rounding.) Otherwise (an unmodelled force, a bad state) the
+        // position and velocity covariance is scaled by the NIS and widened
+        // by the configured floor, the clock left as it was.
+        let clock_only = {
+            match first {
+                // Only a miss far beyond what the state's own uncertainty
+                // could make is taken for a step: with a wide covariance
+                // (after a long outage) an orbit error would fit too.
+                Some((inn, s_m2))
+                    if inn.h[CT].abs() > 0.5
+                        && inn.y_m * inn.y_m
+                            > CLOCK_STEP_MISS * CLOCK_STEP_MISS * (s_m2 - inn.r_m2).max(0.0) =>
+                {
+                    let mut shifted = self.clone();
+                    shifted.s[CT] += inn.y_m / inn.h[CT];
+                    shifted.p[(CT, CT)] += s_m2;
+                    let (s, p) = (shifted.s, shifted.p);
+                    shifted.explains(&snap.failed)?.then_some((s, p))
+                }
+                _ => None,
             }
-        }
-        for k in 0..3 {
-            self.p[(POS + k, POS + k)] += g.reset_sigma_position_m.powi(2);
-            self.p[(VEL + k, VEL + k)] += g.reset_sigma_velocity_mps.powi(2);
+        };
+        match clock_only {
+            Some((s, p)) => {
+                self.s = s;
+                self.p = p;
+            }
+            None => {
+                let g = self.cfg.nis;
+                for i in POS..VEL + 3 {
+                    for j in POS..VEL + 3 {
+                        self.p[(i, j)] *= scale;
+                    }
+                }
+                for k in 0..3 {
+                    self.p[(POS + k, POS + k)] += g.reset_sigma_position_m.powi(2);
+                    self.p[(VEL + k, VEL + k)] += g.reset_sigma_velocity_mps.powi(2);
+                }
+            }
         }
         self.gate.reset();
         let mut out = Vec::with_capacity(snap.failed.len());
