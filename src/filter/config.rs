@@ -107,10 +107,11 @@ pub struct NisConfig {
     /// many of one) mean the state, not the data, is wrong: divergence.
     pub divergence_after: u32,
     /// On divergence the state goes back to the first failed measurement;
-    /// unless widening the clock offset alone explains the failures (a
-    /// receiver clock step), its position and velocity covariance is
-    /// scaled by the failed arrivals' largest NIS and widened by this, m
-    /// (per axis); then the failed measurements are re-applied.
+    /// unless moving the clock offset by the first failure's miss explains
+    /// the failures (a receiver clock step), its position and velocity
+    /// covariance is scaled by the failed arrivals' largest NIS and
+    /// widened by this, m (per axis); then the failed measurements are
+    /// re-applied.
     pub reset_sigma_position_m: f64,
     /// The same for the velocity, m/s.
     pub reset_sigma_velocity_mps: f64,

@@ -357,7 +357,7 @@ pub fn describe() -> Vec<ParamDescriptor> {
             "Consecutive NIS passes that readmit a source kept out.",
             i(1, 1000), &[]),
         solver("filter.nis.divergence_after", V::Integer(2),
-            "This many NIS failures in a row (of two sources or more, or twice as many of one) declare divergence: the state goes back to the first failure, its clock-offset variance is scaled by the failures' largest NIS when that alone explains them (a receiver clock step), else its position-velocity covariance is scaled by it and widened by filter.nis.reset_sigma_*, and the failed arrivals are re-applied (counted as resets).",
+            "This many NIS failures in a row (of two sources or more, or twice as many of one) declare divergence: the state goes back to the first failure, if moving the clock offset by the first failure's miss makes every failure pass (a receiver clock step) that is done, else its position-velocity covariance is scaled by the failures' largest NIS and widened by filter.nis.reset_sigma_*, and the failed arrivals are re-applied (counted as resets).",
             i(1, 1000), &[]),
         solver("filter.nis.reset_sigma_position_m", V::Double(1e3),
             "Position sigma added per axis on a divergence reset (after the NIS scaling), m.",
