@@ -27,9 +27,18 @@ struct Case {
 }
 
 fn case(manoeuvre: Option<(f64, Vector3<f64>)>, sched: impl Fn(f64) -> Vec<(usize, f64)>) -> Case {
+    case_with_drag(ISS_B, manoeuvre, sched)
+}
+
+/// [`case`] with the truth's ballistic coefficient `b` (m²/kg; 0: no drag).
+fn case_with_drag(
+    b: f64,
+    manoeuvre: Option<(f64, Vector3<f64>)>,
+    sched: impl Fn(f64) -> Vec<(usize, f64)>,
+) -> Case {
     let frame = NullFrame::new(sextant_pulsars()).unwrap();
     let dur = 2.2 * DAY;
-    let truth = Truth::iss(T0, dur + 3600.0, 30.0, ISS_B, manoeuvre);
+    let truth = Truth::iss(T0, dur + 3600.0, 30.0, b, manoeuvre);
     let arrivals = toas(&truth, &frame, &sched(dur), 1e-6, 5e-6, 8);
     let start = truth.clock_s(T0);
     Case {
@@ -341,23 +350,15 @@ fn an_outage_beyond_the_batch_span_bound_ends_the_batch_phase() {
     // No drag in the truth: the filter's model then predicts across the
     // outage well enough for the arrivals after it to pass the NIS gate
     // (a rejected one ends the batch phase by the divergence reset anyway).
-    let frame = NullFrame::new(sextant_pulsars()).unwrap();
-    let dur = 2.2 * DAY;
-    let truth = Truth::iss(T0, dur + 3600.0, 30.0, 0.0, None);
-    let mut sched = vec![(0, T0 + 600.0), (1, T0 + 1800.0), (2, T0 + 3000.0)];
-    let mut t = T0 + 2.05 * DAY;
-    while t < T0 + dur {
-        sched.push((sched.len() % 3, t));
-        t += 600.0;
-    }
-    let arrivals = toas(&truth, &frame, &sched, 1e-6, 5e-6, 8);
-    let start = truth.clock_s(T0);
-    let c = Case {
-        frame,
-        truth,
-        arrivals,
-        start,
-    };
+    let c = case_with_drag(0.0, None, |dur| {
+        let mut sched = vec![(0, T0 + 600.0), (1, T0 + 1800.0), (2, T0 + 3000.0)];
+        let mut t = T0 + 2.05 * DAY;
+        while t < T0 + dur {
+            sched.push((sched.len() % 3, t));
+            t += 600.0;
+        }
+        sched
+    });
     assert!(c.arrivals.len() > 15, "{}", c.arrivals.len());
     // A prior that keeps the batch phase on (above 2 km) through the three
     // TOAs.
