@@ -467,11 +467,11 @@ impl Ekf {
     }
 
     /// The divergence reset: back to the state at the first failed
-    /// measurement, the covariance widened (the clock offset's alone when
-    /// that explains the failed arrivals, a clock step; else the position
-    /// and velocity's, scaled by the failed arrivals' largest NIS and
-    /// widened by the reset sigmas), and the failed measurements applied
-    /// without the gate.
+    /// measurement; the clock offset moved by the first failure's miss when
+    /// that explains every failure (a receiver clock step), else the
+    /// position and velocity covariance scaled by the failed arrivals'
+    /// largest NIS and widened by the reset sigmas; then the failed
+    /// measurements applied without the gate.
     fn reset(&mut self) -> Result<Vec<Processed>, FilterError> {
         let Some(snap) = self.snapshot.take() else {
             return Ok(Vec::new());
@@ -507,29 +507,27 @@ impl Ekf {
         // that is kept if every failed arrival then passes the gate. (A
         // step is estimated, not covered by a variance: a leap second's
         // 3e8 m in one variance next to metres in the others leaves the
-        // covariance to rounding.) Otherwise (an unmodelled force, a bad state) the
-        // position and velocity covariance is scaled by the NIS and widened
-        // by the configured floor, the clock left as it was.
-        let clock_only = {
-            match first {
-                // Only a miss far beyond what the state's own uncertainty
-                // could make is taken for a step: with a wide covariance
-                // (after a long outage) an orbit error would fit too.
-                Some((inn, s_m2))
-                    if inn.h[CT].abs() > 0.5
-                        && inn.y_m * inn.y_m
-                            > CLOCK_STEP_MISS * CLOCK_STEP_MISS * (s_m2 - inn.r_m2).max(0.0) =>
-                {
-                    let mut shifted = self.clone();
-                    shifted.s[CT] += inn.y_m / inn.h[CT];
-                    shifted.p[(CT, CT)] += s_m2;
-                    let (s, p) = (shifted.s, shifted.p);
-                    shifted.explains(&snap.failed)?.then_some((s, p))
-                }
-                _ => None,
+        // covariance to rounding.) Otherwise (an unmodelled force, a bad
+        // state) the position and velocity covariance is scaled by the NIS
+        // and widened by the configured floor, the clock left as it was.
+        let clock_step = match first {
+            // Only a miss far beyond what the state's own uncertainty
+            // could make is taken for a step: with a wide covariance
+            // (after a long outage) an orbit error would fit too.
+            Some((inn, s_m2))
+                if inn.h[CT].abs() > 0.5
+                    && inn.y_m * inn.y_m
+                        > CLOCK_STEP_MISS * CLOCK_STEP_MISS * (s_m2 - inn.r_m2).max(0.0) =>
+            {
+                let mut shifted = self.clone();
+                shifted.s[CT] += inn.y_m / inn.h[CT];
+                shifted.p[(CT, CT)] += s_m2;
+                let (s, p) = (shifted.s, shifted.p);
+                shifted.explains(&snap.failed)?.then_some((s, p))
             }
+            _ => None,
         };
-        match clock_only {
+        match clock_step {
             Some((s, p)) => {
                 self.s = s;
                 self.p = p;
