@@ -102,8 +102,34 @@ fn recorded_so_far(dir: &Path, schema: &str) -> usize {
         .count()
 }
 
+/// Waits until the recorder in `dir` has flushed at least `want` messages
+/// of each (schema, count); panics after 120 s (a hang guard, not a pace).
+fn wait_for(dir: &Path, want: &[(&str, usize)], when: &str) {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while !want
+        .iter()
+        .all(|&(schema, n)| recorded_so_far(dir, schema) >= n)
+    {
+        if Instant::now() > deadline {
+            let got: Vec<(&str, usize)> = want
+                .iter()
+                .map(|&(schema, _)| (schema, recorded_so_far(dir, schema)))
+                .collect();
+            panic!("the recorder had {got:?} of {want:?} 120 s {when}");
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// Whether the node's parameter file in `dir` sets `use_sim_time` (its
+/// diagnostics then wait for the replayed clock).
+fn use_sim_time(dir: &Path) -> bool {
+    std::fs::read_to_string(dir.join("params.yaml")).is_ok_and(|p| p.contains("use_sim_time: true"))
+}
+
 /// Runs the node (with `params.yaml` in `dir`) and `record` of `topics` to
-/// `rec.mcap`, replays `replay_args`, waits until the recorder has flushed
+/// `rec.mcap` (and, when it records `/diagnostics`, waits for the first
+/// one), replays `replay_args`, waits until the recorder has flushed
 /// at least `want` messages of each (schema, count) (at most 120 s: a hang
 /// guard, not a pace; a fixed wait raced a slow or loaded machine), lets
 /// the last messages settle for `settle_ms`, then stops record (SIGINT)
@@ -125,6 +151,12 @@ fn live_run(
     let mut rec_args = vec!["record", "--localhost-only", "-o", "rec.mcap"];
     rec_args.extend_from_slice(topics);
     let rec = spawn(dir, domain, "record.log", &rec_args);
+    if topics.contains(&"/diagnostics") && !use_sim_time(dir) {
+        // The node's 1 Hz diagnostics in the recorder's file: the two have
+        // discovered each other, so the first fixes are not published
+        // before the recorder listens (its outputs are volatile).
+        wait_for(dir, &[(DiagnosticArray::TYPE_NAME, 1)], "before the replay");
+    }
     let st = Command::new(BIN)
         .arg("replay")
         .args(replay_args)
@@ -134,20 +166,7 @@ fn live_run(
         .status()
         .unwrap();
     assert!(st.success(), "replay {replay_args:?} failed");
-    let deadline = Instant::now() + Duration::from_secs(120);
-    while !want
-        .iter()
-        .all(|&(schema, n)| recorded_so_far(dir, schema) >= n)
-    {
-        if Instant::now() > deadline {
-            let got: Vec<(&str, usize)> = want
-                .iter()
-                .map(|&(schema, _)| (schema, recorded_so_far(dir, schema)))
-                .collect();
-            panic!("the recorder had {got:?} of {want:?} 120 s after the replay ended");
-        }
-        std::thread::sleep(Duration::from_millis(200));
-    }
+    wait_for(dir, want, "after the replay ended");
     std::thread::sleep(Duration::from_millis(settle_ms));
     signal(&rec, "-INT");
     wait_ok(rec, "record", dir, "record.log");
