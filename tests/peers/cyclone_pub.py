@@ -82,8 +82,6 @@ def main():
         ))
     # Reliable KeepAll: stay until the node has acknowledged every sample
     # (a fixed pause could drop the tail when the node is slow to take it).
-    from cyclonedds.util import duration
-
     try:
         w.wait_for_acks(duration(seconds=60))
     except Exception as e:  # an older binding without wait_for_acks
