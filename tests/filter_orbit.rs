@@ -55,15 +55,27 @@ fn sextant_schedule(dur: f64) -> Vec<(usize, f64)> {
 
 /// 50 km and 5 m/s of initial error, with the matching sigmas.
 fn filter(c: &Case) -> FilterConfig {
-    let dx = Vector3::new(0.6, -0.48, 0.64) * 50e3;
-    let dv = Vector3::new(-0.36, 0.8, 0.48) * 5.0;
+    started_off_by(c, 50e3, 5.0, 50e3, 5.0)
+}
+
+/// The orbit filter started `dx_m` and `dv_mps` off the truth (in fixed
+/// unit directions), with 3-D sigmas `sigma_x_m` and `sigma_v_mps`.
+fn started_off_by(
+    c: &Case,
+    dx_m: f64,
+    dv_mps: f64,
+    sigma_x_m: f64,
+    sigma_v_mps: f64,
+) -> FilterConfig {
+    let dx = Vector3::new(0.6, -0.48, 0.64) * dx_m;
+    let dv = Vector3::new(-0.36, 0.8, 0.48) * dv_mps;
     orbit_filter(
         &c.truth,
         c.start,
         dx,
         dv,
-        50e3 / 3f64.sqrt(),
-        5.0 / 3f64.sqrt(),
+        sigma_x_m / 3f64.sqrt(),
+        sigma_v_mps / 3f64.sqrt(),
     )
 }
 
@@ -307,16 +319,7 @@ fn observations_two_hours_apart_one_source_at_a_time() {
             .collect()
     });
     // From a state known to 5 km and 0.5 m/s (after a first convergence).
-    let dx = Vector3::new(0.6, -0.48, 0.64) * 5e3;
-    let dv = Vector3::new(-0.36, 0.8, 0.48) * 0.5;
-    let f = orbit_filter(
-        &c.truth,
-        c.start,
-        dx,
-        dv,
-        5e3 / 3f64.sqrt(),
-        0.5 / 3f64.sqrt(),
-    );
+    let f = started_off_by(&c, 5e3, 0.5, 5e3, 0.5);
     let (fixes, pipe) = run_filter(&c.frame, f, &c.arrivals, 600.0);
     let s = score(&c.truth, &fixes);
     let end: Vec<&Scored> = s.iter().filter(|x| hours(&c, x) >= 40.0).collect();
@@ -362,16 +365,7 @@ fn an_outage_beyond_the_batch_span_bound_ends_the_batch_phase() {
     assert!(c.arrivals.len() > 15, "{}", c.arrivals.len());
     // A prior that keeps the batch phase on (above 2 km) through the three
     // TOAs.
-    let dx = Vector3::new(0.6, -0.48, 0.64) * 2e3;
-    let dv = Vector3::new(-0.36, 0.8, 0.48) * 0.002;
-    let f = orbit_filter(
-        &c.truth,
-        c.start,
-        dx,
-        dv,
-        15e3 / 3f64.sqrt(),
-        0.02 / 3f64.sqrt(),
-    );
+    let f = started_off_by(&c, 2e3, 0.002, 15e3, 0.02);
     let (fixes, pipe) = run_filter(&c.frame, f, &c.arrivals, 3600.0);
     let stats = pipe.navigator().unwrap().filter_stats().unwrap();
     let s = score(&c.truth, &fixes);
