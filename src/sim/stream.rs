@@ -123,7 +123,7 @@ impl Scenario {
     /// in blocks; stops quietly once nobody listens.
     fn produce(&self, wl: &dyn WorldLine, proper: &ProperTime, i: usize, tx: SyncSender<Block>) {
         let beam = Beam::of(&self.sources[i]);
-        let mut block = Vec::with_capacity(BLOCK);
+        let mut out = BlockSender::new(tx);
         let mut last: Option<ClockTime> = None;
         let mut sink = |r: Reception| -> Result<(), SimError> {
             let p = Pending {
@@ -141,44 +141,55 @@ impl Scenario {
                 });
             }
             last = Some(p.true_clock);
-            block.push(p);
-            if block.len() == BLOCK {
-                let full = std::mem::replace(&mut block, Vec::with_capacity(BLOCK));
-                tx.send(Ok(full)).map_err(|_| SimError::StreamClosed)?;
-            }
-            Ok(())
+            out.push(p)
         };
         let solved = self.solve_source(wl, &beam, i, &mut sink);
-        let _ = match solved {
-            Ok(()) if block.is_empty() => Ok(()),
-            Ok(()) => tx.send(Ok(block)),
-            Err(SimError::StreamClosed) => Ok(()),
-            Err(e) => tx.send(Err(e)),
-        };
+        out.finish(solved);
     }
 
     /// Draws the spurious pulses in time order and sends them in blocks;
     /// stops quietly once nobody listens.
     fn produce_spurious(&self, proper: &ProperTime, tx: SyncSender<Block>) {
-        let mut block = Vec::with_capacity(BLOCK);
-        for p in self.spurious(proper) {
-            match p {
-                Ok(p) => block.push(p),
-                Err(e) => {
-                    let _ = tx.send(Err(e));
-                    return;
-                }
-            }
-            if block.len() == BLOCK {
-                let full = std::mem::replace(&mut block, Vec::with_capacity(BLOCK));
-                if tx.send(Ok(full)).is_err() {
-                    return;
-                }
-            }
+        let mut out = BlockSender::new(tx);
+        let drawn = self.spurious(proper).try_for_each(|p| out.push(p?));
+        out.finish(drawn);
+    }
+}
+
+/// A producer's end of its channel: receptions gathered into blocks of
+/// [`BLOCK`], each sent when full.
+struct BlockSender {
+    tx: SyncSender<Block>,
+    block: Vec<Pending>,
+}
+
+impl BlockSender {
+    fn new(tx: SyncSender<Block>) -> BlockSender {
+        BlockSender {
+            tx,
+            block: Vec::with_capacity(BLOCK),
         }
-        if !block.is_empty() {
-            let _ = tx.send(Ok(block));
+    }
+
+    /// Adds one reception; [`SimError::StreamClosed`] once nobody listens.
+    fn push(&mut self, p: Pending) -> Result<(), SimError> {
+        self.block.push(p);
+        if self.block.len() == BLOCK {
+            let full = std::mem::replace(&mut self.block, Vec::with_capacity(BLOCK));
+            self.tx.send(Ok(full)).map_err(|_| SimError::StreamClosed)?;
         }
+        Ok(())
+    }
+
+    /// Sends the last block, or why the producer stopped (nothing when
+    /// nobody listens any more).
+    fn finish(self, outcome: Result<(), SimError>) {
+        let _ = match outcome {
+            Ok(()) if self.block.is_empty() => Ok(()),
+            Ok(()) => self.tx.send(Ok(self.block)),
+            Err(SimError::StreamClosed) => Ok(()),
+            Err(e) => self.tx.send(Err(e)),
+        };
     }
 }
 
