@@ -58,6 +58,12 @@ fn the_measurement_model_is_the_window_solvers_to_the_last_bit() {
     )
     .unwrap();
     let u = fix.four_velocity;
+    // A fixed reference: the event is (s_ct, x0 + p).
+    let mut fixed_reference =
+        nalgebra::SMatrix::<f64, 4, { pulsar_nav::filter::state::N }>::zeros();
+    for k in 0..4 {
+        fixed_reference[(k, k)] = 1.0;
+    }
     let mut nonzero = 0;
     for (i, e) in ests.iter().enumerate() {
         let obs = PulseObservation {
@@ -72,7 +78,7 @@ fn the_measurement_model_is_the_window_solvers_to_the_last_bit() {
             &obs,
             &fix.event,
             &u,
-            &Vector3::zeros(),
+            &fixed_reference,
         )
         .unwrap();
         let want = fix.sources[i].postfit_m;

@@ -232,8 +232,10 @@ pub struct Bound {
     pub batch_at: Vec<(f64, f64)>,
 }
 
-type M9 = nalgebra::SMatrix<f64, 9, 9>;
-type V9 = nalgebra::SVector<f64, 9>;
+// The filter's state (its site components, an `earth-site` state, are
+// zero and constant here).
+type M9 = nalgebra::SMatrix<f64, 12, 12>;
+type V9 = nalgebra::SVector<f64, 12>;
 
 /// `query_s`: clock readings where the batch (information form) is also
 /// evaluated, from the arrivals up to each.
@@ -298,7 +300,7 @@ pub fn information_bound(sim: &Simulation, f: FilterConfig, query_s: &[f64]) -> 
         };
         dynamics.propagate_states(&mut states, tau, to).unwrap();
         tau = tau.max(to);
-        let mut phi = M9::zeros();
+        let mut phi = M9::identity();
         for (j, d) in delta.iter().enumerate() {
             let col = (states[1 + 2 * j] - states[2 + 2 * j]) / (2.0 * d);
             phi.set_column(j, &col);
@@ -307,14 +309,10 @@ pub fn information_bound(sim: &Simulation, f: FilterConfig, query_s: &[f64]) -> 
         noms.push(states[0]);
     }
     let pos_sigma = |k: usize, p: &M9| -> f64 {
-        let (_, _, v_ref) = ekf
+        let kin = ekf
             .kinematics_at(ClockTime::from_seconds_f64(grid[k].0).unwrap(), &noms[k])
             .unwrap();
-        let mut j = nalgebra::SMatrix::<f64, 3, 9>::zeros();
-        for a in 0..3 {
-            j[(a, 1 + a)] = 1.0;
-            j[(a, 0)] = v_ref[a] / 299_792_458.0;
-        }
+        let j = kin.jacobian.event.fixed_view::<3, 12>(1, 0).into_owned();
         (j * p * j.transpose()).trace().sqrt()
     };
     let rows: Vec<Option<(V9, f64)>> = grid

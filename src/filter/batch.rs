@@ -23,7 +23,7 @@
 use super::dynamics::Dynamics;
 use super::ekf::Ekf;
 use super::measurement::PulseObservation;
-use super::state::{Mat9, Vec9, N, POS};
+use super::state::{StateMatrix, StateVector, N, N_MOVING, POS};
 use super::FilterError;
 use crate::time::{ClockDuration, ClockTime};
 
@@ -53,16 +53,18 @@ const Q_STEP_S: f64 = 60.0;
 /// Central-difference steps of the state transition: metres for the clock
 /// offset and position, mm/s for the velocity and clock rate (the orbit's
 /// nonlinearity scale is 1e6 m, rounding 1e-9 m).
-const DELTA: [f64; N] = [1.0, 1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3, 1e-3, 1e-6];
+/// (The site, a state of `earth-site` alone, is not differenced: the batch
+/// serves `orbit`, and the site is constant.)
+const DELTA: [f64; N_MOVING] = [1.0, 1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3, 1e-3, 1e-6];
 
 /// The arc of arrivals since the initial epoch, with the prior.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BatchArc {
     tau0: ClockTime,
-    s0: Vec9,
-    p0: Mat9,
+    s0: StateVector,
+    p0: StateMatrix,
     /// The current estimate of the initial state (the linearisation).
-    x_ref: Vec9,
+    x_ref: StateVector,
     obs: Vec<PulseObservation>,
 }
 
@@ -70,9 +72,9 @@ pub struct BatchArc {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BatchSolution {
     /// The state at the newest arrival.
-    pub s: Vec9,
+    pub s: StateVector,
     /// Its covariance.
-    pub p: Mat9,
+    pub p: StateMatrix,
     /// Gauss-Newton iterations taken.
     pub iterations: usize,
     /// Whether the steps converged.
@@ -82,18 +84,18 @@ pub struct BatchSolution {
 /// A point of the reference trajectory.
 struct Stop {
     clock: ClockTime,
-    state: Vec9,
+    state: StateVector,
     /// Transition from the previous stop.
-    step: Mat9,
+    step: StateMatrix,
     /// Transition from the initial epoch.
-    phi: Mat9,
+    phi: StateMatrix,
     /// Index of the arrival at this stop.
     obs: Option<usize>,
 }
 
 impl BatchArc {
     /// An arc from the prior `s0`, `p0` at clock reading `tau0`.
-    pub fn new(tau0: ClockTime, s0: Vec9, p0: Mat9) -> BatchArc {
+    pub fn new(tau0: ClockTime, s0: StateVector, p0: StateMatrix) -> BatchArc {
         BatchArc {
             tau0,
             s0,
@@ -121,7 +123,7 @@ impl BatchArc {
 
     /// The reference trajectory from `x0` through the arrivals, with
     /// sub-steps of at most [`Q_STEP_S`].
-    fn trajectory(&self, dynamics: &Dynamics, x0: &Vec9) -> Result<Vec<Stop>, FilterError> {
+    fn trajectory(&self, dynamics: &Dynamics, x0: &StateVector) -> Result<Vec<Stop>, FilterError> {
         let mut stops: Vec<(ClockTime, Option<usize>)> = Vec::new();
         let mut prev = self.tau0;
         for (i, o) in self.obs.iter().enumerate() {
@@ -137,9 +139,9 @@ impl BatchArc {
         }
         let mut out = Vec::with_capacity(stops.len());
         let mut x = *x0;
-        let mut phi = Mat9::identity();
+        let mut phi = StateMatrix::identity();
         let mut tau = self.tau0;
-        let mut states = vec![Vec9::zeros(); 1 + 2 * N];
+        let mut states = vec![StateVector::zeros(); 1 + 2 * N_MOVING];
         for (clock, obs) in stops {
             states[0] = x;
             for (j, d) in DELTA.iter().enumerate() {
@@ -151,7 +153,7 @@ impl BatchArc {
                 states[2 + 2 * j] = b;
             }
             dynamics.propagate_states(&mut states, tau, clock)?;
-            let mut step = Mat9::zeros();
+            let mut step = StateMatrix::identity();
             for (j, d) in DELTA.iter().enumerate() {
                 step.set_column(j, &((states[1 + 2 * j] - states[2 + 2 * j]) / (2.0 * d)));
             }
@@ -254,7 +256,7 @@ impl BatchArc {
                 let sv = (z.h.transpose() * ph)[0] + z.r_m2;
                 let k = ph / sv;
                 delta += k * (z.y_m - (z.h.transpose() * delta)[0]);
-                let i_kh = Mat9::identity() - k * z.h.transpose();
+                let i_kh = StateMatrix::identity() - k * z.h.transpose();
                 p = i_kh * p * i_kh.transpose() + k * k.transpose() * z.r_m2;
                 p = (p + p.transpose()) * 0.5;
             }
@@ -270,6 +272,6 @@ impl BatchArc {
 }
 
 /// 3-D position sigma of a covariance, m.
-pub fn position_sigma(p: &Mat9) -> f64 {
+pub fn position_sigma(p: &StateMatrix) -> f64 {
     (p[(POS, POS)] + p[(POS + 1, POS + 1)] + p[(POS + 2, POS + 2)]).sqrt()
 }

@@ -4,6 +4,7 @@
 use nalgebra::Vector3;
 
 use super::config::CentralBody;
+use super::earth_spin::SpinState;
 use super::FilterError;
 use crate::dd::Dd;
 use crate::ephemeris::Body;
@@ -36,6 +37,23 @@ pub struct Environment {
     pub third: [(Vector3<f64>, f64); 2],
     /// The central body's rotation pole (unit vector, ICRS).
     pub pole: Vector3<f64>,
+    /// `earth-site`: the Earth-fixed frame (the central body is then the
+    /// Sun, about which the geocentre moves).
+    pub spin: Option<SpinState>,
+}
+
+impl Environment {
+    /// `earth-site`'s: the Sun at `sun` (position, velocity), no third
+    /// bodies, the Earth's frame `spin`.
+    pub fn earth_site(sun: (Vector3<f64>, Vector3<f64>), spin: SpinState) -> Environment {
+        Environment {
+            central_pos: sun.0,
+            central_vel: sun.1,
+            third: [(Vector3::zeros(), 0.0), (Vector3::zeros(), 0.0)],
+            pole: spin.omega.normalize(),
+            spin: Some(spin),
+        }
+    }
 }
 
 /// Constants of a central body: GM, J2, reference radius.
@@ -136,6 +154,21 @@ impl BodyPaths {
             central_vel,
             third: [(sun, GM_SUN), (o, gm_other)],
             pole,
+            spin: None,
         })
+    }
+
+    /// The Sun's barycentric position and velocity at coordinate time
+    /// `t_s` (what `earth-site` measures the geocentre from).
+    pub fn sun(&self, t_s: Dd) -> Result<(Vector3<f64>, Vector3<f64>), FilterError> {
+        let tdb = self
+            .propagation
+            .tdb_at(t_s)
+            .ok_or(FilterError::NoEphemeris)?;
+        let pos = self.position(Body::Sun, tdb)?;
+        let vel = (self.position(Body::Sun, tdb.add_seconds(VEL_H_S))?
+            - self.position(Body::Sun, tdb.add_seconds(-VEL_H_S))?)
+            / (2.0 * VEL_H_S);
+        Ok((pos, vel))
     }
 }

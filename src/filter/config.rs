@@ -1,5 +1,6 @@
 //! The filter's settings (`filter.*`), validated in one place.
 
+use super::earth_spin::EarthSpin;
 use super::{config_error, FilterError};
 
 /// How the state moves between measurements.
@@ -10,11 +11,25 @@ pub enum ProcessModel {
     /// Two-body + J2 about a central body of the ephemeris, Sun and Moon
     /// (or Earth) as third bodies, white-noise acceleration for the rest.
     Orbit,
+    /// A receiver fixed on the rotating Earth (the paper's observatory
+    /// case): the site (Earth-fixed) and the geocentre's two-body orbit
+    /// about the Sun are estimated, the rotation (`filter.earth.*`) is
+    /// known.
+    EarthSite,
 }
 crate::named_enum!(ProcessModel, "filter process model", [
     ProcessModel::Kinematic => "kinematic",
     ProcessModel::Orbit => "orbit",
+    ProcessModel::EarthSite => "earth-site",
 ]);
+
+impl ProcessModel {
+    /// Whether the state is carried by RK4 steps of `filter.step_s`
+    /// (else one exact step).
+    pub fn integrated(self) -> bool {
+        self != ProcessModel::Kinematic
+    }
+}
 
 /// The body an `orbit` receiver goes round.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -78,6 +93,10 @@ pub struct InitialState {
     pub sigma_velocity_mps: f64,
     /// One sigma of `clock_rate`.
     pub sigma_clock_rate: f64,
+    /// `earth-site`: the site's Earth-fixed position, m.
+    pub site_m: [f64; 3],
+    /// `earth-site`: one sigma of each component of `site_m`, m.
+    pub sigma_site_m: f64,
 }
 
 /// Spectral densities of the process noise.
@@ -129,8 +148,11 @@ pub struct FilterConfig {
     /// Whether J2's axis is the Earth's pole of date (precessed; else the
     /// ICRS z axis, 0.36° off it in 2026).
     pub pole_of_date: bool,
-    /// Largest integration step of `orbit`, s (fixed-step RK4).
+    /// Largest integration step of `orbit` and `earth-site`, s
+    /// (fixed-step RK4).
     pub step_s: f64,
+    /// The Earth's rotation (`earth-site`).
+    pub earth: EarthSpin,
     /// The initial state.
     pub initial: InitialState,
     /// Process noise.
@@ -161,6 +183,7 @@ impl Default for FilterConfig {
             j2: true,
             pole_of_date: true,
             step_s: 10.0,
+            earth: EarthSpin::default(),
             initial: InitialState {
                 clock_s: 0.0,
                 time_s: 0.0,
@@ -171,6 +194,8 @@ impl Default for FilterConfig {
                 sigma_position_m: 1e5,
                 sigma_velocity_mps: 10.0,
                 sigma_clock_rate: 1e-8,
+                site_m: [0.0; 3],
+                sigma_site_m: 1e3,
             },
             noise: ProcessNoise {
                 acceleration_psd: 1e-8,
@@ -252,6 +277,7 @@ impl FilterConfig {
             ("filter.initial.sigma_position_m", i.sigma_position_m),
             ("filter.initial.sigma_velocity_mps", i.sigma_velocity_mps),
             ("filter.initial.sigma_clock_rate", i.sigma_clock_rate),
+            ("filter.initial.sigma_site_m", i.sigma_site_m),
         ] {
             if !pos(v) {
                 return Err(config_error(
@@ -261,6 +287,14 @@ impl FilterConfig {
                 ));
             }
         }
+        if !i.site_m.iter().all(|x| fin(*x) && x.abs() < 1e7) {
+            return Err(config_error(
+                "filter.initial.site_m",
+                format!("{:?}", i.site_m),
+                "must be three finite Earth-fixed coordinates [x, y, z], m, each below 1e7 (a site on or near the Earth)",
+            ));
+        }
+        self.earth.validate()?;
         let n = &self.noise;
         for (name, v) in [
             ("filter.noise.acceleration_psd", n.acceleration_psd),

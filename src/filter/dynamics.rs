@@ -11,14 +11,23 @@
 //!   a = two-body + J2 (pole of date) + Sun and Moon (or Earth) as third
 //!   bodies, p and v relative to the central body.
 //!
+//! - `earth-site`: p and v are the geocentre's relative to the Sun
+//!   (two-body about the Sun), the receiver is at p + R(t) site with the
+//!   known rotation R, and g = (1 + s_rate/c)(1 + |v_rcv|²/2c² [+ GM☉/(r c²)
+//!   with a gravitational delay model]): the diurnal term of the clock
+//!   (v_orbit · v_rotation / c², ±2 µs) is in the model, not in the noise.
+//!
 //! The clock states: d s_ct/dτ = c (g − 1), d s_rate/dτ = s_drift.
 
 use nalgebra::Vector3;
 
 use super::bodies::{constants, BodyPaths, Environment};
 use super::config::{FilterConfig, ProcessModel};
-use super::state::{pos, vel, Epoch0, Mat9, Vec9, CT, DRIFT, N, POS, RATE, VEL};
+use super::state::{
+    pos, site, vel, Epoch0, StateMatrix, StateVector, CT, DRIFT, N, N_MOVING, POS, RATE, VEL,
+};
 use super::FilterError;
+use crate::gravity::GM_SUN;
 use crate::source::C_M_PER_S;
 use crate::time::{ClockDuration, ClockTime};
 
@@ -31,6 +40,10 @@ pub struct Dynamics {
     gm: f64,
     j2: f64,
     radius: f64,
+    /// `earth-site`: whether the clock runs in the Sun's potential (a
+    /// gravitational delay model; in flat spacetime it keeps special
+    /// relativity's proper time).
+    solar_potential: bool,
 }
 
 /// The acceleration of `orbit` relative to the central body at `p` (m), m/s².
@@ -68,7 +81,10 @@ impl Dynamics {
         if cfg.process_model == ProcessModel::Orbit && paths.is_none() {
             return Err(FilterError::NoEphemeris);
         }
-        let (gm, j2, radius) = constants(cfg.central_body);
+        let (gm, j2, radius) = match cfg.process_model {
+            ProcessModel::EarthSite => (GM_SUN, 0.0, 0.0),
+            _ => constants(cfg.central_body),
+        };
         Ok(Dynamics {
             j2: if cfg.j2 { j2 } else { 0.0 },
             cfg,
@@ -76,7 +92,15 @@ impl Dynamics {
             epoch0,
             gm,
             radius,
+            solar_potential: false,
         })
+    }
+
+    /// `earth-site`: the clock runs in the Sun's potential (set with a
+    /// gravitational delay model).
+    pub fn with_solar_potential(mut self, on: bool) -> Dynamics {
+        self.solar_potential = on;
+        self
     }
 
     /// The body paths (orbit model).
@@ -89,37 +113,63 @@ impl Dynamics {
     pub fn environment(
         &self,
         tau: ClockTime,
-        s: &Vec9,
+        s: &StateVector,
     ) -> Result<Option<Environment>, FilterError> {
-        match &self.paths {
-            Some(p) if self.cfg.process_model == ProcessModel::Orbit => {
-                Ok(Some(p.at(self.epoch0.t_s(tau, s[CT]))?))
+        let t = self.epoch0.t_s(tau, s[CT]);
+        match (self.cfg.process_model, &self.paths) {
+            (ProcessModel::Orbit, Some(p)) => Ok(Some(p.at(t)?)),
+            (ProcessModel::EarthSite, paths) => {
+                // Without an ephemeris the Sun is the origin, at rest (the
+                // simulator's observatory).
+                let sun = match paths {
+                    Some(p) => p.sun(t)?,
+                    None => (Vector3::zeros(), Vector3::zeros()),
+                };
+                Ok(Some(Environment::earth_site(sun, self.cfg.earth.at(t))))
             }
             _ => Ok(None),
         }
     }
 
+    /// The receiver's barycentric coordinate velocity for state `s`.
+    pub fn receiver_velocity(&self, s: &StateVector, env: &Environment) -> Vector3<f64> {
+        let v = env.central_vel + vel(s);
+        match &env.spin {
+            Some(spin) => v + spin.carry(&site(s)).1,
+            None => v,
+        }
+    }
+
     /// dt/dτ at state `s`.
-    pub fn dt_dtau(&self, s: &Vec9, env: Option<&Environment>) -> f64 {
+    pub fn dt_dtau(&self, s: &StateVector, env: Option<&Environment>) -> f64 {
         let clock = 1.0 + s[RATE] / C_M_PER_S;
         match env {
             None => clock,
             Some(e) => {
-                let v = e.central_vel + vel(s);
-                let l =
-                    (0.5 * v.norm_squared() + self.gm / pos(s).norm()) / (C_M_PER_S * C_M_PER_S);
+                let v = self.receiver_velocity(s, e);
+                let potential = match e.spin {
+                    None => self.gm / pos(s).norm(),
+                    Some(_) if self.solar_potential => self.gm / pos(s).norm(),
+                    Some(_) => 0.0,
+                };
+                let l = (0.5 * v.norm_squared() + potential) / (C_M_PER_S * C_M_PER_S);
                 clock * (1.0 + l)
             }
         }
     }
 
     /// ds/dτ.
-    pub fn derivative(&self, s: &Vec9, env: Option<&Environment>) -> Vec9 {
+    pub fn derivative(&self, s: &StateVector, env: Option<&Environment>) -> StateVector {
         let g = self.dt_dtau(s, env);
-        let mut d = Vec9::zeros();
+        let mut d = StateVector::zeros();
         d[CT] = C_M_PER_S * (g - 1.0);
         let v = vel(s);
         let a = match env {
+            Some(e) if e.spin.is_some() => {
+                let p = pos(s);
+                let r2 = p.norm_squared();
+                -self.gm / (r2 * r2.sqrt()) * p
+            }
             Some(e) => orbit_acceleration(&pos(s), e, self.gm, self.j2, self.radius),
             None => Vector3::zeros(),
         };
@@ -133,7 +183,7 @@ impl Dynamics {
 
     /// One RK4 step of `h` seconds of clock with the environments at the
     /// step's start, middle and end.
-    fn rk4(&self, s: &Vec9, h: f64, envs: &[Option<Environment>; 3]) -> Vec9 {
+    fn rk4(&self, s: &StateVector, h: f64, envs: &[Option<Environment>; 3]) -> StateVector {
         let k1 = self.derivative(s, envs[0].as_ref());
         let k2 = self.derivative(&(s + k1 * (0.5 * h)), envs[1].as_ref());
         let k3 = self.derivative(&(s + k2 * (0.5 * h)), envs[1].as_ref());
@@ -143,10 +193,10 @@ impl Dynamics {
 
     /// Discrete process noise over `h` s (white-noise acceleration on each
     /// axis; the clock's three-state model), m-based units.
-    pub fn process_noise(&self, h: f64) -> Mat9 {
+    pub fn process_noise(&self, h: f64) -> StateMatrix {
         let n = &self.cfg.noise;
         let c2 = C_M_PER_S * C_M_PER_S;
-        let mut q = Mat9::zeros();
+        let mut q = StateMatrix::zeros();
         let qa = n.acceleration_psd;
         for k in 0..3 {
             q[(POS + k, POS + k)] = qa * h.powi(3) / 3.0;
@@ -183,20 +233,26 @@ impl Dynamics {
     /// several.
     pub fn propagate(
         &self,
-        s: &mut Vec9,
-        p: &mut Mat9,
+        s: &mut StateVector,
+        p: &mut StateMatrix,
         from: ClockTime,
         to: ClockTime,
     ) -> Result<(), FilterError> {
         if to <= from {
             return Ok(());
         }
+        // The site is a state of `earth-site` only: the other models'
+        // cubature spans their nine components.
+        let n = match self.cfg.process_model {
+            ProcessModel::EarthSite => N,
+            _ => N_MOVING,
+        };
         for (tau, h) in self.steps(from, to) {
             let envs = self.step_environments(s, tau, h)?;
-            let root = sqrt_psd(p) * (N as f64).sqrt();
-            let mut mean = Vec9::zeros();
-            let mut pts = Vec::with_capacity(2 * N);
-            for j in 0..N {
+            let root = sqrt_psd(p, n) * (n as f64).sqrt();
+            let mut mean = StateVector::zeros();
+            let mut pts = Vec::with_capacity(2 * n);
+            for j in 0..n {
                 let c = root.column(j).into_owned();
                 for sign in [1.0, -1.0] {
                     let x = self.rk4(&(*s + c * sign), h, &envs);
@@ -204,13 +260,13 @@ impl Dynamics {
                     pts.push(x);
                 }
             }
-            mean /= (2 * N) as f64;
-            let mut cov = Mat9::zeros();
+            mean /= (2 * n) as f64;
+            let mut cov = StateMatrix::zeros();
             for x in &pts {
                 let d = x - mean;
                 cov += d * d.transpose();
             }
-            cov /= (2 * N) as f64;
+            cov /= (2 * n) as f64;
             *s = mean;
             *p = cov + self.process_noise(h);
             *p = (*p + p.transpose()) * 0.5;
@@ -227,7 +283,7 @@ impl Dynamics {
     /// estimate is differenced from.
     pub fn propagate_states(
         &self,
-        states: &mut [Vec9],
+        states: &mut [StateVector],
         from: ClockTime,
         to: ClockTime,
     ) -> Result<(), FilterError> {
@@ -248,9 +304,10 @@ impl Dynamics {
     /// at most `filter.step_s` for `orbit` (RK4).
     fn steps(&self, from: ClockTime, to: ClockTime) -> impl Iterator<Item = (ClockTime, f64)> {
         let total = (to - from).seconds_f64();
-        let n_steps = match self.cfg.process_model {
-            ProcessModel::Kinematic => 1,
-            ProcessModel::Orbit => (total / self.cfg.step_s).ceil().max(1.0) as u64,
+        let n_steps = if self.cfg.process_model.integrated() {
+            (total / self.cfg.step_s).ceil().max(1.0) as u64
+        } else {
+            1
         };
         let h = total / n_steps as f64;
         (0..n_steps).map(move |k| {
@@ -266,11 +323,11 @@ impl Dynamics {
     /// The environments at a step's start, middle and end.
     fn step_environments(
         &self,
-        s: &Vec9,
+        s: &StateVector,
         tau: ClockTime,
         h: f64,
     ) -> Result<[Option<Environment>; 3], FilterError> {
-        if self.cfg.process_model != ProcessModel::Orbit {
+        if !self.cfg.process_model.integrated() {
             return Ok([None, None, None]);
         }
         let g = 1.0 + s[RATE] / C_M_PER_S;
@@ -282,18 +339,20 @@ impl Dynamics {
     }
 }
 
-/// A square root of a symmetric positive semi-definite matrix (eigenvalues
-/// below zero, from rounding, taken as zero): S with S Sᵀ = P.
-pub fn sqrt_psd(p: &Mat9) -> Mat9 {
-    let e = nalgebra::SymmetricEigen::new(*p);
-    let mut v = e.eigenvectors;
-    for j in 0..N {
+/// A square root of the leading `n`×`n` block of a symmetric positive
+/// semi-definite matrix (eigenvalues below zero, from rounding, taken as
+/// zero), embedded in a state matrix: S with S Sᵀ = P on that block.
+pub fn sqrt_psd(p: &StateMatrix, n: usize) -> StateMatrix {
+    let block = nalgebra::DMatrix::from_fn(n, n, |i, j| p[(i, j)]);
+    let e = nalgebra::SymmetricEigen::new(block);
+    let mut out = StateMatrix::zeros();
+    for j in 0..n {
         let l = e.eigenvalues[j].max(0.0).sqrt();
-        for i in 0..N {
-            v[(i, j)] *= l;
+        for i in 0..n {
+            out[(i, j)] = e.eigenvectors[(i, j)] * l;
         }
     }
-    v
+    out
 }
 
 #[cfg(test)]
@@ -320,6 +379,7 @@ mod tests {
             gm,
             j2: 0.0,
             radius,
+            solar_potential: false,
         };
         let far = Vector3::new(1e15, 0.0, 0.0);
         let env = Environment {
@@ -327,6 +387,7 @@ mod tests {
             central_vel: Vector3::zeros(),
             third: [(far, 0.0), (far, 0.0)],
             pole: Vector3::z(),
+            spin: None,
         };
         (d, env)
     }
@@ -337,7 +398,7 @@ mod tests {
         let (d, env) = two_body();
         let a = 6_778_137.0;
         let vc = (d.gm / a).sqrt();
-        let mut s = Vec9::zeros();
+        let mut s = StateVector::zeros();
         s[POS] = a;
         s[VEL + 1] = vc;
         let g = d.dt_dtau(&s, Some(&env));
@@ -405,8 +466,8 @@ mod tests {
             },
         )
         .unwrap();
-        let mut s = Vec9::zeros();
-        let mut p = Mat9::zeros();
+        let mut s = StateVector::zeros();
+        let mut p = StateMatrix::zeros();
         p[(POS, POS)] = 4.0;
         p[(VEL, VEL)] = 0.25;
         s[VEL] = 3.0;

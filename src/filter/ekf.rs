@@ -3,15 +3,17 @@
 //! gate, and the divergence reset (back to the first failed measurement,
 //! covariance widened, the failed measurements re-applied).
 
-use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
+use nalgebra::{Matrix3, Matrix4, SMatrix, Vector3, Vector4};
 
 use super::batch::{position_sigma, BatchArc, MAX_ARRIVALS};
-use super::bodies::BodyPaths;
-use super::config::{FilterConfig, ProcessModel};
+use super::bodies::{BodyPaths, Environment};
+use super::config::{FilterConfig, InitialState, ProcessModel};
 use super::dynamics::Dynamics;
 use super::measurement::{innovation, Innovation, PulseObservation};
 use super::nis::{NisGate, Verdict};
-use super::state::{pos, vel, Epoch0, Mat9, Vec9, CT, DRIFT, POS, RATE, VEL};
+use super::state::{
+    pos, site, vel, Epoch0, StateMatrix, StateVector, CT, DRIFT, N, POS, RATE, SITE, VEL,
+};
 use super::FilterError;
 use crate::dd::Dd;
 use crate::frame::{Event, NullFrame};
@@ -41,6 +43,165 @@ pub struct Processed {
     pub verdict: Verdict,
     /// Residual after the update, m (the innovation when not applied).
     pub postfit_m: f64,
+}
+
+/// The initial state and covariance of `kinematic` and `orbit`, and the
+/// fixed reference of `kinematic`.
+fn moving_start(
+    dynamics: &Dynamics,
+    start: &Start,
+    i: &InitialState,
+) -> Result<(StateVector, StateMatrix, Vector3<f64>), FilterError> {
+    let clock = start.clock;
+    let x = start.position_m;
+    let v = start.velocity_mps;
+    let mut s = StateVector::zeros();
+    let env = dynamics.environment(clock, &s)?;
+    let (p_rel, v_rel, x0, v_ref) = match &env {
+        Some(env) => (
+            x - env.central_pos,
+            v - env.central_vel,
+            Vector3::zeros(),
+            env.central_vel,
+        ),
+        None => (Vector3::zeros(), v, x, Vector3::zeros()),
+    };
+    for k in 0..3 {
+        s[POS + k] = p_rel[k];
+        s[VEL + k] = v_rel[k];
+    }
+    s[RATE] = C_M_PER_S * i.clock_rate;
+    let mut p = StateMatrix::zeros();
+    match &start.event_covariance {
+        None => {
+            p[(CT, CT)] = (C_M_PER_S * i.sigma_time_s).powi(2);
+            for k in 0..3 {
+                p[(POS + k, POS + k)] = i.sigma_position_m.powi(2);
+            }
+        }
+        Some(c) => {
+            // The event (ct, x) is J s (see the fix's covariance): ct =
+            // CT, x = reference + POS + (v_ref / c) CT; so s = J⁻¹ (ct, x).
+            let mut j_inv = Matrix4::<f64>::identity();
+            for k in 0..3 {
+                j_inv[(1 + k, 0)] = -v_ref[k] / C_M_PER_S;
+            }
+            let q = j_inv * c * j_inv.transpose();
+            for a in 0..4 {
+                for b in 0..4 {
+                    p[(CT + a, CT + b)] = q[(a, b)];
+                }
+            }
+        }
+    }
+    for a in 0..3 {
+        for b in 0..3 {
+            p[(VEL + a, VEL + b)] = start.velocity_covariance[(a, b)];
+        }
+    }
+    p[(RATE, RATE)] = (C_M_PER_S * i.sigma_clock_rate).powi(2);
+    p[(DRIFT, DRIFT)] = 0.0;
+    Ok((s, p, x0))
+}
+
+/// The initial state and covariance of `earth-site`: the prior is on the
+/// receiver's event and velocity (as for the other models) and on the
+/// site, independently; the geocentre's follows from them.
+fn earth_site_start(
+    dynamics: &Dynamics,
+    start: &Start,
+    i: &InitialState,
+) -> Result<(StateVector, StateMatrix), FilterError> {
+    let mut s = StateVector::zeros();
+    for k in 0..3 {
+        s[SITE + k] = i.site_m[k];
+    }
+    s[RATE] = C_M_PER_S * i.clock_rate;
+    let env = dynamics
+        .environment(start.clock, &s)?
+        .ok_or(FilterError::NoEphemeris)?;
+    let spin = env.spin.ok_or(FilterError::NoEphemeris)?;
+    let (x_site, v_site) = spin.carry(&site(&s));
+    let p_geo = start.position_m - env.central_pos - x_site;
+    let v_geo = start.velocity_mps - env.central_vel - v_site;
+    for k in 0..3 {
+        s[POS + k] = p_geo[k];
+        s[VEL + k] = v_geo[k];
+    }
+    // z = (ct, x, v, rate, drift, site) of the receiver is M s: build its
+    // prior, then P = M⁻¹ P_z M⁻ᵀ.
+    let mut pz = StateMatrix::zeros();
+    match &start.event_covariance {
+        None => {
+            pz[(CT, CT)] = (C_M_PER_S * i.sigma_time_s).powi(2);
+            for k in 0..3 {
+                pz[(POS + k, POS + k)] = i.sigma_position_m.powi(2);
+            }
+        }
+        Some(c) => pz.fixed_view_mut::<4, 4>(CT, CT).copy_from(c),
+    }
+    pz.fixed_view_mut::<3, 3>(VEL, VEL)
+        .copy_from(&start.velocity_covariance);
+    pz[(RATE, RATE)] = (C_M_PER_S * i.sigma_clock_rate).powi(2);
+    for k in 0..3 {
+        pz[(SITE + k, SITE + k)] = i.sigma_site_m.powi(2);
+    }
+    let mut m = StateMatrix::identity();
+    let j = event_jacobian(&env, &s);
+    m.fixed_view_mut::<4, N>(CT, 0).copy_from(&j.event);
+    m.fixed_view_mut::<3, 3>(VEL, SITE)
+        .copy_from(&spin.velocity_matrix());
+    let m_inv = m.try_inverse().ok_or(FilterError::NotFinite {
+        clock_s: start.clock.seconds_f64(),
+    })?;
+    let p = m_inv * pz * m_inv.transpose();
+    Ok((s, (p + p.transpose()) * 0.5))
+}
+
+/// The receiver's event (ct, x) and velocity as linear functions of the
+/// state near `s`: their Jacobians.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EventJacobian {
+    /// ∂(ct, x)/∂s.
+    pub event: SMatrix<f64, 4, N>,
+    /// ∂(dx/dt)/∂s.
+    pub velocity: SMatrix<f64, 3, N>,
+}
+
+/// The Jacobians at `s` in environment `env`: x = ref(t) + p [+ R(t) site],
+/// t moving with the clock offset, so ∂x/∂s_ct is the reference's (and the
+/// site's) velocity over c.
+pub fn event_jacobian(env: &Environment, s: &StateVector) -> EventJacobian {
+    let mut carried = env.central_vel;
+    let mut event = SMatrix::<f64, 4, N>::zeros();
+    let mut velocity = SMatrix::<f64, 3, N>::zeros();
+    if let Some(spin) = &env.spin {
+        carried += spin.carry(&site(s)).1;
+        event
+            .fixed_view_mut::<3, 3>(1, SITE)
+            .copy_from(&spin.to_icrs);
+        velocity
+            .fixed_view_mut::<3, 3>(0, SITE)
+            .copy_from(&spin.velocity_matrix());
+    }
+    event[(0, CT)] = 1.0;
+    for k in 0..3 {
+        event[(1 + k, POS + k)] = 1.0;
+        event[(1 + k, CT)] = carried[k] / C_M_PER_S;
+        velocity[(k, VEL + k)] = 1.0;
+    }
+    EventJacobian { event, velocity }
+}
+
+/// The receiver's event and 4-velocity at one state, with their Jacobians.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Kinematics {
+    /// The event.
+    pub event: Event,
+    /// dr/dτ.
+    pub u: Vector4<f64>,
+    /// ∂event/∂s and ∂velocity/∂s.
+    pub jacobian: EventJacobian,
 }
 
 /// An initial state: an event at a clock reading, a velocity, and their
@@ -87,8 +248,8 @@ pub struct EkfCounters {
 #[derive(Clone, Debug)]
 struct Snapshot {
     tau: ClockTime,
-    s: Vec9,
-    p: Mat9,
+    s: StateVector,
+    p: StateMatrix,
     failed: Vec<PulseObservation>,
 }
 
@@ -103,8 +264,8 @@ pub struct Ekf {
     /// Fixed reference position of `kinematic`, m.
     x0: Vector3<f64>,
     tau: ClockTime,
-    s: Vec9,
-    p: Mat9,
+    s: StateVector,
+    p: StateMatrix,
     gate: NisGate,
     snapshot: Option<Snapshot>,
     counters: EkfCounters,
@@ -162,57 +323,21 @@ impl Ekf {
                 cfg.central_body,
                 cfg.pole_of_date,
             )?),
+            // The Sun from the ephemeris when there is one; without, the
+            // Sun is the origin.
+            ProcessModel::EarthSite => {
+                BodyPaths::new(&propagation, cfg.central_body, cfg.pole_of_date).ok()
+            }
             ProcessModel::Kinematic => None,
         };
-        let dynamics = Dynamics::new(cfg, paths, epoch0)?;
-        let x = start.position_m;
-        let v = start.velocity_mps;
-        let mut s = Vec9::zeros();
-        let env = dynamics.environment(clock, &s)?;
-        let (p_rel, v_rel, x0, v_ref) = match &env {
-            Some(env) => (
-                x - env.central_pos,
-                v - env.central_vel,
-                Vector3::zeros(),
-                env.central_vel,
-            ),
-            None => (Vector3::zeros(), v, x, Vector3::zeros()),
+        let dynamics =
+            Dynamics::new(cfg, paths, epoch0)?.with_solar_potential(!propagation.is_flat());
+        let (s, p, x0) = if cfg.process_model == ProcessModel::EarthSite {
+            let (s, p) = earth_site_start(&dynamics, start, &i)?;
+            (s, p, Vector3::zeros())
+        } else {
+            moving_start(&dynamics, start, &i)?
         };
-        for k in 0..3 {
-            s[POS + k] = p_rel[k];
-            s[VEL + k] = v_rel[k];
-        }
-        s[RATE] = C_M_PER_S * i.clock_rate;
-        let mut p = Mat9::zeros();
-        match &start.event_covariance {
-            None => {
-                p[(CT, CT)] = (C_M_PER_S * i.sigma_time_s).powi(2);
-                for k in 0..3 {
-                    p[(POS + k, POS + k)] = i.sigma_position_m.powi(2);
-                }
-            }
-            Some(c) => {
-                // The event (ct, x) is J s (see the fix's covariance): ct =
-                // CT, x = reference + POS + (v_ref / c) CT; so s = J⁻¹ (ct, x).
-                let mut j_inv = Matrix4::<f64>::identity();
-                for k in 0..3 {
-                    j_inv[(1 + k, 0)] = -v_ref[k] / C_M_PER_S;
-                }
-                let q = j_inv * c * j_inv.transpose();
-                for a in 0..4 {
-                    for b in 0..4 {
-                        p[(CT + a, CT + b)] = q[(a, b)];
-                    }
-                }
-            }
-        }
-        for a in 0..3 {
-            for b in 0..3 {
-                p[(VEL + a, VEL + b)] = start.velocity_covariance[(a, b)];
-            }
-        }
-        p[(RATE, RATE)] = (C_M_PER_S * i.sigma_clock_rate).powi(2);
-        p[(DRIFT, DRIFT)] = 0.0;
         if !s.iter().chain(p.iter()).all(|x| x.is_finite()) {
             return Err(FilterError::NotFinite {
                 clock_s: clock.seconds_f64(),
@@ -256,12 +381,12 @@ impl Ekf {
     }
 
     /// The state vector (see [`super::state`]).
-    pub fn state(&self) -> &Vec9 {
+    pub fn state(&self) -> &StateVector {
         &self.s
     }
 
     /// Its covariance.
-    pub fn covariance(&self) -> &Mat9 {
+    pub fn covariance(&self) -> &StateMatrix {
         &self.p
     }
 
@@ -301,31 +426,51 @@ impl Ekf {
         &self.dynamics
     }
 
-    /// The event, 4-velocity dr/dτ and the reference's velocity at the
-    /// current state.
-    pub fn kinematics(&self) -> Result<(Event, Vector4<f64>, Vector3<f64>), FilterError> {
+    /// The event, 4-velocity dr/dτ and their Jacobians at the current
+    /// state.
+    pub fn kinematics(&self) -> Result<Kinematics, FilterError> {
         self.kinematics_at(self.tau, &self.s)
     }
 
-    /// The event, 4-velocity dr/dτ and the reference's velocity of state
-    /// `s` at clock reading `tau`.
+    /// The event, 4-velocity dr/dτ and their Jacobians of state `s` at
+    /// clock reading `tau`.
     pub fn kinematics_at(
         &self,
         tau: ClockTime,
-        s: &Vec9,
-    ) -> Result<(Event, Vector4<f64>, Vector3<f64>), FilterError> {
+        s: &StateVector,
+    ) -> Result<Kinematics, FilterError> {
         let env = self.dynamics.environment(tau, s)?;
         let g = self.dynamics.dt_dtau(s, env.as_ref());
-        let (x_ref, v_ref) = match &env {
-            Some(e) => (e.central_pos, e.central_vel),
-            None => (self.x0, Vector3::zeros()),
+        let ct_m = self.epoch0.ct_m(tau, s[CT]);
+        let (pos_m, v, jacobian) = match &env {
+            Some(e) => {
+                let mut x = e.central_pos + pos(s);
+                if let Some(spin) = &e.spin {
+                    x += spin.carry(&site(s)).0;
+                }
+                (
+                    x,
+                    self.dynamics.receiver_velocity(s, e),
+                    event_jacobian(e, s),
+                )
+            }
+            None => {
+                let fixed = Environment {
+                    central_pos: self.x0,
+                    central_vel: Vector3::zeros(),
+                    third: [(Vector3::zeros(), 0.0), (Vector3::zeros(), 0.0)],
+                    pole: Vector3::z(),
+                    spin: None,
+                };
+                (self.x0 + pos(s), vel(s), event_jacobian(&fixed, s))
+            }
         };
-        let event = Event {
-            ct_m: self.epoch0.ct_m(tau, s[CT]),
-            pos_m: x_ref + pos(s),
-        };
-        let v = (v_ref + vel(s)) * g;
-        Ok((event, Vector4::new(C_M_PER_S * g, v.x, v.y, v.z), v_ref))
+        let v = v * g;
+        Ok(Kinematics {
+            event: Event { ct_m, pos_m },
+            u: Vector4::new(C_M_PER_S * g, v.x, v.y, v.z),
+            jacobian,
+        })
     }
 
     /// The measurement of `obs` linearised at state `s` at the arrival's
@@ -334,18 +479,32 @@ impl Ekf {
     pub fn measurement_at(
         &self,
         obs: &PulseObservation,
-        s: &Vec9,
+        s: &StateVector,
     ) -> Result<Innovation, FilterError> {
-        let (event, u, v_ref) = self.kinematics_at(obs.clock, s)?;
-        innovation(&self.frame, &self.propagation, obs, &event, &u, &v_ref)
-            .map_err(|e| FilterError::Ephemeris(e.to_string()))
+        let k = self.kinematics_at(obs.clock, s)?;
+        innovation(
+            &self.frame,
+            &self.propagation,
+            obs,
+            &k.event,
+            &k.u,
+            &k.jacobian.event,
+        )
+        .map_err(|e| FilterError::Ephemeris(e.to_string()))
     }
 
     /// The innovation of `obs` at the current state (no update).
     pub fn innovation(&self, obs: &PulseObservation) -> Result<(Innovation, f64), FilterError> {
-        let (event, u, v_ref) = self.kinematics()?;
-        let inn = innovation(&self.frame, &self.propagation, obs, &event, &u, &v_ref)
-            .map_err(|e| FilterError::Ephemeris(e.to_string()))?;
+        let k = self.kinematics()?;
+        let inn = innovation(
+            &self.frame,
+            &self.propagation,
+            obs,
+            &k.event,
+            &k.u,
+            &k.jacobian.event,
+        )
+        .map_err(|e| FilterError::Ephemeris(e.to_string()))?;
         let hph = (inn.h.transpose() * self.p * inn.h)[0];
         // Underweighting (Lear): while the prior is far wider than the
         // measurement, the linear update overstates what one arrival tells
@@ -365,7 +524,7 @@ impl Ekf {
         let ph = self.p * inn.h;
         let k = ph / s_m2;
         self.s += k * inn.y_m;
-        let i_kh = Mat9::identity() - k * inn.h.transpose();
+        let i_kh = StateMatrix::identity() - k * inn.h.transpose();
         self.p = i_kh * self.p * i_kh.transpose() + k * k.transpose() * inn.r_m2;
         self.p = (self.p + self.p.transpose()) * 0.5;
         inn.y_m * inn.r_m2 / s_m2

@@ -6,9 +6,9 @@
 //! form theirs (double-double ρ − ct first), so in flat spacetime it agrees
 //! with theirs to the last bit at the same event.
 
-use nalgebra::{Vector3, Vector4};
+use nalgebra::{SMatrix, Vector4};
 
-use super::state::{Vec9, CT, POS};
+use super::state::{StateVector, N};
 use crate::dd::Dd;
 use crate::frame::{Event, NullFrame};
 use crate::gravity::Propagation;
@@ -50,7 +50,7 @@ pub struct Innovation {
     /// Observed minus predicted range, m.
     pub y_m: f64,
     /// ∂(predicted range)/∂state.
-    pub h: Vec9,
+    pub h: StateVector,
     /// Measurement variance, m².
     pub r_m2: f64,
     /// The gravitational delay applied, s.
@@ -58,15 +58,14 @@ pub struct Innovation {
 }
 
 /// The innovation of `obs` at the predicted `event` (with 4-velocity `u`),
-/// where the event's position moves with the offset state as `x = ref(t) + p`
-/// and the reference's velocity is `ref_vel` (zero for a fixed reference).
+/// where the event moves with the state as `j_event` (∂(ct, x)/∂s) says.
 pub fn innovation(
     frame: &NullFrame,
     propagation: &Propagation,
     obs: &PulseObservation,
     event: &Event,
     u: &Vector4<f64>,
-    ref_vel: &Vector3<f64>,
+    j_event: &SMatrix<f64, 4, N>,
 ) -> Result<Innovation, crate::gravity::PropagationError> {
     let id = obs.source;
     let src = &frame.sources()[id.0];
@@ -80,13 +79,9 @@ pub fn innovation(
     }
     let rho = phase * frame.wavelength(id);
     let y_m = range_residual(frame, id, rho, event);
+    // The predicted range is ct + n̂ · x.
     let row = frame.unit_row(id);
-    let n = Vector3::new(row[1], row[2], row[3]);
-    let mut h = Vec9::zeros();
-    h[CT] = row[0] + n.dot(ref_vel) / C_M_PER_S;
-    for k in 0..3 {
-        h[POS + k] = n[k];
-    }
+    let h: StateVector = j_event.transpose() * Vector4::new(row[0], row[1], row[2], row[3]);
     let sig_m = C_M_PER_S * obs.sigma_s;
     Ok(Innovation {
         y_m,

@@ -21,6 +21,7 @@ pub mod batch;
 pub mod bodies;
 pub mod config;
 pub mod dynamics;
+pub mod earth_spin;
 pub mod ekf;
 pub mod measurement;
 pub mod nis;

@@ -6,7 +6,7 @@ use nalgebra::{Matrix4, SMatrix};
 
 use super::ekf::{Ekf, Processed};
 use super::nis::Verdict;
-use super::state::{CT, N, POS, RATE, VEL};
+use super::state::{N, RATE};
 use super::FilterError;
 use crate::frame::Dops;
 use crate::solver::{
@@ -17,21 +17,16 @@ use crate::source::{SourceId, C_M_PER_S};
 /// The fix at the filter's current clock reading; `since` are the
 /// measurements processed since the previous fix, in order.
 pub fn fix_of(ekf: &Ekf, since: &[Processed]) -> Result<Fix, FilterError> {
-    let (event, u, v_ref) = ekf.kinematics()?;
+    let k = ekf.kinematics()?;
+    let (event, u) = (k.event, k.u);
     let p = ekf.covariance();
-    let mut j = SMatrix::<f64, 4, N>::zeros();
-    j[(0, CT)] = 1.0;
-    for k in 0..3 {
-        j[(1 + k, POS + k)] = 1.0;
-        j[(1 + k, CT)] = v_ref[k] / C_M_PER_S;
-    }
+    let j = k.jacobian.event;
     let covariance: Matrix4<f64> = j * p * j.transpose();
     let g = u[0] / C_M_PER_S;
     let mut ju = SMatrix::<f64, 4, N>::zeros();
     ju[(0, RATE)] = 1.0;
-    for k in 0..3 {
-        ju[(1 + k, VEL + k)] = g;
-    }
+    ju.fixed_view_mut::<3, N>(1, 0)
+        .copy_from(&(k.jacobian.velocity * g));
     let velocity_covariance: Matrix4<f64> = ju * p * ju.transpose();
     let n = ekf.frame().len();
     let mut sources: Vec<SourceResidual> = (0..n)

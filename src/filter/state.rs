@@ -8,7 +8,10 @@ use crate::source::C_M_PER_S;
 use crate::time::ClockTime;
 
 /// State dimension.
-pub const N: usize = 9;
+pub const N: usize = 12;
+/// Dimension of the `kinematic` and `orbit` models: every component but
+/// the site (which they hold at zero with zero covariance).
+pub const N_MOVING: usize = 9;
 /// c·(t − t0 − (τ − τ0)): the coordinate-time offset, m.
 pub const CT: usize = 0;
 /// Position relative to the reference, m (3 components from here).
@@ -19,11 +22,14 @@ pub const VEL: usize = 4;
 pub const RATE: usize = 7;
 /// c times its drift, m/s².
 pub const DRIFT: usize = 8;
+/// `earth-site`: the receiver's position in the Earth-fixed frame, m (3).
+/// There POS and VEL are the geocentre's, relative to the Sun.
+pub const SITE: usize = 9;
 
 /// A state vector.
-pub type Vec9 = SVector<f64, N>;
-/// A 9×9 matrix.
-pub type Mat9 = SMatrix<f64, N, N>;
+pub type StateVector = SVector<f64, N>;
+/// A state covariance or transition matrix.
+pub type StateMatrix = SMatrix<f64, N, N>;
 
 /// The fixed epoch every state is counted from: a clock reading τ0 and the
 /// coordinate time t0 at it (exact).
@@ -51,11 +57,16 @@ impl Epoch0 {
 }
 
 /// Position part of a state.
-pub fn pos(s: &Vec9) -> Vector3<f64> {
+pub fn pos(s: &StateVector) -> Vector3<f64> {
     Vector3::new(s[POS], s[POS + 1], s[POS + 2])
 }
 
 /// Velocity part of a state.
-pub fn vel(s: &Vec9) -> Vector3<f64> {
+pub fn vel(s: &StateVector) -> Vector3<f64> {
     Vector3::new(s[VEL], s[VEL + 1], s[VEL + 2])
+}
+
+/// Site part of a state (`earth-site`).
+pub fn site(s: &StateVector) -> Vector3<f64> {
+    Vector3::new(s[SITE], s[SITE + 1], s[SITE + 2])
 }

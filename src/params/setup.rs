@@ -359,6 +359,20 @@ fn filter_config(g: &Get) -> Result<crate::filter::FilterConfig, ParamError> {
     f.initial.sigma_position_m = g.double("filter.initial.sigma_position_m")?;
     f.initial.sigma_velocity_mps = g.double("filter.initial.sigma_velocity_mps")?;
     f.initial.sigma_clock_rate = g.double("filter.initial.sigma_clock_rate")?;
+    if f.process_model == ProcessModel::EarthSite {
+        if !g.map.contains_key("filter.initial.site_m") {
+            return Err(ParamError::Inconsistent(
+                "filter.process_model earth-site estimates the site from a prior, but filter.initial.site_m is not given: set it to the site's Earth-fixed [x, y, z], m, and filter.initial.sigma_site_m to its one sigma".into(),
+            ));
+        }
+        f.initial.site_m = triple("filter.initial.site_m")?;
+    }
+    f.initial.sigma_site_m = g.double("filter.initial.sigma_site_m")?;
+    f.earth.angle_at_t0_rad = g.double("filter.earth.rotation_angle_rad")?;
+    f.earth.rate_rad_s = g.double("filter.earth.rotation_rate_rad_s")?;
+    if g.map.contains_key("filter.earth.pole") {
+        f.earth.pole = triple("filter.earth.pole")?;
+    }
     f.noise.acceleration_psd = g.double("filter.noise.acceleration_psd")?;
     f.noise.clock_phase_psd = g.double("filter.noise.clock_phase_psd")?;
     f.noise.clock_rate_psd = g.double("filter.noise.clock_rate_psd")?;
@@ -808,6 +822,35 @@ mod tests {
     const FILTER_INIT: &str = "    solver.method: filter\n    filter.initial.clock_s: 10.0\n    filter.initial.time_s: 12.5\n    filter.initial.position_m: [1.0e11, 2.0, 3.0]\n    filter.initial.velocity_mps: [3.0e4, 0.0, 1.0]\n";
 
     #[test]
+    fn the_earth_site_model_needs_the_site_and_reads_the_rotation() {
+        let base = format!("{FILTER_INIT}    filter.process_model: earth-site\n");
+        let e = setup(&base).unwrap_err().to_string();
+        assert!(e.contains("filter.initial.site_m is not given"), "{e}");
+        let s = setup(&format!(
+            "{base}    filter.initial.site_m: [-4554231.5, 2816759.1, -3454036.3]\n    filter.initial.sigma_site_m: 50.0\n    filter.earth.rotation_angle_rad: 1.25\n    filter.earth.pole: [0.0, 0.6, 0.8]\n"
+        ))
+        .unwrap();
+        let Method::Filter(f) = s.cfg.method else {
+            panic!("{:?}", s.cfg.method);
+        };
+        assert_eq!(f.process_model, crate::filter::ProcessModel::EarthSite);
+        assert_eq!(f.initial.site_m, [-4554231.5, 2816759.1, -3454036.3]);
+        assert_eq!(f.initial.sigma_site_m, 50.0);
+        assert_eq!(f.earth.angle_at_t0_rad, 1.25);
+        assert_eq!(f.earth.pole, [0.0, 0.6, 0.8]);
+        assert_eq!(
+            f.earth.rate_rad_s,
+            crate::filter::earth_spin::EARTH_RATE_RAD_S
+        );
+        let e = setup(&format!(
+            "{base}    filter.initial.site_m: [1.0, 2.0, 3.0]\n    filter.earth.pole: [0.0, 0.0, 0.0]\n"
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("filter.earth.pole"), "{e}");
+    }
+
+    #[test]
     fn filter_settings_are_read_and_the_initial_state_is_required() {
         let s = setup(&format!(
             "{FILTER_INIT}    filter.process_model: orbit\n    filter.central_body: moon\n    filter.initial.sigma_position_m: 5.0e4\n    filter.noise.acceleration_psd: 1.0e-9\n    filter.nis.divergence_after: 3\n"
@@ -840,7 +883,7 @@ mod tests {
         for (extra, want) in [
             (
                 "    filter.process_model: spline\n",
-                "filter.process_model = \"spline\" is invalid: must be one of: kinematic, orbit",
+                "filter.process_model = \"spline\" is invalid: must be one of: kinematic, orbit, earth-site",
             ),
             (
                 "    filter.central_body: mars\n",

@@ -282,7 +282,7 @@ pub fn describe() -> Vec<ParamDescriptor> {
             i(1, 1000), &[]),
         // The navigation filter (solver.method: filter): one block.
         solver("filter.process_model", V::String("kinematic".into()),
-            "The filter's process model: kinematic (constant velocity driven by white-noise acceleration, filter.noise.acceleration_psd) or orbit (two-body + J2 about filter.central_body, Sun and Moon as third bodies, from the ephemeris; fixed-step RK4 of filter.step_s).",
+            "The filter's process model: kinematic (constant velocity driven by white-noise acceleration, filter.noise.acceleration_psd), orbit (two-body + J2 about filter.central_body, Sun and Moon as third bodies, from the ephemeris; fixed-step RK4 of filter.step_s) or earth-site (a receiver fixed on the rotating Earth, the paper's observatory case: the site, filter.initial.site_m, and the geocentre's two-body orbit about the Sun are estimated; the rotation is filter.earth.*; the Sun from the ephemeris, or at the origin without one).",
             None, crate::filter::ProcessModel::NAMES),
         solver("filter.central_body", V::String("earth".into()),
             "The body an orbit-model receiver goes round (its path comes from the ephemeris).",
@@ -300,8 +300,23 @@ pub fn describe() -> Vec<ParamDescriptor> {
             "Orbit model: while the filter's 3-D position sigma exceeds this, m, each applied arrival re-solves the arc from the initial epoch by batch Gauss-Newton orbit determination (the prior and every arrival so far, the dynamics re-linearised at each iteration, then a linear Kalman pass for the process noise) instead of one linear update; below it (or after 64 arrivals) the sequential filter goes on. 0: sequential throughout.",
             d(0.0, 1e13), &[]),
         solver("filter.step_s", V::Double(10.0),
-            "Largest RK4 step of the orbit model, s of receiver clock.",
+            "Largest RK4 step of the orbit and earth-site models, s of receiver clock.",
             d(1e-3, 600.0), &[]),
+        solver("filter.earth.rotation_angle_rad", V::Double(crate::filter::earth_spin::ERA_J2000_RAD),
+            "earth-site: the Earth rotation angle at coordinate time 0, rad (default: the ERA of J2000.0, the simulator's convention; for a dated run, the ERA of the time origin).",
+            d(-1e3, 1e3), &[]),
+        solver("filter.earth.rotation_rate_rad_s", V::Double(crate::filter::earth_spin::EARTH_RATE_RAD_S),
+            "earth-site: the Earth's rotation rate, rad/s.",
+            d(-1e-2, 1e-2), &[]),
+        solver("filter.earth.pole", V::DoubleArray(vec![0.0, 0.0, 1.0]),
+            "earth-site: the Earth's rotation pole [x, y, z], a unit vector in ICRS axes (default the z axis, the simulator's; the pole of date is 0.36 deg off it in 2026).",
+            d(-1.0, 1.0), &[]),
+        src("filter.initial.site_m", DoubleArray,
+            "earth-site: the site's Earth-fixed position [x, y, z], m (required with filter.process_model earth-site; it is estimated, from this prior).",
+            d(-1e7, 1e7), &[]),
+        solver("filter.initial.sigma_site_m", V::Double(1e3),
+            "earth-site: one sigma of each component of filter.initial.site_m, m.",
+            d(1e-6, 1e7), &[]),
         solver("filter.initial.from", V::String("parameters".into()),
             "Where the filter's initial state comes from: parameters (filter.initial.clock_s, time_s, position_m, velocity_mps, all required) or window_fix (the first OK fix of a window solver of solver.window_s and solver.degree, trailing, on the same arrivals: its event and covariance, and its velocity when the degree is 1 or more, else filter.initial.velocity_mps +- sigma_velocity_mps; the filter gives no fix before it, and the diagnostics say which).",
             None, crate::filter::InitialFrom::NAMES),
@@ -513,8 +528,8 @@ mod tests {
                 }
             }
         }
-        // 41 + 4 beacon rows (sources.*) + 28 filter.* rows.
-        assert_eq!(t.len(), 73);
+        // 41 + 4 beacon rows (sources.*) + 33 filter.* rows.
+        assert_eq!(t.len(), 78);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(
             m.constraints(),
