@@ -1,0 +1,358 @@
+//! The paper's Earth case with the `earth-site` model: Parkes on the
+//! rotating Earth, which orbits the Sun, the paper's four pulsars, one pulse
+//! per pulsar every 10 s with 1 µs noise, three days (the simulator's
+//! `parkes` preset). The filter estimates the site and the geocentre's
+//! orbit (it is told neither the Earth's path nor its velocity beyond a
+//! loose prior) with the rotation known.
+//!
+//! The bound it is held to is computed here, independently of the filter:
+//! the Cramér–Rao bound of the same data for the same model, its Fisher
+//! information built from the simulator's own world-line by central
+//! differences (the geocentre's state at t = 0, the site's latitude,
+//! longitude and height, the clock's offset and rate), causal (at each fix,
+//! the arrivals up to it) and with the filter's prior.
+
+use nalgebra::{SMatrix, SVector, Vector3};
+use pulsar_nav::arrival::Arrival;
+use pulsar_nav::dd::Dd;
+use pulsar_nav::engine::{Method, NavConfig, OriginMode};
+use pulsar_nav::filter::{FilterConfig, ProcessModel, ProcessNoise};
+use pulsar_nav::pipeline::{fixes, Pipeline, PipelineConfig};
+use pulsar_nav::sim::kepler::KeplerElements;
+use pulsar_nav::sim::observatory::{EarthRotation, GeodeticSite, Observatory};
+use pulsar_nav::sim::scenario::{Scenario, Simulation};
+use pulsar_nav::sim::worldline::{to_f64_vec, WorldLine};
+use pulsar_nav::solver::{Alignment, Fix, FixStatus};
+use pulsar_nav::source::C_M_PER_S;
+use pulsar_nav::time::ClockTime;
+
+/// Fix interval, s.
+const EVERY_S: f64 = 600.0;
+/// Parameters of the bound: geocentre position (3) and velocity (3) at
+/// t = 0, site latitude, longitude, height, clock offset, clock rate.
+const P: usize = 11;
+type Theta = SVector<f64, P>;
+
+fn simulate(duration_s: f64, seed: u64) -> Simulation {
+    Scenario::parkes()
+        .duration_s(duration_s)
+        .seed(seed)
+        .build()
+        .unwrap()
+}
+
+/// The initial errors given to the filter (and its sigmas).
+struct Start {
+    dx: Vector3<f64>,
+    dv: Vector3<f64>,
+    dsite: Vector3<f64>,
+    dt_s: f64,
+    sig_x: f64,
+    sig_v: f64,
+    sig_site: f64,
+    sig_t: f64,
+}
+
+const START: Start = Start {
+    dx: Vector3::new(4.0e3, -3.0e3, 2.0e3),
+    dv: Vector3::new(20.0, -30.0, 10.0),
+    dsite: Vector3::new(300.0, -400.0, 200.0),
+    dt_s: 3e-6,
+    sig_x: 5e3,
+    sig_v: 50.0,
+    sig_site: 1e3,
+    sig_t: 1e-5,
+};
+
+fn earth_site_filter(sim: &Simulation) -> FilterConfig {
+    let t0 = sim.truth.at_clock(ClockTime::ZERO).unwrap();
+    let site = Observatory::parkes().ecef_m();
+    let mut f = FilterConfig {
+        process_model: ProcessModel::EarthSite,
+        step_s: 60.0,
+        // The simulator's clock is perfect and its Earth exactly Keplerian:
+        // no process noise but a token acceleration noise.
+        noise: ProcessNoise {
+            acceleration_psd: 1e-18,
+            clock_phase_psd: 0.0,
+            clock_rate_psd: 0.0,
+            clock_drift_psd: 0.0,
+        },
+        ..FilterConfig::default()
+    };
+    f.initial.clock_s = 0.0;
+    f.initial.time_s = t0.t_s.to_f64() + START.dt_s;
+    f.initial.position_m = (t0.event.pos_m + START.dx).into();
+    f.initial.velocity_mps = (t0.vel_m_s + START.dv).into();
+    f.initial.site_m = (site + START.dsite).into();
+    f.initial.sigma_time_s = START.sig_t;
+    f.initial.sigma_position_m = START.sig_x;
+    f.initial.sigma_velocity_mps = START.sig_v;
+    f.initial.sigma_site_m = START.sig_site;
+    f.initial.sigma_clock_rate = 1e-10;
+    f
+}
+
+fn run(sim: &Simulation, method: Method) -> Vec<Fix> {
+    let nav = NavConfig {
+        method,
+        fix_interval_s: EVERY_S,
+        origin: OriginMode::Absolute,
+        ..NavConfig::default()
+    };
+    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
+        nav,
+        sim.frame.sources().to_vec(),
+    ))
+    .unwrap();
+    fixes(pipe.run(&sim.arrivals, |_| {}))
+}
+
+/// (RMS 3-D error, RMS 3-D sigma) over `fixes`.
+fn score(sim: &Simulation, fixes: &[Fix]) -> (f64, f64) {
+    let (mut e2, mut s2) = (0.0, 0.0);
+    for f in fixes {
+        let t = sim.truth.at_clock(f.epoch).unwrap();
+        e2 += (f.event.pos_m - t.event.pos_m).norm_squared();
+        s2 += f.covariance.fixed_view::<3, 3>(1, 1).trace();
+    }
+    let n = fixes.len() as f64;
+    ((e2 / n).sqrt(), (s2 / n).sqrt())
+}
+
+/// The simulator's observatory with the parameters moved by `d`.
+struct Perturbed {
+    earth: KeplerElements,
+    site: GeodeticSite,
+}
+
+fn perturbed(d: &Theta) -> Observatory {
+    let p = perturbation_base();
+    let g = Observatory::parkes().geocentre(Dd::ZERO);
+    let x = to_f64_vec(&g.pos_m) + Vector3::new(d[0], d[1], d[2]);
+    let v = g.vel_m_s + Vector3::new(d[3], d[4], d[5]);
+    let earth = KeplerElements::from_state(&x, &v, p.earth.gm, 0.0).unwrap();
+    let site = GeodeticSite {
+        lat_deg: p.site.lat_deg + d[6],
+        lon_deg: p.site.lon_deg + d[7],
+        height_m: p.site.height_m + d[8],
+    };
+    Observatory::new(site, earth, EarthRotation::default()).unwrap()
+}
+
+fn perturbation_base() -> Perturbed {
+    Perturbed {
+        earth: KeplerElements::earth(),
+        site: GeodeticSite::PARKES,
+    }
+}
+
+/// Central-difference steps: 100 m, 1 cm/s, ~10 m of site, 1 µs, 1e-10.
+fn steps() -> Theta {
+    Theta::from_row_slice(&[
+        100.0, 100.0, 100.0, 0.01, 0.01, 0.01, 1e-4, 1e-4, 10.0, 1e-6, 1e-10,
+    ])
+}
+
+/// ∂x(t)/∂θ (path parameters; the clock's columns are zero) for each `t`.
+fn path_jacobians(ts: &[Dd]) -> Vec<SMatrix<f64, 3, P>> {
+    let h = steps();
+    let mut out = vec![SMatrix::<f64, 3, P>::zeros(); ts.len()];
+    for k in 0..9 {
+        let mut d = Theta::zeros();
+        d[k] = h[k];
+        let (a, b) = (perturbed(&d), perturbed(&(-d)));
+        for (j, t) in ts.iter().enumerate() {
+            let (pa, pb) = (a.state(*t).pos_m, b.state(*t).pos_m);
+            for i in 0..3 {
+                out[j][(i, k)] = (pa[i] - pb[i]).to_f64() / (2.0 * h[k]);
+            }
+        }
+    }
+    out
+}
+
+/// The causal Cramér–Rao bound of the 3-D position at each fix epoch
+/// (RMS over the fixes), for the arrivals of `sim` and the filter's prior.
+fn crb_rms(sim: &Simulation, fixes: &[Fix]) -> f64 {
+    let sigma = 1e-6;
+    // Receptions: coordinate time and direction.
+    let arrivals: Vec<(f64, Dd, Vector3<f64>)> = sim
+        .arrivals
+        .iter()
+        .enumerate()
+        .map(|(i, a): (usize, &Arrival)| {
+            (
+                a.clock.seconds_f64(),
+                sim.truth.arrival_t_s(i).unwrap(),
+                sim.frame.source(a.source).nhat(),
+            )
+        })
+        .collect();
+    let ts: Vec<Dd> = arrivals.iter().map(|a| a.1).collect();
+    let jac = path_jacobians(&ts);
+    let nominal = Observatory::parkes();
+    // The prior, in θ: the filter's sigmas are on the receiver's position
+    // and velocity at t = 0, the site (Earth-fixed) and the time and rate.
+    let prior = {
+        let h = steps();
+        let mut z = SMatrix::<f64, P, P>::zeros();
+        for k in 0..9 {
+            let mut d = Theta::zeros();
+            d[k] = h[k];
+            let (a, b) = (perturbed(&d), perturbed(&(-d)));
+            let (sa, sb) = (a.state(Dd::ZERO), b.state(Dd::ZERO));
+            let dsite = (a.ecef_m() - b.ecef_m()) / (2.0 * h[k]);
+            for i in 0..3 {
+                z[(i, k)] = (sa.pos_m[i] - sb.pos_m[i]).to_f64() / (2.0 * h[k]);
+                z[(3 + i, k)] = (sa.vel_m_s[i] - sb.vel_m_s[i]) / (2.0 * h[k]);
+                z[(6 + i, k)] = dsite[i];
+            }
+        }
+        z[(9, 9)] = 1.0;
+        z[(10, 10)] = 1.0;
+        let w = Theta::from_row_slice(&[
+            START.sig_x,
+            START.sig_x,
+            START.sig_x,
+            START.sig_v,
+            START.sig_v,
+            START.sig_v,
+            START.sig_site,
+            START.sig_site,
+            START.sig_site,
+            START.sig_t,
+            1e-10,
+        ])
+        .map(|s| 1.0 / (s * s));
+        z.transpose() * SMatrix::<f64, P, P>::from_diagonal(&w) * z
+    };
+    let mut info = prior;
+    let mut next = 0;
+    let mut sum = 0.0;
+    for f in fixes {
+        let tau = f.epoch.seconds_f64();
+        while next < arrivals.len() && arrivals[next].0 <= tau {
+            let (clock, t, n) = &arrivals[next];
+            let v = nominal.state(*t).vel_m_s;
+            // c t + n̂·x(t) = λ k: δt = −n̂·δx / (c + n̂·v); the reading
+            // moves with t, and by the offset and rate·τ.
+            let mut g = Theta::zeros();
+            let row = jac[next].transpose() * n * (-1.0 / (C_M_PER_S + n.dot(&v)));
+            g += row;
+            g[9] = 1.0;
+            g[10] = *clock;
+            info += g * g.transpose() / (sigma * sigma);
+            next += 1;
+        }
+        // The position at clock reading τ: x(t(τ)), t = τ − offset − rate τ
+        // (to first order).
+        let t = sim.truth.at_clock(f.epoch).unwrap();
+        let mut d = path_jacobians(&[t.t_s])[0];
+        for i in 0..3 {
+            d[(i, 9)] = -t.vel_m_s[i];
+            d[(i, 10)] = -t.vel_m_s[i] * tau;
+        }
+        let cov = d * info.try_inverse().unwrap() * d.transpose();
+        sum += cov.trace();
+    }
+    (sum / fixes.len() as f64).sqrt()
+}
+
+/// One seed's figures.
+struct Run {
+    fixes: usize,
+    not_ok: usize,
+    rms: f64,
+    sigma: f64,
+    crb: f64,
+    best_window: f64,
+}
+
+fn one_seed(seed: u64) -> Run {
+    let sim = simulate(3.0 * 86_400.0, seed);
+    let mut f = earth_site_filter(&sim);
+    // Each fix follows ~240 arrivals: a per-arrival false-alarm rate of
+    // 1e-6 keeps a false rejection to one fix in ~4000.
+    f.nis.alpha = 1e-6;
+    let fx = run(&sim, Method::Filter(f));
+    let not_ok = fx
+        .iter()
+        .filter(|f| !matches!(f.status, FixStatus::Ok))
+        .count();
+    let (rms, sigma) = score(&sim, &fx);
+    let crb = crb_rms(&sim, &fx);
+    let mut best_window = f64::INFINITY;
+    for width in [3600.0, 7200.0] {
+        let w = run(
+            &sim,
+            Method::Window {
+                width_s: width,
+                degree: 2,
+                alignment: Alignment::Centred,
+            },
+        );
+        let (r, s) = score(&sim, &w);
+        eprintln!(
+            "seed {seed}: window {width} s, degree 2, centred: {} fixes, RMS {r:.0} m, sigma {s:.0} m",
+            w.len()
+        );
+        best_window = best_window.min(r);
+    }
+    eprintln!(
+        "seed {seed}: earth-site filter: {} fixes ({not_ok} not OK), RMS {rms:.0} m, sigma {sigma:.0} m (RMS/sigma {:.3}), CRB {crb:.0} m (RMS/CRB {:.3}, sigma/CRB {:.3}); best window {best_window:.0} m (filter/window {:.3})",
+        fx.len(),
+        rms / sigma,
+        rms / crb,
+        sigma / crb,
+        rms / best_window
+    );
+    Run {
+        fixes: fx.len(),
+        not_ok,
+        rms,
+        sigma,
+        crb,
+        best_window,
+    }
+}
+
+#[test]
+fn the_earth_site_filter_navigates_parkes_at_its_bound_and_beats_the_window() {
+    let runs: Vec<Run> = (1..=4).map(one_seed).collect();
+    let pooled = |f: &dyn Fn(&Run) -> f64| {
+        (runs.iter().map(|r| f(r).powi(2)).sum::<f64>() / runs.len() as f64).sqrt()
+    };
+    let (rms, sigma, crb) = (pooled(&|r| r.rms), pooled(&|r| r.sigma), pooled(&|r| r.crb));
+    eprintln!(
+        "seeds 1-4 pooled: RMS {rms:.0} m, sigma {sigma:.0} m, CRB {crb:.0} m: RMS/CRB {:.3}, RMS/sigma {:.3}, sigma/CRB {:.3}",
+        rms / crb,
+        rms / sigma,
+        sigma / crb
+    );
+    for r in &runs {
+        assert!(r.fixes > 400, "{} fixes", r.fixes);
+        assert_eq!(r.not_ok, 0, "every fix OK");
+        assert!(
+            r.rms <= 0.5 * r.best_window,
+            "filter/window {}",
+            r.rms / r.best_window
+        );
+        // The filter's own sigma is the bound (its model is the data's).
+        assert!(
+            (0.95..=1.05).contains(&(r.sigma / r.crb)),
+            "sigma/CRB {}",
+            r.sigma / r.crb
+        );
+    }
+    assert!(
+        rms <= 1.25 * crb && rms >= 0.8 * crb,
+        "RMS/CRB {}",
+        rms / crb
+    );
+    assert!(
+        (0.8..=1.25).contains(&(rms / sigma)),
+        "RMS/sigma {}",
+        rms / sigma
+    );
+}
