@@ -12,12 +12,13 @@
 //! longitude and height, the clock's offset and rate), causal (at each fix,
 //! the arrivals up to it) and with the filter's prior.
 
+mod common;
+
 use nalgebra::{SMatrix, SVector, Vector3};
 use pulsar_nav::arrival::Arrival;
 use pulsar_nav::dd::Dd;
-use pulsar_nav::engine::{Method, NavConfig, OriginMode};
+use pulsar_nav::engine::Method;
 use pulsar_nav::filter::{FilterConfig, ProcessModel, ProcessNoise};
-use pulsar_nav::pipeline::{fixes, Pipeline, PipelineConfig};
 use pulsar_nav::sim::kepler::KeplerElements;
 use pulsar_nav::sim::observatory::{EarthRotation, GeodeticSite, Observatory};
 use pulsar_nav::sim::scenario::{Scenario, Simulation};
@@ -93,19 +94,9 @@ fn earth_site_filter(sim: &Simulation) -> FilterConfig {
     f
 }
 
+/// The fixes of `method` every [`EVERY_S`] (no arrival refused).
 fn run(sim: &Simulation, method: Method) -> Vec<Fix> {
-    let nav = NavConfig {
-        method,
-        fix_interval_s: EVERY_S,
-        origin: OriginMode::Absolute,
-        ..NavConfig::default()
-    };
-    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
-        nav,
-        sim.frame.sources().to_vec(),
-    ))
-    .unwrap();
-    fixes(pipe.run(&sim.arrivals, |_| {}))
+    common::sim::solve(sim, method, EVERY_S).0
 }
 
 /// (RMS 3-D error, RMS 3-D sigma) over `fixes`.

@@ -72,13 +72,9 @@ fn moving_start(
     }
     s[RATE] = C_M_PER_S * i.clock_rate;
     let mut p = StateMatrix::zeros();
-    match &start.event_covariance {
-        None => {
-            p[(CT, CT)] = (C_M_PER_S * i.sigma_time_s).powi(2);
-            for k in 0..3 {
-                p[(POS + k, POS + k)] = i.sigma_position_m.powi(2);
-            }
-        }
+    let q = match &start.event_covariance {
+        // The sigmas alone: uncorrelated in the state's own axes.
+        None => event_prior(start, i),
         Some(c) => {
             // The event (ct, x) is J s (see the fix's covariance): ct =
             // CT, x = reference + POS + (v_ref / c) CT; so s = J⁻¹ (ct, x).
@@ -86,14 +82,10 @@ fn moving_start(
             for k in 0..3 {
                 j_inv[(1 + k, 0)] = -v_ref[k] / C_M_PER_S;
             }
-            let q = j_inv * c * j_inv.transpose();
-            for a in 0..4 {
-                for b in 0..4 {
-                    p[(CT + a, CT + b)] = q[(a, b)];
-                }
-            }
+            j_inv * c * j_inv.transpose()
         }
-    }
+    };
+    p.fixed_view_mut::<4, 4>(CT, CT).copy_from(&q);
     for a in 0..3 {
         for b in 0..3 {
             p[(VEL + a, VEL + b)] = start.velocity_covariance[(a, b)];
@@ -102,6 +94,19 @@ fn moving_start(
     p[(RATE, RATE)] = (C_M_PER_S * i.sigma_clock_rate).powi(2);
     p[(DRIFT, DRIFT)] = 0.0;
     Ok((s, p, x0))
+}
+
+/// The covariance of the start's event (ct, x): the window fix's, or the
+/// settings' sigmas, uncorrelated.
+fn event_prior(start: &Start, i: &InitialState) -> Matrix4<f64> {
+    start.event_covariance.unwrap_or_else(|| {
+        let mut q = Matrix4::zeros();
+        q[(0, 0)] = (C_M_PER_S * i.sigma_time_s).powi(2);
+        for k in 1..4 {
+            q[(k, k)] = i.sigma_position_m.powi(2);
+        }
+        q
+    })
 }
 
 /// The initial state and covariance of `earth-site`: the prior is on the
@@ -131,15 +136,8 @@ fn earth_site_start(
     // z = (ct, x, v, rate, drift, site) of the receiver is M s: build its
     // prior, then P = M⁻¹ P_z M⁻ᵀ.
     let mut pz = StateMatrix::zeros();
-    match &start.event_covariance {
-        None => {
-            pz[(CT, CT)] = (C_M_PER_S * i.sigma_time_s).powi(2);
-            for k in 0..3 {
-                pz[(POS + k, POS + k)] = i.sigma_position_m.powi(2);
-            }
-        }
-        Some(c) => pz.fixed_view_mut::<4, 4>(CT, CT).copy_from(c),
-    }
+    pz.fixed_view_mut::<4, 4>(CT, CT)
+        .copy_from(&event_prior(start, i));
     pz.fixed_view_mut::<3, 3>(VEL, VEL)
         .copy_from(&start.velocity_covariance);
     pz[(RATE, RATE)] = (C_M_PER_S * i.sigma_clock_rate).powi(2);
