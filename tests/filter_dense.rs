@@ -163,7 +163,7 @@ fn xnav_dense() -> Simulation {
 /// one the orbit model goes round) by the Moon's pull on the Earth over
 /// that lever arm (an estimate, not measured here: ~1e2 m at 0–900 s, a
 /// gravity-gradient error ~1e-4 m/s²): the filter is over-confident
-/// (RMS/σ 2.5–3.4). Measured, not hidden.
+/// (RMS/σ 2.5–2.8). Measured, not hidden.
 #[test]
 fn leo_ephemeris_twin_its_earth_is_not_the_ephemeris_one() {
     let sim = dense(Scenario::leo_ephemeris(propagation()).unwrap());

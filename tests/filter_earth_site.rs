@@ -26,6 +26,9 @@ use pulsar_nav::sim::worldline::{to_f64_vec, WorldLine};
 use pulsar_nav::solver::{Alignment, Fix, FixStatus};
 use pulsar_nav::source::C_M_PER_S;
 use pulsar_nav::time::ClockTime;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
 
 /// Fix interval, s.
 const EVERY_S: f64 = 600.0;
@@ -42,30 +45,38 @@ fn simulate(duration_s: f64, seed: u64) -> Simulation {
         .unwrap()
 }
 
-/// The initial errors given to the filter (and its sigmas).
-struct Start {
-    dx: Vector3<f64>,
-    dv: Vector3<f64>,
-    dsite: Vector3<f64>,
-    dt_s: f64,
+/// The filter's prior: one sigma of the receiver's time, position (per
+/// axis), velocity (per axis), site (per axis) and clock rate.
+struct Prior {
+    sig_t: f64,
     sig_x: f64,
     sig_v: f64,
     sig_site: f64,
-    sig_t: f64,
+    sig_rate: f64,
 }
 
-const START: Start = Start {
-    dx: Vector3::new(4.0e3, -3.0e3, 2.0e3),
-    dv: Vector3::new(20.0, -30.0, 10.0),
-    dsite: Vector3::new(300.0, -400.0, 200.0),
-    dt_s: 3e-6,
+const PRIOR: Prior = Prior {
+    sig_t: 1e-5,
     sig_x: 5e3,
     sig_v: 50.0,
     sig_site: 1e3,
-    sig_t: 1e-5,
+    sig_rate: 1e-10,
 };
 
-fn earth_site_filter(sim: &Simulation) -> FilterConfig {
+/// The earth-site filter started from the truth at clock 0 moved by an
+/// error drawn from its own prior (seeded), so that RMS / σ over seeds
+/// tests the covariance. The rate starts at the truth's (the simulator's
+/// clock is perfect).
+fn earth_site_filter(sim: &Simulation, seed: u64) -> FilterConfig {
+    let mut rng = ChaCha8Rng::seed_from_u64(1000 + seed);
+    let mut draw = |sigma: f64| -> Vector3<f64> {
+        Vector3::from_fn(|_, _| {
+            let z: f64 = StandardNormal.sample(&mut rng);
+            sigma * z
+        })
+    };
+    let (dx, dv, dsite) = (draw(PRIOR.sig_x), draw(PRIOR.sig_v), draw(PRIOR.sig_site));
+    let dt = draw(PRIOR.sig_t).x;
     let t0 = sim.truth.at_clock(ClockTime::ZERO).unwrap();
     let site = Observatory::parkes().ecef_m();
     let mut f = FilterConfig {
@@ -81,16 +92,19 @@ fn earth_site_filter(sim: &Simulation) -> FilterConfig {
         },
         ..FilterConfig::default()
     };
+    // Each fix follows hundreds of arrivals (every pulse: ~6500): a
+    // per-arrival false-alarm rate of 1e-6 keeps false rejections rare.
+    f.nis.alpha = 1e-6;
     f.initial.clock_s = 0.0;
-    f.initial.time_s = t0.t_s.to_f64() + START.dt_s;
-    f.initial.position_m = (t0.event.pos_m + START.dx).into();
-    f.initial.velocity_mps = (t0.vel_m_s + START.dv).into();
-    f.initial.site_m = (site + START.dsite).into();
-    f.initial.sigma_time_s = START.sig_t;
-    f.initial.sigma_position_m = START.sig_x;
-    f.initial.sigma_velocity_mps = START.sig_v;
-    f.initial.sigma_site_m = START.sig_site;
-    f.initial.sigma_clock_rate = 1e-10;
+    f.initial.time_s = t0.t_s.to_f64() + dt;
+    f.initial.position_m = (t0.event.pos_m + dx).into();
+    f.initial.velocity_mps = (t0.vel_m_s + dv).into();
+    f.initial.site_m = (site + dsite).into();
+    f.initial.sigma_time_s = PRIOR.sig_t;
+    f.initial.sigma_position_m = PRIOR.sig_x;
+    f.initial.sigma_velocity_mps = PRIOR.sig_v;
+    f.initial.sigma_site_m = PRIOR.sig_site;
+    f.initial.sigma_clock_rate = PRIOR.sig_rate;
     f
 }
 
@@ -203,17 +217,17 @@ fn crb_rms(sim: &Simulation, fixes: &[Fix]) -> f64 {
         z[(9, 9)] = 1.0;
         z[(10, 10)] = 1.0;
         let w = Theta::from_row_slice(&[
-            START.sig_x,
-            START.sig_x,
-            START.sig_x,
-            START.sig_v,
-            START.sig_v,
-            START.sig_v,
-            START.sig_site,
-            START.sig_site,
-            START.sig_site,
-            START.sig_t,
-            1e-10,
+            PRIOR.sig_x,
+            PRIOR.sig_x,
+            PRIOR.sig_x,
+            PRIOR.sig_v,
+            PRIOR.sig_v,
+            PRIOR.sig_v,
+            PRIOR.sig_site,
+            PRIOR.sig_site,
+            PRIOR.sig_site,
+            PRIOR.sig_t,
+            PRIOR.sig_rate,
         ])
         .map(|s| 1.0 / (s * s));
         z.transpose() * SMatrix::<f64, P, P>::from_diagonal(&w) * z
@@ -244,7 +258,8 @@ fn crb_rms(sim: &Simulation, fixes: &[Fix]) -> f64 {
             d[(i, 9)] = -t.vel_m_s[i];
             d[(i, 10)] = -t.vel_m_s[i] * tau;
         }
-        let cov = d * info.try_inverse().unwrap() * d.transpose();
+        let inv = info.try_inverse().unwrap();
+        let cov = d * inv * d.transpose();
         sum += cov.trace();
     }
     (sum / fixes.len() as f64).sqrt()
@@ -262,11 +277,7 @@ struct Run {
 
 fn one_seed(seed: u64) -> Run {
     let sim = simulate(3.0 * 86_400.0, seed);
-    let mut f = earth_site_filter(&sim);
-    // Each fix follows ~240 arrivals: a per-arrival false-alarm rate of
-    // 1e-6 keeps a false rejection to one fix in ~4000.
-    f.nis.alpha = 1e-6;
-    let fx = run(&sim, Method::Filter(f));
+    let fx = run(&sim, Method::Filter(earth_site_filter(&sim, seed)));
     let not_ok = fx
         .iter()
         .filter(|f| !matches!(f.status, FixStatus::Ok))
@@ -341,6 +352,72 @@ fn the_earth_site_filter_navigates_parkes_at_its_bound_and_beats_the_window() {
         "RMS/CRB {}",
         rms / crb
     );
+    assert!(
+        (0.8..=1.25).contains(&(rms / sigma)),
+        "RMS/sigma {}",
+        rms / sigma
+    );
+}
+
+/// Dense data: Parkes with every pulse (about 1300 arrivals/s), 1 µs,
+/// 600 s, fixes every 5 s; the earth-site filter (started from an error
+/// drawn from its prior, as above) against the window solver (20 s,
+/// degree 2, centred: the accuracy table's) on the same pulses, six seeds
+/// pooled; for the first, the filter's σ against the independent CRB.
+#[test]
+fn on_every_pulse_at_parkes_the_earth_site_filter_beats_the_window() {
+    let (mut f2, mut s2, mut w2, mut n) = (0.0, 0.0, 0.0, 0.0);
+    for seed in 1..=6 {
+        let sim = Scenario::parkes()
+            .every_pulse()
+            .duration_s(600.0)
+            .seed(seed)
+            .build()
+            .unwrap();
+        let f = earth_site_filter(&sim, seed);
+        let fx = common::sim::solve(&sim, Method::Filter(f), 5.0).0;
+        let w = common::sim::solve(
+            &sim,
+            Method::Window {
+                width_s: 20.0,
+                degree: 2,
+                alignment: Alignment::Centred,
+            },
+            5.0,
+        )
+        .0;
+        let (rms, sigma) = score(&sim, &fx);
+        let (wr, ws) = score(&sim, &w);
+        if seed == 1 {
+            let crb = crb_rms(&sim, &fx);
+            eprintln!("seed 1, every pulse: filter sigma {sigma:.1} m, CRB {crb:.1} m");
+            assert!(
+                (0.95..=1.05).contains(&(sigma / crb)),
+                "sigma/CRB {}",
+                sigma / crb
+            );
+        }
+        eprintln!(
+            "seed {seed}, every pulse, {} arrivals: window {} fixes RMS {wr:.0} m sigma {ws:.0} m; filter {} fixes RMS {rms:.0} m sigma {sigma:.0} m (RMS/sigma {:.3}, filter/window {:.3})",
+            sim.arrivals.len(),
+            w.len(),
+            fx.len(),
+            rms / sigma,
+            rms / wr
+        );
+        assert!(fx.len() >= 55 && w.len() >= 55, "{} {}", fx.len(), w.len());
+        f2 += rms * rms;
+        s2 += sigma * sigma;
+        w2 += wr * wr;
+        n += 1.0;
+    }
+    let (rms, sigma, wr) = ((f2 / n).sqrt(), (s2 / n).sqrt(), (w2 / n).sqrt());
+    eprintln!(
+        "seeds 1-6 pooled: filter RMS {rms:.0} m, sigma {sigma:.0} m (RMS/sigma {:.3}); window RMS {wr:.0} m; filter/window {:.3}",
+        rms / sigma,
+        rms / wr
+    );
+    assert!(rms <= wr / 3.0, "filter/window {}", rms / wr);
     assert!(
         (0.8..=1.25).contains(&(rms / sigma)),
         "RMS/sigma {}",

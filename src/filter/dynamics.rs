@@ -340,19 +340,40 @@ impl Dynamics {
 }
 
 /// A square root of the leading `n`×`n` block of a symmetric positive
-/// semi-definite matrix (eigenvalues below zero, from rounding, taken as
-/// zero), embedded in a state matrix: S with S Sᵀ = P on that block.
+/// semi-definite matrix, embedded in a state matrix: the lower-triangular
+/// L with L Lᵀ = P on that block, by a Cholesky factorisation that takes a
+/// pivot at or below rounding (a state held exactly, such as the drift, or
+/// one the data have pinned) as zero, with its column.
+///
+/// Why not an eigendecomposition: nalgebra's `SymmetricEigen` returned
+/// eigenvectors that did not reconstruct such a covariance (variances from
+/// 1e-3 to 1e7, three of them equal): the clock rate's 0.03 m/s became a
+/// velocity's 50 m/s in one step (`tests/filter_earth_site.rs`,
+/// `sqrt_psd` below).
 pub fn sqrt_psd(p: &StateMatrix, n: usize) -> StateMatrix {
-    let block = nalgebra::DMatrix::from_fn(n, n, |i, j| p[(i, j)]);
-    let e = nalgebra::SymmetricEigen::new(block);
-    let mut out = StateMatrix::zeros();
+    let mut l = StateMatrix::zeros();
     for j in 0..n {
-        let l = e.eigenvalues[j].max(0.0).sqrt();
-        for i in 0..n {
-            out[(i, j)] = e.eigenvectors[(i, j)] * l;
+        let mut d = p[(j, j)];
+        for k in 0..j {
+            d -= l[(j, k)] * l[(j, k)];
+        }
+        // Rounding leaves ~n × 1e-16 of the variance (n ≤ 12); a pivot
+        // below 1e-14 of its own diagonal is such a remainder (what is
+        // dropped, a σ of 1e-7 of the component's, is harmless either way).
+        if d.is_nan() || d <= 1e-14 * p[(j, j)] {
+            continue;
+        }
+        let r = d.sqrt();
+        l[(j, j)] = r;
+        for i in j + 1..n {
+            let mut x = p[(i, j)];
+            for k in 0..j {
+                x -= l[(i, k)] * l[(j, k)];
+            }
+            l[(i, j)] = x / r;
         }
     }
-    out
+    l
 }
 
 #[cfg(test)]
@@ -427,6 +448,41 @@ mod tests {
         assert!(e10 > 1e-5 && e10 < 0.05, "{e10}");
         let ratio = e20 / e10;
         assert!((12.0..=20.0).contains(&ratio), "{e10} {e20} {ratio}");
+    }
+
+    #[test]
+    fn the_square_root_reconstructs_a_wide_ranged_covariance() {
+        // The earth-site start's kind: variances from 1e-3 to 3e7 m², a
+        // correlated block, three equal velocity variances, a held drift.
+        let mut p = StateMatrix::zeros();
+        p[(CT, CT)] = 8.99e6;
+        for k in 0..3 {
+            p[(POS + k, POS + k)] = 2.6e7;
+            p[(VEL + k, VEL + k)] = 2500.0;
+            p[(POS + k, CT)] = 3.0e3 * (k as f64 + 1.0);
+            p[(CT, POS + k)] = p[(POS + k, CT)];
+            p[(super::super::state::SITE + k, super::super::state::SITE + k)] = 1e6;
+            p[(POS + k, super::super::state::SITE + k)] = -9.6e5;
+            p[(super::super::state::SITE + k, POS + k)] = -9.6e5;
+        }
+        p[(RATE, RATE)] = 8.99e-4;
+        let l = sqrt_psd(&p, N);
+        let back = l * l.transpose();
+        for i in 0..N {
+            for j in 0..N {
+                let scale = (p[(i, i)] * p[(j, j)]).sqrt().max(1e-30);
+                assert!(
+                    (back[(i, j)] - p[(i, j)]).abs() <= 1e-12 * scale,
+                    "({i}, {j}): {} vs {}",
+                    back[(i, j)],
+                    p[(i, j)]
+                );
+            }
+        }
+        // A held component stays held, and the leading block alone is used.
+        assert_eq!(l.column(DRIFT).norm(), 0.0);
+        let l9 = sqrt_psd(&p, N_MOVING);
+        assert_eq!(l9.fixed_view::<3, 12>(9, 0).norm(), 0.0);
     }
 
     #[test]
