@@ -18,7 +18,7 @@ use nalgebra::{SMatrix, SVector, Vector3};
 use pulsar_nav::arrival::Arrival;
 use pulsar_nav::dd::Dd;
 use pulsar_nav::engine::Method;
-use pulsar_nav::filter::{FilterConfig, ProcessModel, ProcessNoise};
+use pulsar_nav::filter::{FilterConfig, InitialFrom, ProcessModel, ProcessNoise, WindowStart};
 use pulsar_nav::sim::kepler::KeplerElements;
 use pulsar_nav::sim::observatory::{EarthRotation, GeodeticSite, Observatory};
 use pulsar_nav::sim::scenario::{Scenario, Simulation};
@@ -423,4 +423,54 @@ fn on_every_pulse_at_parkes_the_earth_site_filter_beats_the_window() {
         "RMS/sigma {}",
         rms / sigma
     );
+}
+
+/// Without a prior on the receiver: the filter starts from the first OK
+/// fix of a trailing window solver (600 s, degree 2) on the same arrivals,
+/// the site from the observatory's surveyed position (σ 1 km), as a user
+/// at a real observatory would run it (`filter.initial.from: window_fix`).
+#[test]
+fn the_earth_site_filter_can_start_from_the_first_window_fix() {
+    let sim = simulate(86_400.0, 5);
+    let mut f = earth_site_filter(&sim, 5);
+    f.initial_from = InitialFrom::WindowFix;
+    // A window of an hour fails its chi-square test (the rotating site is
+    // no parabola over it: the "long windows fail"); 600 s fits.
+    f.window_start = WindowStart {
+        width_s: 600.0,
+        degree: 2,
+    };
+    f.initial.site_m = Observatory::parkes().ecef_m().into();
+    let fx = run(&sim, Method::Filter(f));
+    let (rms, sigma) = score(&sim, &fx);
+    let late: Vec<Fix> = fx
+        .iter()
+        .filter(|f| f.epoch.seconds_f64() >= 43_200.0)
+        .cloned()
+        .collect();
+    let (late_rms, late_sigma) = score(&sim, &late);
+    let not_ok = fx
+        .iter()
+        .filter(|f| !matches!(f.status, FixStatus::Ok))
+        .count();
+    eprintln!(
+        "from the first window fix (at {:.0} s): {} fixes ({not_ok} not OK), RMS {rms:.0} m, sigma {sigma:.0} m (RMS/sigma {:.3}); from 12 h: RMS {late_rms:.0} m, sigma {late_sigma:.0} m",
+        fx[0].epoch.seconds_f64(),
+        fx.len(),
+        rms / sigma
+    );
+    // One seed, errors correlated along the run: loose two-sided bands.
+    assert!(fx.len() >= 140, "{} fixes", fx.len());
+    assert_eq!(not_ok, 0);
+    assert!(
+        (0.7..=1.4).contains(&(rms / sigma)),
+        "RMS/sigma {}",
+        rms / sigma
+    );
+    assert!(
+        (0.5..=1.5).contains(&(late_rms / late_sigma)),
+        "from 12 h RMS/sigma {}",
+        late_rms / late_sigma
+    );
+    assert!(late_sigma < 1.5e3, "from 12 h sigma {late_sigma} m");
 }
