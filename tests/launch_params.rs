@@ -217,3 +217,56 @@ fn parkes_8msp_file_is_the_parkes8_scenario() {
     let (g, _, _) = dops(&s);
     assert!(g > 1.0 && g < 3.0, "GDOP {g}");
 }
+
+#[test]
+fn parkes_earth_site_file_runs_the_earth_site_filter_on_a_simulated_day() {
+    use pulsar_nav::filter::{InitialFrom, ProcessModel};
+    use pulsar_nav::pipeline::{fixes, Pipeline, PipelineConfig};
+    use pulsar_nav::sim::observatory::Observatory;
+    use pulsar_nav::sim::scenario::Scenario;
+    let s = setup("parkes_earth_site.yaml");
+    let Method::Filter(f) = s.cfg.method else {
+        panic!("{:?}", s.cfg.method)
+    };
+    assert_eq!(f.process_model, ProcessModel::EarthSite);
+    assert_eq!(f.initial_from, InitialFrom::WindowFix);
+    let site = nalgebra::Vector3::from(f.initial.site_m);
+    assert!((site - Observatory::parkes().ecef_m()).norm() < 0.01);
+    for (a, b) in s.sources.iter().zip(paper_quartet()) {
+        assert!((a.nhat() - b.nhat()).norm() < 1e-15, "{}", a.name);
+    }
+    let sim = Scenario::parkes()
+        .duration_s(86_400.0)
+        .seed(7)
+        .build()
+        .unwrap();
+    let mut pipe = Pipeline::new(PipelineConfig::with_sources(
+        s.cfg.clone(),
+        s.sources.clone(),
+    ))
+    .unwrap();
+    let fx = fixes(pipe.run(&sim.arrivals, |_| {}));
+    assert!(fx.len() >= 140, "{} fixes", fx.len());
+    assert!(fx.iter().all(|f| f.status.label() == "ok"));
+    let (mut e2, mut s2, mut n) = (0.0, 0.0, 0.0);
+    for f in fx.iter().filter(|f| f.epoch.seconds_f64() >= 43_200.0) {
+        let t = sim.truth.at_clock(f.epoch).unwrap();
+        e2 += (f.event.pos_m - t.event.pos_m).norm_squared();
+        s2 += f.covariance.fixed_view::<3, 3>(1, 1).trace();
+        n += 1.0;
+    }
+    let (rms, sigma) = ((e2 / n).sqrt(), (s2 / n).sqrt());
+    eprintln!(
+        "parkes_earth_site.yaml, 1 day: {} fixes; from 12 h RMS {rms:.0} m, sigma {sigma:.0} m",
+        fx.len()
+    );
+    assert!(sigma < 1.5e3, "sigma {sigma} m");
+    // One seed, its errors correlated along the day (seeds 1-8 spread 0.57
+    // to 1.63, pooled 1.03): a sanity band; the covariance's honesty is
+    // tested over seeds in tests/filter_earth_site.rs.
+    assert!(
+        (0.3..=2.5).contains(&(rms / sigma)),
+        "RMS/sigma {}",
+        rms / sigma
+    );
+}
