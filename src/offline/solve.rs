@@ -379,7 +379,10 @@ fn settings_metadata(
     }
     if let Method::Filter(f) = &cfg.method {
         m.insert("filter.process_model".into(), f.process_model.to_string());
-        m.insert("filter.central_body".into(), f.central_body.to_string());
+        // Only `orbit` goes round a central body (earth-site's is the Sun).
+        if f.process_model == crate::filter::ProcessModel::Orbit {
+            m.insert("filter.central_body".into(), f.central_body.to_string());
+        }
     }
     m.insert("fix_interval_s".into(), format!("{}", cfg.fix_interval_s));
     if let Some(p) = &sum.propagation {
