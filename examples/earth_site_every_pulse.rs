@@ -35,6 +35,9 @@ struct Args {
     /// Fix interval, s.
     #[arg(long, default_value_t = 600.0)]
     fix_interval_s: f64,
+    /// Print every fix (clock, error, sigma, status).
+    #[arg(long)]
+    each_fix: bool,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -64,7 +67,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             },
             ..FilterConfig::default()
         };
-        f.nis.alpha = 1e-6;
+        // ~780 000 arrivals per 600-s fix: a per-arrival false-alarm rate
+        // of 1e-9 leaves about one false rejection in a thousand fixes.
+        f.nis.alpha = 1e-9;
         f.initial.clock_s = 0.0;
         f.initial.time_s = t0.t_s.to_f64() + draw(1e-5).x;
         f.initial.position_m = (t0.event.pos_m + draw(5e3)).into();
@@ -87,7 +92,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ))?;
         let names: Vec<String> = run.frame.sources().iter().map(|s| s.name.clone()).collect();
         let (mut n, mut refused) = (0u64, 0u64);
-        let mut score = Score::default();
+        let mut score = Score {
+            each_fix: args.each_fix,
+            ..Score::default()
+        };
         let mut out = Vec::new();
         let truth = run.truth.clone();
         while let Some(a) = run.next_arrival() {
@@ -118,7 +126,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         pipe.finish(&mut out);
         score.take(&truth, &mut out)?;
-        let Score { fixes, not_ok, e2, s2, last } = score;
+        let Score {
+            fixes,
+            not_ok,
+            e2,
+            s2,
+            last,
+            ..
+        } = score;
         let k = fixes.max(1) as f64;
         println!(
             "earth-site filter, Parkes every pulse, {:.0} s, seed {}: {n} arrivals ({refused} refused), {fixes} fixes ({not_ok} not OK), RMS 3-D error {:.1} m, RMS 3-D sigma {:.1} m (RMS/sigma {:.3}); last fix at {:.0} s: error {:.1} m, sigma {:.1} m; {:.0} s wall",
@@ -146,6 +161,7 @@ struct Score {
     s2: f64,
     /// The latest fix: clock reading, 3-D error, 3-D sigma.
     last: (f64, f64, f64),
+    each_fix: bool,
 }
 
 impl Score {
@@ -163,6 +179,15 @@ impl Score {
                 self.fixes += 1;
                 self.not_ok += usize::from(!matches!(fx.status, pulsar_nav::solver::FixStatus::Ok));
                 self.last = (fx.epoch.seconds_f64(), e.sqrt(), s.sqrt());
+                if self.each_fix {
+                    eprintln!(
+                        "fix at {:.0} s: error {:.2} m, sigma {:.2} m, {}",
+                        self.last.0,
+                        self.last.1,
+                        self.last.2,
+                        fx.status.label()
+                    );
+                }
             }
         }
         Ok(())

@@ -40,18 +40,30 @@ pub struct Environment {
     /// `earth-site`: the Earth-fixed frame (the central body is then the
     /// Sun, about which the geocentre moves).
     pub spin: Option<SpinState>,
+    /// `earth-site`: the reference ellipse's heliocentric position, m (the
+    /// central path is the Sun's plus it; the state is the geocentre's
+    /// departure from it).
+    pub reference: Option<Vector3<f64>>,
 }
 
 impl Environment {
-    /// `earth-site`'s: the Sun at `sun` (position, velocity), no third
-    /// bodies, the Earth's frame `spin`.
-    pub fn earth_site(sun: (Vector3<f64>, Vector3<f64>), spin: SpinState) -> Environment {
+    /// `earth-site`'s: the Sun at `sun` (position, velocity), the
+    /// geocentre's reference ellipse at `reference` (heliocentric position,
+    /// velocity; none before the start sets it), no third bodies, the
+    /// Earth's frame `spin`.
+    pub fn earth_site(
+        sun: (Vector3<f64>, Vector3<f64>),
+        reference: Option<(Vector3<f64>, Vector3<f64>)>,
+        spin: SpinState,
+    ) -> Environment {
+        let (rp, rv) = reference.unwrap_or((Vector3::zeros(), Vector3::zeros()));
         Environment {
-            central_pos: sun.0,
-            central_vel: sun.1,
+            central_pos: sun.0 + rp,
+            central_vel: sun.1 + rv,
             third: [(Vector3::zeros(), 0.0), (Vector3::zeros(), 0.0)],
             pole: spin.omega.normalize(),
             spin: Some(spin),
+            reference: reference.map(|r| r.0),
         }
     }
 }
@@ -155,6 +167,7 @@ impl BodyPaths {
             third: [(sun, GM_SUN), (o, gm_other)],
             pole,
             spin: None,
+            reference: None,
         })
     }
 

@@ -23,6 +23,7 @@ use nalgebra::Vector3;
 
 use super::bodies::{constants, BodyPaths, Environment};
 use super::config::{FilterConfig, ProcessModel};
+use super::kepler_reference::KeplerReference;
 use super::state::{
     pos, site, vel, Epoch0, StateMatrix, StateVector, CT, DRIFT, N, N_MOVING, POS, RATE, VEL,
 };
@@ -44,6 +45,8 @@ pub struct Dynamics {
     /// gravitational delay model; in flat spacetime it keeps special
     /// relativity's proper time).
     solar_potential: bool,
+    /// `earth-site`: the geocentre's reference ellipse (set at the start).
+    reference: Option<KeplerReference>,
 }
 
 /// The acceleration of `orbit` relative to the central body at `p` (m), m/s².
@@ -93,7 +96,14 @@ impl Dynamics {
             gm,
             radius,
             solar_potential: false,
+            reference: None,
         })
+    }
+
+    /// `earth-site`: the geocentre's reference ellipse, from the start on.
+    pub fn with_reference(mut self, reference: KeplerReference) -> Dynamics {
+        self.reference = Some(reference);
+        self
     }
 
     /// `earth-site`: the clock runs in the Sun's potential (set with a
@@ -125,7 +135,12 @@ impl Dynamics {
                     Some(p) => p.sun(t)?,
                     None => (Vector3::zeros(), Vector3::zeros()),
                 };
-                Ok(Some(Environment::earth_site(sun, self.cfg.earth.at(t))))
+                let reference = self.reference.map(|r| r.state(t));
+                Ok(Some(Environment::earth_site(
+                    sun,
+                    reference,
+                    self.cfg.earth.at(t),
+                )))
             }
             _ => Ok(None),
         }
@@ -149,7 +164,9 @@ impl Dynamics {
                 let v = self.receiver_velocity(s, e);
                 let potential = match e.spin {
                     None => self.gm / pos(s).norm(),
-                    Some(_) if self.solar_potential => self.gm / pos(s).norm(),
+                    Some(_) if self.solar_potential => {
+                        self.gm / (e.reference.unwrap_or_default() + pos(s)).norm()
+                    }
                     Some(_) => 0.0,
                 };
                 let l = (0.5 * v.norm_squared() + potential) / (C_M_PER_S * C_M_PER_S);
@@ -166,9 +183,17 @@ impl Dynamics {
         let v = vel(s);
         let a = match env {
             Some(e) if e.spin.is_some() => {
-                let p = pos(s);
+                // Two-body about the Sun, less the reference's own (its
+                // path carries that): the state is the departure from it.
+                let reference = e.reference.unwrap_or_default();
+                let p = reference + pos(s);
                 let r2 = p.norm_squared();
-                -self.gm / (r2 * r2.sqrt()) * p
+                let mut a = -self.gm / (r2 * r2.sqrt()) * p;
+                if e.reference.is_some() {
+                    let q2 = reference.norm_squared();
+                    a += self.gm / (q2 * q2.sqrt()) * reference;
+                }
+                a
             }
             Some(e) => orbit_acceleration(&pos(s), e, self.gm, self.j2, self.radius),
             None => Vector3::zeros(),
@@ -401,6 +426,7 @@ mod tests {
             j2: 0.0,
             radius,
             solar_potential: false,
+            reference: None,
         };
         let far = Vector3::new(1e15, 0.0, 0.0);
         let env = Environment {
@@ -409,6 +435,7 @@ mod tests {
             third: [(far, 0.0), (far, 0.0)],
             pole: Vector3::z(),
             spin: None,
+            reference: None,
         };
         (d, env)
     }

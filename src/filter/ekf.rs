@@ -9,6 +9,7 @@ use super::batch::{position_sigma, BatchArc, MAX_ARRIVALS};
 use super::bodies::{BodyPaths, Environment};
 use super::config::{FilterConfig, InitialState, ProcessModel};
 use super::dynamics::Dynamics;
+use super::kepler_reference::KeplerReference;
 use super::measurement::{innovation, Innovation, PulseObservation};
 use super::nis::{NisGate, Verdict};
 use super::state::{
@@ -17,7 +18,7 @@ use super::state::{
 use super::FilterError;
 use crate::dd::Dd;
 use crate::frame::{Event, NullFrame};
-use crate::gravity::Propagation;
+use crate::gravity::{Propagation, GM_SUN};
 use crate::source::C_M_PER_S;
 use crate::time::ClockTime;
 
@@ -113,10 +114,10 @@ fn event_prior(start: &Start, i: &InitialState) -> Matrix4<f64> {
 /// receiver's event and velocity (as for the other models) and on the
 /// site, independently; the geocentre's follows from them.
 fn earth_site_start(
-    dynamics: &Dynamics,
+    dynamics: Dynamics,
     start: &Start,
     i: &InitialState,
-) -> Result<(StateVector, StateMatrix), FilterError> {
+) -> Result<(Dynamics, StateVector, StateMatrix), FilterError> {
     let mut s = StateVector::zeros();
     for k in 0..3 {
         s[SITE + k] = i.site_m[k];
@@ -127,12 +128,21 @@ fn earth_site_start(
         .ok_or(FilterError::NoEphemeris)?;
     let spin = env.spin.ok_or(FilterError::NoEphemeris)?;
     let (x_site, v_site) = spin.carry(&site(&s));
+    // The geocentre relative to the Sun: the reference ellipse goes
+    // through it, and the state starts at zero departure.
     let p_geo = start.position_m - env.central_pos - x_site;
     let v_geo = start.velocity_mps - env.central_vel - v_site;
-    for k in 0..3 {
-        s[POS + k] = p_geo[k];
-        s[VEL + k] = v_geo[k];
-    }
+    let reference = KeplerReference::new(start.t_s, p_geo, v_geo, GM_SUN).ok_or_else(|| {
+        super::config_error(
+            "filter.initial.velocity_mps",
+            format!("{:?}", start.velocity_mps.as_slice()),
+            "with filter.initial.position_m, must put the geocentre on a bound orbit about the Sun (earth-site)",
+        )
+    })?;
+    let dynamics = dynamics.with_reference(reference);
+    let env = dynamics
+        .environment(start.clock, &s)?
+        .ok_or(FilterError::NoEphemeris)?;
     // z = (ct, x, v, rate, drift, site) of the receiver is M s: build its
     // prior, then P = M⁻¹ P_z M⁻ᵀ.
     let mut pz = StateMatrix::zeros();
@@ -153,7 +163,7 @@ fn earth_site_start(
         clock_s: start.clock.seconds_f64(),
     })?;
     let p = m_inv * pz * m_inv.transpose();
-    Ok((s, (p + p.transpose()) * 0.5))
+    Ok((dynamics, s, (p + p.transpose()) * 0.5))
 }
 
 /// The receiver's event (ct, x) and velocity as linear functions of the
@@ -330,11 +340,12 @@ impl Ekf {
         };
         let dynamics =
             Dynamics::new(cfg, paths, epoch0)?.with_solar_potential(!propagation.is_flat());
-        let (s, p, x0) = if cfg.process_model == ProcessModel::EarthSite {
-            let (s, p) = earth_site_start(&dynamics, start, &i)?;
-            (s, p, Vector3::zeros())
+        let (dynamics, s, p, x0) = if cfg.process_model == ProcessModel::EarthSite {
+            let (dynamics, s, p) = earth_site_start(dynamics, start, &i)?;
+            (dynamics, s, p, Vector3::zeros())
         } else {
-            moving_start(&dynamics, start, &i)?
+            let (s, p, x0) = moving_start(&dynamics, start, &i)?;
+            (dynamics, s, p, x0)
         };
         if !s.iter().chain(p.iter()).all(|x| x.is_finite()) {
             return Err(FilterError::NotFinite {
@@ -459,6 +470,7 @@ impl Ekf {
                     third: [(Vector3::zeros(), 0.0), (Vector3::zeros(), 0.0)],
                     pole: Vector3::z(),
                     spin: None,
+                    reference: None,
                 };
                 (self.x0 + pos(s), vel(s), event_jacobian(&fixed, s))
             }

@@ -25,6 +25,7 @@ pub mod config;
 pub mod dynamics;
 pub mod earth_spin;
 pub mod ekf;
+pub mod kepler_reference;
 pub mod measurement;
 pub mod nis;
 pub mod output;
