@@ -11,8 +11,9 @@
 //!   a = two-body + J2 (pole of date) + Sun and Moon (or Earth) as third
 //!   bodies, p and v relative to the central body.
 //!
-//! - `earth-site`: p and v are the geocentre's relative to the Sun
-//!   (two-body about the Sun), the receiver is at p + R(t) site with the
+//! - `earth-site`: p and v are the geocentre's departure from a two-body
+//!   ellipse about the Sun (the reference, in closed form; the departure
+//!   moves under the difference of the Sun's pull), the receiver is at p + R(t) site with the
 //!   known rotation R, and g = (1 + s_rate/c)(1 + |v_rcv|²/2c² [+ GM☉/(r c²)
 //!   with a gravitational delay model]): the diurnal term of the clock
 //!   (v_orbit · v_rotation / c², ±2 µs) is in the model, not in the noise.

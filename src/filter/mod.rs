@@ -11,9 +11,9 @@
 //! double-double) and only the small offset `s_ct` in the state. Positions
 //! are kept relative to a reference (the central body's ephemeris path for
 //! `orbit`, the initial position for `kinematic`), so no f64 of the state
-//! ever holds a 1e11–1e16 m term; `earth-site` keeps the geocentre relative
-//! to the Sun (~1.5e11 m, resolved to 3e-5 m) and the site, Earth-fixed,
-//! apart.
+//! ever holds a 1e11–1e16 m term; `earth-site` keeps the geocentre's departure
+//! from a two-body ellipse about the Sun ([`kepler_reference`]) and the
+//! site, Earth-fixed, apart.
 //!
 //! Pure core: no I/O. [`ekf::Ekf`] is the estimator, [`run::FilterRun`] the
 //! part the [`crate::engine::Navigator`] drives (queue, clock order, fix

@@ -23,7 +23,8 @@ pub const RATE: usize = 7;
 /// c times its drift, m/s².
 pub const DRIFT: usize = 8;
 /// `earth-site`: the receiver's position in the Earth-fixed frame, m (3).
-/// There POS and VEL are the geocentre's, relative to the Sun.
+/// There POS and VEL are the geocentre's departure from its reference
+/// ellipse about the Sun ([`super::kepler_reference`]).
 pub const SITE: usize = 9;
 
 /// A state vector.
