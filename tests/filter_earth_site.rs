@@ -177,20 +177,32 @@ fn path_jacobians(ts: &[Dd]) -> Vec<SMatrix<f64, 3, P>> {
     out
 }
 
-/// The causal Cramér–Rao bound of the 3-D position at each fix epoch
-/// (RMS over the fixes), for the arrivals of `sim` and the filter's prior.
+/// [`crb_rms_at`] at the fixes' epochs, for the arrivals themselves.
 fn crb_rms(sim: &Simulation, fixes: &[Fix]) -> f64 {
+    let epochs: Vec<ClockTime> = fixes.iter().map(|f| f.epoch).collect();
+    crb_rms_at(sim, &epochs, |_| 1.0)
+}
+
+/// The causal Cramér–Rao bound of the 3-D position at each of `epochs`
+/// (RMS over them), for the arrivals of `sim` and the filter's prior. Each
+/// arrival counts `weight(its period)` times: 1 for the arrivals
+/// themselves; 10 s / T for 10-s samples standing for every pulse of the
+/// 10 s before them (the information of a pulse changes by nothing that
+/// matters in 10 s: `the_binned_bound_is_the_every_pulse_bound`).
+fn crb_rms_at(sim: &Simulation, epochs: &[ClockTime], weight: impl Fn(f64) -> f64) -> f64 {
     let sigma = 1e-6;
     // Receptions: coordinate time and direction.
-    let arrivals: Vec<(f64, Dd, Vector3<f64>)> = sim
+    let arrivals: Vec<(f64, Dd, Vector3<f64>, f64)> = sim
         .arrivals
         .iter()
         .enumerate()
         .map(|(i, a): (usize, &Arrival)| {
+            let src = sim.frame.source(a.source);
             (
                 a.clock.seconds_f64(),
                 sim.truth.arrival_t_s(i).unwrap(),
-                sim.frame.source(a.source).nhat(),
+                src.nhat(),
+                weight(src.period_s()),
             )
         })
         .collect();
@@ -235,10 +247,10 @@ fn crb_rms(sim: &Simulation, fixes: &[Fix]) -> f64 {
     let mut info = prior;
     let mut next = 0;
     let mut sum = 0.0;
-    for f in fixes {
-        let tau = f.epoch.seconds_f64();
+    for epoch in epochs {
+        let tau = epoch.seconds_f64();
         while next < arrivals.len() && arrivals[next].0 <= tau {
-            let (clock, t, n) = &arrivals[next];
+            let (clock, t, n, w) = &arrivals[next];
             let v = nominal.state(*t).vel_m_s;
             // c t + n̂·x(t) = λ k: δt = −n̂·δx / (c + n̂·v); the reading
             // moves with t, and by the offset and rate·τ.
@@ -247,12 +259,12 @@ fn crb_rms(sim: &Simulation, fixes: &[Fix]) -> f64 {
             g += row;
             g[9] = 1.0;
             g[10] = *clock;
-            info += g * g.transpose() / (sigma * sigma);
+            info += g * g.transpose() * (*w / (sigma * sigma));
             next += 1;
         }
         // The position at clock reading τ: x(t(τ)), t = τ − offset − rate τ
         // (to first order).
-        let t = sim.truth.at_clock(f.epoch).unwrap();
+        let t = sim.truth.at_clock(*epoch).unwrap();
         let mut d = path_jacobians(&[t.t_s])[0];
         for i in 0..3 {
             d[(i, 9)] = -t.vel_m_s[i];
@@ -262,7 +274,7 @@ fn crb_rms(sim: &Simulation, fixes: &[Fix]) -> f64 {
         let cov = d * inv * d.transpose();
         sum += cov.trace();
     }
-    (sum / fixes.len() as f64).sqrt()
+    (sum / epochs.len() as f64).sqrt()
 }
 
 /// One seed's figures.
@@ -473,4 +485,46 @@ fn the_earth_site_filter_can_start_from_the_first_window_fix() {
         late_rms / late_sigma
     );
     assert!(late_sigma < 1.5e3, "from 12 h sigma {late_sigma} m");
+}
+
+/// Every pulse's bound from 10-s samples, weighted 10 s / T (the cheap
+/// bound for runs of 3e8 pulses), against the bound from the pulses
+/// themselves: 600 s of Parkes, at every 10 s from 300 s on (in the first
+/// minutes a sample, all at one instant, lacks the lever arm its 10 s of
+/// pulses give the velocity: 8 % off at 10–590 s).
+#[test]
+fn the_binned_bound_is_the_every_pulse_bound() {
+    let dense = Scenario::parkes()
+        .every_pulse()
+        .duration_s(600.0)
+        .seed(1)
+        .build()
+        .unwrap();
+    let sampled = simulate(600.0, 1);
+    let epochs: Vec<ClockTime> = (30..=59)
+        .map(|k| ClockTime::from_seconds_f64(10.0 * k as f64).unwrap())
+        .collect();
+    let exact = crb_rms_at(&dense, &epochs, |_| 1.0);
+    let binned = crb_rms_at(&sampled, &epochs, |period| 10.0 / period);
+    eprintln!(
+        "600 s every pulse: CRB {exact:.2} m from the pulses, {binned:.2} m from 10-s samples"
+    );
+    assert!((binned / exact - 1.0).abs() < 0.01, "{binned} vs {exact}");
+}
+
+/// The bound of the three-day every-pulse run (`examples/
+/// earth_site_every_pulse.rs`: fixes every 600 s), which the issue compares
+/// its RMS with when it is above 24 m.
+#[test]
+fn the_three_day_every_pulse_bound() {
+    let sampled = simulate(3.0 * 86_400.0, 1);
+    let epochs: Vec<ClockTime> = (1..=431)
+        .map(|k| ClockTime::from_seconds_f64(600.0 * k as f64).unwrap())
+        .collect();
+    let crb = crb_rms_at(&sampled, &epochs, |period| 10.0 / period);
+    eprintln!(
+        "3 days every pulse, fixes every 600 s: RMS CRB {crb:.2} m (1.25 x: {:.2} m)",
+        1.25 * crb
+    );
+    assert!((20.0..40.0).contains(&crb), "{crb}");
 }
