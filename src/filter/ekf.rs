@@ -491,7 +491,17 @@ impl Ekf {
         obs: &PulseObservation,
         s: &StateVector,
     ) -> Result<Innovation, FilterError> {
-        let k = self.kinematics_at(obs.clock, s)?;
+        self.linearised(obs, obs.clock, s)
+    }
+
+    /// The measurement of `obs` linearised at state `s` at clock `tau`.
+    fn linearised(
+        &self,
+        obs: &PulseObservation,
+        tau: ClockTime,
+        s: &StateVector,
+    ) -> Result<Innovation, FilterError> {
+        let k = self.kinematics_at(tau, s)?;
         innovation(
             &self.frame,
             &self.propagation,
@@ -505,16 +515,7 @@ impl Ekf {
 
     /// The innovation of `obs` at the current state (no update).
     pub fn innovation(&self, obs: &PulseObservation) -> Result<(Innovation, f64), FilterError> {
-        let k = self.kinematics()?;
-        let inn = innovation(
-            &self.frame,
-            &self.propagation,
-            obs,
-            &k.event,
-            &k.u,
-            &k.jacobian.event,
-        )
-        .map_err(|e| FilterError::Ephemeris(e.to_string()))?;
+        let inn = self.linearised(obs, self.tau, &self.s)?;
         let hph = (inn.h.transpose() * self.p * inn.h)[0];
         // Underweighting (Lear): while the prior is far wider than the
         // measurement, the linear update overstates what one arrival tells
