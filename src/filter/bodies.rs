@@ -8,7 +8,7 @@ use super::earth_spin::SpinState;
 use super::FilterError;
 use crate::dd::Dd;
 use crate::ephemeris::Body;
-use crate::gravity::{Propagation, GM_EARTH, GM_SUN};
+use crate::gravity::{mass_ratio, Propagation, GM_EARTH, GM_SUN};
 use crate::timescale::Tdb;
 
 /// GM of the Moon, m³/s² (DE421).
@@ -33,37 +33,40 @@ pub struct Environment {
     pub central_pos: Vector3<f64>,
     /// Its barycentric velocity, m/s.
     pub central_vel: Vector3<f64>,
-    /// Third bodies: position relative to the central body, m, and GM.
-    pub third: [(Vector3<f64>, f64); 2],
+    /// Third bodies: position relative to the central body (`earth-site`:
+    /// to the Sun), m, and GM.
+    pub third: Vec<(Vector3<f64>, f64)>,
     /// The central body's rotation pole (unit vector, ICRS).
     pub pole: Vector3<f64>,
     /// `earth-site`: the Earth-fixed frame (the central body is then the
     /// Sun, about which the geocentre moves).
     pub spin: Option<SpinState>,
-    /// `earth-site`: the reference ellipse's heliocentric position, m (the
-    /// central path is the Sun's plus it; the state is the geocentre's
-    /// departure from it).
-    pub reference: Option<Vector3<f64>>,
+    /// `earth-site`: the reference ellipse's heliocentric position, m, and
+    /// velocity, m/s (the central path is the Sun's plus it; the state is
+    /// the geocentre's departure from it).
+    pub reference: Option<(Vector3<f64>, Vector3<f64>)>,
 }
 
 impl Environment {
     /// `earth-site`'s: the Sun at `sun` (position, velocity), the
     /// geocentre's reference ellipse at `reference` (heliocentric position,
-    /// velocity; none before the start sets it), no third bodies, the
-    /// Earth's frame `spin`.
+    /// velocity; none before the start sets it), the Moon and the planets
+    /// `third` (heliocentric; none without an ephemeris), the Earth's frame
+    /// `spin`.
     pub fn earth_site(
         sun: (Vector3<f64>, Vector3<f64>),
         reference: Option<(Vector3<f64>, Vector3<f64>)>,
+        third: Vec<(Vector3<f64>, f64)>,
         spin: SpinState,
     ) -> Environment {
         let (rp, rv) = reference.unwrap_or((Vector3::zeros(), Vector3::zeros()));
         Environment {
             central_pos: sun.0 + rp,
             central_vel: sun.1 + rv,
-            third: [(Vector3::zeros(), 0.0), (Vector3::zeros(), 0.0)],
+            third,
             pole: spin.omega.normalize(),
             spin: Some(spin),
-            reference: reference.map(|r| r.0),
+            reference,
         }
     }
 }
@@ -164,16 +167,23 @@ impl BodyPaths {
         Ok(Environment {
             central_pos,
             central_vel,
-            third: [(sun, GM_SUN), (o, gm_other)],
+            third: vec![(sun, GM_SUN), (o, gm_other)],
             pole,
             spin: None,
             reference: None,
         })
     }
 
-    /// The Sun's barycentric position and velocity at coordinate time
-    /// `t_s` (what `earth-site` measures the geocentre from).
-    pub fn sun(&self, t_s: Dd) -> Result<(Vector3<f64>, Vector3<f64>), FilterError> {
+    /// `earth-site`'s bodies at coordinate time `t_s`: the Sun's
+    /// barycentric position and velocity (what the geocentre is measured
+    /// from), and the Moon and the planets relative to the Sun with their
+    /// GM (the third bodies of the geocentre's heliocentric motion: the
+    /// Moon alone moves it by ~8 km in 6 h off a two-body ellipse).
+    #[allow(clippy::type_complexity)]
+    pub fn sun_and_third_bodies(
+        &self,
+        t_s: Dd,
+    ) -> Result<((Vector3<f64>, Vector3<f64>), Vec<(Vector3<f64>, f64)>), FilterError> {
         let tdb = self
             .propagation
             .tdb_at(t_s)
@@ -182,6 +192,43 @@ impl BodyPaths {
         let vel = (self.position(Body::Sun, tdb.add_seconds(VEL_H_S))?
             - self.position(Body::Sun, tdb.add_seconds(-VEL_H_S))?)
             / (2.0 * VEL_H_S);
-        Ok((pos, vel))
+        let mut third = Vec::with_capacity(GEOCENTRE_THIRD_BODIES.len());
+        for (body, gm) in GEOCENTRE_THIRD_BODIES {
+            third.push((self.position(body, tdb)? - pos, gm));
+        }
+        Ok(((pos, vel), third))
     }
+}
+
+/// The third bodies of the geocentre's motion about the Sun, with their GM
+/// (the planets' system values of PINT's mass ratios; the Earth's own mass
+/// is in the two-body term, [`EARTH_SITE_TWO_BODY_GM`]).
+pub const GEOCENTRE_THIRD_BODIES: [(Body, f64); 8] = [
+    (Body::Moon, GM_MOON),
+    (Body::Mercury, GM_SUN / mass_ratio::MERCURY),
+    (Body::Venus, GM_SUN / mass_ratio::VENUS),
+    (Body::Mars, GM_SUN / mass_ratio::MARS),
+    (Body::Jupiter, GM_SUN / mass_ratio::JUPITER),
+    (Body::Saturn, GM_SUN / mass_ratio::SATURN),
+    (Body::Uranus, GM_SUN / mass_ratio::URANUS),
+    (Body::Neptune, GM_SUN / mass_ratio::NEPTUNE),
+];
+
+/// GM of the geocentre's two-body motion about the Sun with an ephemeris:
+/// G(M☉ + M⊕), the Sun's pull and its reflex to the Earth (the Earth's
+/// share, 3e-6 of the pull, is ~4 m in 6 h).
+pub const EARTH_SITE_TWO_BODY_GM: f64 = GM_SUN + GM_EARTH;
+
+/// The pull of third bodies `third` (positions relative to the origin body,
+/// GM) on a point at `p` relative to it, less their pull on the origin
+/// body (whose path is read, not integrated), m/s².
+pub fn third_body_pull(p: &Vector3<f64>, third: &[(Vector3<f64>, f64)]) -> Vector3<f64> {
+    let mut a = Vector3::zeros();
+    for (rb, gmb) in third {
+        let d = rb - p;
+        let dn = d.norm();
+        let rn = rb.norm();
+        a += *gmb * (d / (dn * dn * dn) - rb / (rn * rn * rn));
+    }
+    a
 }

@@ -12,9 +12,10 @@ pub enum ProcessModel {
     /// (or Earth) as third bodies, white-noise acceleration for the rest.
     Orbit,
     /// A receiver fixed on the rotating Earth (the paper's observatory
-    /// case): the site (Earth-fixed) and the geocentre's two-body orbit
-    /// about the Sun are estimated, the rotation (`filter.earth.*`) is
-    /// known.
+    /// case): the site (Earth-fixed) and the geocentre's orbit about the
+    /// Sun are estimated (two-body; with an ephemeris, also the Moon and
+    /// the planets and the Sun's Schwarzschild term), the rotation
+    /// (`filter.earth.*`) is known.
     EarthSite,
 }
 crate::named_enum!(ProcessModel, "filter process model", [

@@ -13,7 +13,9 @@
 //!
 //! - `earth-site`: p and v are the geocentre's departure from a two-body
 //!   ellipse about the Sun (the reference, in closed form; the departure
-//!   moves under the difference of the Sun's pull), the receiver is at p + R(t) site with the
+//!   moves under the difference of the two-body pull and, with an
+//!   ephemeris, under the Moon and the planets as third bodies: the Earth's
+//!   path is integrated, never read), the receiver is at p + R(t) site with the
 //!   known rotation R, and g = (1 + s_rate/c)(1 + |v_rcv|²/2c² [+ GM☉/(r c²)
 //!   with a gravitational delay model]): the diurnal term of the clock
 //!   (v_orbit · v_rotation / c², ±2 µs) is in the model, not in the noise.
@@ -22,7 +24,7 @@
 
 use nalgebra::Vector3;
 
-use super::bodies::{constants, BodyPaths, Environment};
+use super::bodies::{constants, third_body_pull, BodyPaths, Environment, EARTH_SITE_TWO_BODY_GM};
 use super::config::{FilterConfig, ProcessModel};
 use super::kepler_reference::KeplerReference;
 use super::state::{
@@ -66,13 +68,16 @@ pub fn orbit_acceleration(
         let k = -1.5 * j2 * gm * radius * radius / (r2 * r2 * r);
         a += k * ((1.0 - 5.0 * z * z / r2) * p + 2.0 * z * env.pole);
     }
-    for (rb, gmb) in &env.third {
-        let d = rb - p;
-        let dn = d.norm();
-        let rn = rb.norm();
-        a += *gmb * (d / (dn * dn * dn) - rb / (rn * rn * rn));
-    }
-    a
+    a + third_body_pull(p, &env.third)
+}
+
+/// The Sun's first post-Newtonian (Schwarzschild) acceleration at
+/// heliocentric position `p` with velocity `v`, m/s²: ~2e-10 m/s² at 1 AU,
+/// 6 m in three days.
+pub fn schwarzschild(p: &Vector3<f64>, v: &Vector3<f64>, gm: f64) -> Vector3<f64> {
+    let c2 = C_M_PER_S * C_M_PER_S;
+    let r = p.norm();
+    gm / (c2 * r * r * r) * ((4.0 * gm / r - v.norm_squared()) * p + 4.0 * p.dot(v) * v)
 }
 
 impl Dynamics {
@@ -114,6 +119,17 @@ impl Dynamics {
         self
     }
 
+    /// `earth-site`: GM of the geocentre's two-body motion about the Sun,
+    /// G(M☉ + M⊕) with an ephemeris (the real Earth), GM☉ without (the
+    /// simulator's Keplerian Earth).
+    pub fn two_body_gm(&self) -> f64 {
+        if self.paths.is_some() {
+            EARTH_SITE_TWO_BODY_GM
+        } else {
+            self.gm
+        }
+    }
+
     /// The body paths (orbit model).
     pub fn paths(&self) -> Option<&BodyPaths> {
         self.paths.as_ref()
@@ -130,16 +146,17 @@ impl Dynamics {
         match (self.cfg.process_model, &self.paths) {
             (ProcessModel::Orbit, Some(p)) => Ok(Some(p.at(t)?)),
             (ProcessModel::EarthSite, paths) => {
-                // Without an ephemeris the Sun is the origin, at rest (the
-                // simulator's observatory).
-                let sun = match paths {
-                    Some(p) => p.sun(t)?,
-                    None => (Vector3::zeros(), Vector3::zeros()),
+                // Without an ephemeris the Sun is the origin, at rest, and
+                // there are no third bodies (the simulator's observatory).
+                let (sun, third) = match paths {
+                    Some(p) => p.sun_and_third_bodies(t)?,
+                    None => ((Vector3::zeros(), Vector3::zeros()), Vec::new()),
                 };
                 let reference = self.reference.map(|r| r.state(t));
                 Ok(Some(Environment::earth_site(
                     sun,
                     reference,
+                    third,
                     self.cfg.earth.at(t),
                 )))
             }
@@ -166,7 +183,8 @@ impl Dynamics {
                 let potential = match e.spin {
                     None => self.gm / pos(s).norm(),
                     Some(_) if self.solar_potential => {
-                        self.gm / (e.reference.unwrap_or_default() + pos(s)).norm()
+                        let reference = e.reference.map(|r| r.0).unwrap_or_default();
+                        self.gm / (reference + pos(s)).norm()
                     }
                     Some(_) => 0.0,
                 };
@@ -186,13 +204,20 @@ impl Dynamics {
             Some(e) if e.spin.is_some() => {
                 // Two-body about the Sun, less the reference's own (its
                 // path carries that): the state is the departure from it.
-                let reference = e.reference.unwrap_or_default();
+                // The third bodies are not in the reference: their pull is
+                // all departure.
+                let mu = self.two_body_gm();
+                let (reference, reference_vel) = e.reference.unwrap_or_default();
                 let p = reference + pos(s);
                 let r2 = p.norm_squared();
-                let mut a = -self.gm / (r2 * r2.sqrt()) * p;
+                let mut a = -mu / (r2 * r2.sqrt()) * p;
                 if e.reference.is_some() {
                     let q2 = reference.norm_squared();
-                    a += self.gm / (q2 * q2.sqrt()) * reference;
+                    a += mu / (q2 * q2.sqrt()) * reference;
+                }
+                if self.paths.is_some() {
+                    a += third_body_pull(&p, &e.third)
+                        + schwarzschild(&p, &(reference_vel + v), GM_SUN);
                 }
                 a
             }
@@ -433,7 +458,7 @@ mod tests {
         let env = Environment {
             central_pos: Vector3::zeros(),
             central_vel: Vector3::zeros(),
-            third: [(far, 0.0), (far, 0.0)],
+            third: vec![(far, 0.0), (far, 0.0)],
             pole: Vector3::z(),
             spin: None,
             reference: None,
@@ -565,5 +590,66 @@ mod tests {
         );
         assert!((p[(POS, VEL)] - 25.0).abs() < 1e-9);
         assert!((p[(VEL, VEL)] - 0.25).abs() < 1e-12);
+    }
+
+    /// earth-site with an ephemeris integrates the geocentre's path: from
+    /// DE421's Earth at one instant (relative to DE421's Sun), it must
+    /// follow DE421's Earth for days; the two-body ellipse alone, the
+    /// reference, is kilometres off within hours (the Moon).
+    #[test]
+    fn earth_site_follows_the_ephemeris_earth_from_one_state() {
+        use crate::ephemeris::{Body, Ephemeris};
+        use crate::filter::bodies::BodyPaths;
+        use crate::filter::config::CentralBody;
+        use crate::gravity::{Propagation, PropagationModel, ReceiverSite};
+        use crate::timescale::Tdb;
+        use std::sync::Arc;
+
+        let eph = Arc::new(Ephemeris::embedded());
+        let origin = Tdb::from_mjd(60_795, Dd::ZERO);
+        let prop = Propagation::new(
+            PropagationModel::Flat,
+            eph.clone(),
+            origin,
+            ReceiverSite::OnEarth,
+        );
+        let helio = |t: f64| {
+            let tdb = origin.add_seconds(t);
+            eph.position_m(Body::Earth, tdb).unwrap() - eph.position_m(Body::Sun, tdb).unwrap()
+        };
+        let t0 = 432_000.0;
+        let (r0, v0) = (helio(t0), (helio(t0 + 10.0) - helio(t0 - 10.0)) / 20.0);
+        let cfg = FilterConfig {
+            process_model: ProcessModel::EarthSite,
+            step_s: 60.0,
+            ..FilterConfig::default()
+        };
+        let epoch0 = Epoch0 {
+            clock: ClockTime::ZERO,
+            t_s: Dd::from_f64(t0),
+        };
+        let paths = BodyPaths::new(&prop, CentralBody::Earth, false).unwrap();
+        let d = Dynamics::new(cfg, Some(paths), epoch0).unwrap();
+        let reference = KeplerReference::new(epoch0.t_s, r0, v0, d.two_body_gm()).unwrap();
+        let d = d.with_reference(reference);
+        let mut states = [StateVector::zeros()];
+        let mut from = ClockTime::ZERO;
+        for (hours, within_m, kepler_beyond_m) in [(6.0, 0.1, 2e3), (72.0, 1.0, 1e5)] {
+            let to = ClockTime::from_seconds_f64(hours * 3600.0).unwrap();
+            d.propagate_states(&mut states, from, to).unwrap();
+            from = to;
+            let s = &states[0];
+            let t = epoch0.t_s(to, s[CT]);
+            let ref_now = reference.state(t).0;
+            let model = ref_now + pos(s);
+            let truth = helio(t.to_f64());
+            let (e, k) = ((model - truth).norm(), (ref_now - truth).norm());
+            println!("{hours} h: {e:.4} m off DE421's Earth; the ellipse alone {k:.0} m");
+            assert!(e < within_m, "{hours} h: {e} m off DE421's Earth");
+            assert!(
+                k > kepler_beyond_m,
+                "{hours} h: the ellipse alone is {k} m off"
+            );
+        }
     }
 }

@@ -18,7 +18,7 @@ use super::state::{
 use super::FilterError;
 use crate::dd::Dd;
 use crate::frame::{Event, NullFrame};
-use crate::gravity::{Propagation, GM_SUN};
+use crate::gravity::Propagation;
 use crate::source::C_M_PER_S;
 use crate::time::ClockTime;
 
@@ -132,7 +132,8 @@ fn earth_site_start(
     // through it, and the state starts at zero departure.
     let p_geo = start.position_m - env.central_pos - x_site;
     let v_geo = start.velocity_mps - env.central_vel - v_site;
-    let reference = KeplerReference::new(start.t_s, p_geo, v_geo, GM_SUN).ok_or_else(|| {
+    let reference = KeplerReference::new(start.t_s, p_geo, v_geo, dynamics.two_body_gm())
+        .ok_or_else(|| {
         super::config_error(
             "filter.initial.velocity_mps",
             format!("{:?}", start.velocity_mps.as_slice()),
@@ -467,7 +468,7 @@ impl Ekf {
                 let fixed = Environment {
                     central_pos: self.x0,
                     central_vel: Vector3::zeros(),
-                    third: [(Vector3::zeros(), 0.0), (Vector3::zeros(), 0.0)],
+                    third: Vec::new(),
                     pole: Vector3::z(),
                     spin: None,
                     reference: None,

@@ -282,7 +282,7 @@ pub fn describe() -> Vec<ParamDescriptor> {
             i(1, 1000), &[]),
         // The navigation filter (solver.method: filter): one block.
         solver("filter.process_model", V::String("kinematic".into()),
-            "The filter's process model: kinematic (constant velocity driven by white-noise acceleration, filter.noise.acceleration_psd), orbit (two-body + J2 about filter.central_body, Sun and Moon as third bodies, from the ephemeris; fixed-step RK4 of filter.step_s) or earth-site (a receiver fixed on the rotating Earth, the paper's observatory case: the site, filter.initial.site_m, and the geocentre's two-body orbit about the Sun are estimated; the rotation is filter.earth.*; the Sun from the ephemeris, or at the origin without one).",
+            "The filter's process model: kinematic (constant velocity driven by white-noise acceleration, filter.noise.acceleration_psd), orbit (two-body + J2 about filter.central_body, Sun and Moon as third bodies, from the ephemeris; fixed-step RK4 of filter.step_s) or earth-site (a receiver fixed on the rotating Earth, the paper's observatory case: the site, filter.initial.site_m, and the geocentre's orbit about the Sun are estimated; the rotation is filter.earth.*; with an ephemeris, the Sun's path is read from it and the geocentre's integrated under G(M_sun + M_earth), the Moon and the planets as third bodies and the Sun's Schwarzschild term; without one, the Sun is the origin and the orbit two-body, the simulator's Earth).",
             None, crate::filter::ProcessModel::NAMES),
         solver("filter.central_body", V::String("earth".into()),
             "The body an orbit-model receiver goes round (its path comes from the ephemeris).",
@@ -303,7 +303,7 @@ pub fn describe() -> Vec<ParamDescriptor> {
             "Largest RK4 step of the orbit and earth-site models, s of receiver clock.",
             d(1e-3, 600.0), &[]),
         solver("filter.earth.rotation_angle_rad", V::Double(crate::filter::earth_spin::ERA_J2000_RAD),
-            "earth-site: the Earth rotation angle at coordinate time 0, rad (default: the ERA of J2000.0, the simulator's convention; for a dated run, the ERA of the time origin).",
+            "earth-site: the Earth rotation angle at coordinate time 0, rad (default: the ERA of J2000.0, the simulator's convention; for a dated run, the ERA of the time origin: scripts/earth_orientation.py computes it, the rate, the pole and the site for a span).",
             d(-1e3, 1e3), &[]),
         solver("filter.earth.rotation_rate_rad_s", V::Double(crate::filter::earth_spin::EARTH_RATE_RAD_S),
             "earth-site: the Earth's rotation rate, rad/s.",
