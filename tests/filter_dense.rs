@@ -14,7 +14,7 @@ use pulsar_nav::sim::faults::{ClockStep, FaultConfig};
 use pulsar_nav::sim::scenario::{Scenario, Simulation};
 use pulsar_nav::solver::{Alignment, Fix};
 use pulsar_nav::source::six_msp_set;
-use pulsar_nav::time::ClockDuration;
+use pulsar_nav::time::{ClockDuration, ClockTime};
 use pulsar_nav::timescale::Tdb;
 
 fn propagation() -> Propagation {
@@ -188,7 +188,8 @@ fn leo_ephemeris_twin_its_earth_is_not_the_ephemeris_one() {
 /// the simulator's richer truth (J2..J4, drag ±20 %, Sun, Moon): the orbit
 /// filter (J2 about the pole of date, default process noise) started from
 /// the first window fix. Whole run: RMS about 0.58 of the window solver's
-/// (the issue asks ⅓: not met), RMS/σ 1.18 (in [0.8, 1.25]: met); after its
+/// (the issue asks ⅓: not met, and out of reach of any causal estimator:
+/// the causal-bound test below), RMS/σ 1.18 (in [0.8, 1.25]: met); after its
 /// first 300 s: 0.29 of the window solver's, RMS/σ 1.08.
 #[test]
 fn xnav_iss_dense_twin_of_leo_dropouts() {
@@ -295,4 +296,174 @@ fn the_filter_recovers_from_a_receiver_clock_step() {
             "{by_s}: RMS {rms} m against {base} m without the step"
         );
     }
+}
+
+/// The Cramér–Rao bound of any causal estimator on `sim` at each of
+/// `epochs`: at each, the position error bound from the arrivals up to it
+/// and `prior` (one sigma of the position and velocity per axis and of the
+/// time at clock 0: what a start from parameters adds; none for a window
+/// start, which is itself made from these arrivals), with the filter's
+/// clock-rate prior (1e-10), for the unknowns geocentric
+/// position and velocity at clock 0, clock offset and rate. Computed here,
+/// sharing no code with the filter: the geocentric state transition by
+/// central differences of Kepler ellipses (the simulator's `KeplerOrbit`,
+/// through the truth's state at clock 0; J2..J4, drag and the third bodies
+/// change it by ~1e-3 over 900 s), plane-wave rows from the truth.
+fn causal_bound(sim: &Simulation, epochs: &[ClockTime], prior: Option<[f64; 3]>) -> Vec<f64> {
+    use nalgebra::{SMatrix, SVector, Vector3};
+    use pulsar_nav::ephemeris::Body;
+    use pulsar_nav::sim::kepler::{KeplerElements, KeplerOrbit, GM_EARTH};
+    use pulsar_nav::sim::worldline::to_f64_vec;
+    use pulsar_nav::source::C_M_PER_S;
+    type Row = SVector<f64, 8>;
+
+    let eph = pulsar_nav::params::propagation::embedded();
+    let origin = Tdb::from_mjd(60800, Dd::ZERO);
+    let earth = |t: f64| eph.position_m(Body::Earth, origin.add_seconds(t)).unwrap();
+    let start = sim.truth.at_clock(ClockTime::ZERO).unwrap();
+    let t00 = start.t_s.to_f64();
+    let r0 = start.event.pos_m - earth(t00);
+    let v0 = start.vel_m_s - (earth(t00 + 10.0) - earth(t00 - 10.0)) / 20.0;
+    let step = [1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3];
+    let orbit = |j: usize, sign: f64| {
+        let mut d = [0.0; 6];
+        d[j] = sign * step[j];
+        let r = r0 + Vector3::new(d[0], d[1], d[2]);
+        let v = v0 + Vector3::new(d[3], d[4], d[5]);
+        KeplerOrbit::new(KeplerElements::from_state(&r, &v, GM_EARTH, t00).unwrap()).unwrap()
+    };
+    let orbits: Vec<(KeplerOrbit, KeplerOrbit)> =
+        (0..6).map(|j| (orbit(j, 1.0), orbit(j, -1.0))).collect();
+    // d(position at t)/d(state at clock 0).
+    let phi = |t: Dd| {
+        SMatrix::<f64, 3, 6>::from_fn(|r, j| {
+            let (p, m) = &orbits[j];
+            let d = to_f64_vec(&p.relative_state(t).0) - to_f64_vec(&m.relative_state(t).0);
+            d[r] / (2.0 * step[j])
+        })
+    };
+    let c = C_M_PER_S;
+    let mut info = SMatrix::<f64, 8, 8>::zeros();
+    info[(7, 7)] = 1.0 / (c * 1e-10).powi(2);
+    if let Some([sx, sv, st]) = prior {
+        for k in 0..3 {
+            info[(k, k)] += 1.0 / (sx * sx);
+            info[(3 + k, 3 + k)] += 1.0 / (sv * sv);
+        }
+        info[(6, 6)] += 1.0 / (c * st).powi(2);
+    }
+    let mut arrivals = sim.arrivals.iter().peekable();
+    let mut out = Vec::with_capacity(epochs.len());
+    for &epoch in epochs {
+        while let Some(a) = arrivals.next_if(|a| a.clock <= epoch) {
+            let tr = sim.truth.at_clock(a.clock).unwrap();
+            let n = sim.frame.source(a.source).propagation();
+            let tau = a.clock.seconds_f64();
+            let ph = phi(tr.t_s);
+            let mut h = Row::zeros();
+            let nx = n.transpose() * ph;
+            for j in 0..6 {
+                h[j] = nx[j];
+            }
+            h[6] = -1.0;
+            h[7] = -tau;
+            let h = h / (1.0 - n.dot(&tr.vel_m_s) / c);
+            info += h * h.transpose() / (c * a.sigma_s).powi(2);
+        }
+        let tr = sim.truth.at_clock(epoch).unwrap();
+        let tau = epoch.seconds_f64();
+        let mut p = SMatrix::<f64, 3, 8>::zeros();
+        p.fixed_view_mut::<3, 6>(0, 0).copy_from(&phi(tr.t_s));
+        let v = tr.vel_m_s / c;
+        for k in 0..3 {
+            p[(k, 6)] = v[k];
+            p[(k, 7)] = v[k] * tau;
+        }
+        let cov = p * info.try_inverse().unwrap() * p.transpose();
+        out.push(cov.trace().sqrt());
+    }
+    out
+}
+
+/// ⅓ of the window solver's RMS over the whole run is below what any
+/// causal estimator can reach on this data: the bound's RMS over the
+/// filter's fix epochs, from the arrivals up to each, is above it. Started
+/// from parameters (1 km, 1 m/s), the filter is at that bound over the
+/// whole run; started from the first window fix, it pays for the window's
+/// first 20 s (a trailing degree-2 fix: σ 34 m at 25 s where the bound is
+/// 18 m) and is at the bound after 300 s, where it meets ⅓.
+#[test]
+fn on_dense_leo_data_a_third_of_the_window_over_the_whole_run_is_below_the_causal_bound() {
+    let sim = xnav_dense();
+    let w = run(&sim, window());
+    let (_, w_rms, _) = score(&sim, &w, 0.0);
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+    let mut whole = Vec::new();
+    for (name, from_window) in [("from window fix", true), ("from parameters", false)] {
+        let fx = run(&sim, filter(&sim, true, true, from_window));
+        let epochs: Vec<ClockTime> = fx.iter().map(|f| f.epoch).collect();
+        // filter(): from parameters, 1 km and 1 m/s (3-D), 1 µs.
+        let s3 = 3f64.sqrt();
+        let prior = (!from_window).then_some([1e3 / s3, 1.0 / s3, 1e-6]);
+        let bound = causal_bound(&sim, &epochs, prior);
+        let late = |v: &[f64]| -> Vec<f64> {
+            epochs
+                .iter()
+                .zip(v)
+                .filter(|(e, _)| e.seconds_f64() >= 300.0)
+                .map(|(_, x)| *x)
+                .collect()
+        };
+        let sigma: Vec<f64> = fx
+            .iter()
+            .map(|f| f.covariance.fixed_view::<3, 3>(1, 1).trace().sqrt())
+            .collect();
+        let (b_rms, b_late) = (rms(&bound), rms(&late(&bound)));
+        let (_, f_rms, _) = score(&sim, &fx, 0.0);
+        let (_, f_late, _) = score(&sim, &fx, 300.0);
+        let s_late = rms(&late(&sigma));
+        eprintln!(
+            "{name}: window RMS {w_rms:.3} m (a third: {:.3} m); causal bound RMS over the filter's {} fixes {b_rms:.3} m = {:.3} of the window (first {:.1} m at {:.0} s, last {:.2} m); filter RMS {f_rms:.3} m = {:.3} of the window = {:.3} x the bound (its sigma {:.1} m at the first fix); after 300 s: bound {b_late:.3} m, filter {f_late:.3} m = {:.3} x the bound, its sigma {:.3} x the bound",
+            w_rms / 3.0,
+            epochs.len(),
+            b_rms / w_rms,
+            bound[0],
+            epochs[0].seconds_f64(),
+            bound[bound.len() - 1],
+            f_rms / w_rms,
+            f_rms / b_rms,
+            sigma[0],
+            f_late / b_late,
+            s_late / b_late,
+        );
+        // The issue's whole-run third is out of reach of any causal
+        // estimator.
+        assert!(
+            b_rms > w_rms / 3.0,
+            "bound {b_rms} m, a third of the window {} m",
+            w_rms / 3.0
+        );
+        // At the bound once the start is paid for, with an honest sigma.
+        let q = f_late / b_late;
+        assert!(
+            (0.8..=1.25).contains(&q),
+            "{name}, after 300 s: filter / bound {q}"
+        );
+        let q = s_late / b_late;
+        assert!(
+            (0.98..=1.15).contains(&q),
+            "{name}, after 300 s: sigma / bound {q}"
+        );
+        whole.push(f_rms / b_rms);
+    }
+    assert!(
+        (1.2..=1.7).contains(&whole[0]),
+        "from the window fix: filter / bound {}",
+        whole[0]
+    );
+    assert!(
+        (0.8..=1.25).contains(&whole[1]),
+        "from parameters: filter / bound {}",
+        whole[1]
+    );
 }
