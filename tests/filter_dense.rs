@@ -309,17 +309,18 @@ fn the_filter_recovers_from_a_receiver_clock_step() {
 /// central differences of Kepler ellipses (the simulator's `KeplerOrbit`,
 /// through the truth's state at clock 0; J2..J4, drag and the third bodies
 /// change it by ~1e-3 over 900 s), plane-wave rows from the truth.
-fn causal_bound(sim: &Simulation, epochs: &[ClockTime], prior: Option<[f64; 3]>) -> Vec<f64> {
+fn causal_bound(
+    sim: &Simulation,
+    epochs: &[ClockTime],
+    prior: Option<[f64; 3]>,
+    earth: &dyn Fn(f64) -> nalgebra::Vector3<f64>,
+) -> Vec<f64> {
     use nalgebra::{SMatrix, SVector, Vector3};
-    use pulsar_nav::ephemeris::Body;
     use pulsar_nav::sim::kepler::{KeplerElements, KeplerOrbit, GM_EARTH};
     use pulsar_nav::sim::worldline::to_f64_vec;
     use pulsar_nav::source::C_M_PER_S;
     type Row = SVector<f64, 8>;
 
-    let eph = pulsar_nav::params::propagation::embedded();
-    let origin = Tdb::from_mjd(60800, Dd::ZERO);
-    let earth = |t: f64| eph.position_m(Body::Earth, origin.add_seconds(t)).unwrap();
     let start = sim.truth.at_clock(ClockTime::ZERO).unwrap();
     let t00 = start.t_s.to_f64();
     let r0 = start.event.pos_m - earth(t00);
@@ -385,6 +386,59 @@ fn causal_bound(sim: &Simulation, epochs: &[ClockTime], prior: Option<[f64; 3]>)
     out
 }
 
+/// The ephemeris' Earth (barycentric, m) at coordinate time `t` of the
+/// dated scenarios.
+fn ephemeris_earth(t: f64) -> nalgebra::Vector3<f64> {
+    let eph = pulsar_nav::params::propagation::embedded();
+    let origin = Tdb::from_mjd(60800, Dd::ZERO);
+    eph.position_m(pulsar_nav::ephemeris::Body::Earth, origin.add_seconds(t))
+        .unwrap()
+}
+
+/// The same on the committed bag's own data: `bags/leo_dropouts.mcap` is
+/// `simulate --scenario leo --duration-s 900 --noise-s 1e-7 --sample-s 1
+/// --dropout 0.2 --seed 1`, which [`dense`] of [`Scenario::leo`] is (the
+/// same 4297 arrivals, the same window RMS as bags/README.md's 14.95 m).
+/// Its receiver is an unperturbed ellipse about the simulator's Earth, so
+/// the bound's Kepler state transition is exact there. The orbit filter
+/// cannot run on it (undated: no ephemeris Earth), but no causal estimator
+/// reaches ⅓ of the window on it either.
+#[test]
+fn on_the_leo_dropouts_bag_a_third_of_the_window_is_below_the_causal_bound() {
+    use pulsar_nav::sim::observatory::EarthOrbiter;
+    use pulsar_nav::sim::worldline::to_f64_vec;
+    let sim = dense(Scenario::leo());
+    assert_eq!(sim.arrivals.len(), 4297, "the bag's arrivals");
+    let w = run(&sim, window());
+    let (n, w_rms, _) = score(&sim, &w, 0.0);
+    assert_eq!(n, 177);
+    assert!(
+        (w_rms - 14.95).abs() < 0.01,
+        "window RMS {w_rms} m, the bag's 14.95 m"
+    );
+    let orbiter = EarthOrbiter::leo();
+    let earth = |t: f64| to_f64_vec(&orbiter.geocentre(Dd::from_f64(t)).pos_m);
+    // The epochs of a filter started from the first window fix (25 s on).
+    let epochs: Vec<ClockTime> = (5..180)
+        .map(|k| ClockTime::from_seconds_f64(5.0 * k as f64).unwrap())
+        .collect();
+    let bound = causal_bound(&sim, &epochs, None, &earth);
+    let b_rms = (bound.iter().map(|x| x * x).sum::<f64>() / bound.len() as f64).sqrt();
+    eprintln!(
+        "leo_dropouts: window RMS {w_rms:.3} m (a third {:.3} m); causal bound RMS over {} fixes from 25 s {b_rms:.3} m = {:.3} of the window (first {:.1} m, last {:.2} m)",
+        w_rms / 3.0,
+        bound.len(),
+        b_rms / w_rms,
+        bound[0],
+        bound[bound.len() - 1]
+    );
+    assert!(
+        b_rms > w_rms / 3.0,
+        "bound {b_rms} m, a third {} m",
+        w_rms / 3.0
+    );
+}
+
 /// ⅓ of the window solver's RMS over the whole run is below what any
 /// causal estimator can reach on this data: the bound's RMS over the
 /// filter's fix epochs, from the arrivals up to each, is above it. Started
@@ -405,7 +459,7 @@ fn on_dense_leo_data_a_third_of_the_window_over_the_whole_run_is_below_the_causa
         // filter(): from parameters, 1 km and 1 m/s (3-D), 1 µs.
         let s3 = 3f64.sqrt();
         let prior = (!from_window).then_some([1e3 / s3, 1.0 / s3, 1e-6]);
-        let bound = causal_bound(&sim, &epochs, prior);
+        let bound = causal_bound(&sim, &epochs, prior, &ephemeris_earth);
         let late = |v: &[f64]| -> Vec<f64> {
             epochs
                 .iter()
