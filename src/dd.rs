@@ -22,6 +22,10 @@ pub struct Dd {
     pub lo: f64,
 }
 
+/// 2^64 and 2^32.
+const TWO_64: f64 = 18_446_744_073_709_551_616.0;
+const TWO_32: f64 = 4_294_967_296.0;
+
 /// Error-free sum: returns (s, e) with s = fl(a + b) and a + b = s + e exactly.
 #[inline]
 fn two_sum(a: f64, b: f64) -> (f64, f64) {
@@ -93,7 +97,24 @@ impl Dd {
     }
 
     /// An integer, exact for |n| < 2^106.
+    #[inline]
     pub fn from_i128(n: i128) -> Dd {
+        // n = h 2^64 + a 2^32 + b with 0 <= a, b < 2^32: three terms exact
+        // in f64, summed without error, in a dozen flops instead of the
+        // software i128 conversions (~10 % of a window solve's time in
+        // them). The same bits as the general path below wherever it is
+        // exact (|n| < 2^106).
+        let h = (n >> 64) as i64;
+        if h.unsigned_abs() < 1 << 41 {
+            let low = n as u64;
+            let hh = h as f64 * TWO_64;
+            let a = (low >> 32) as f64 * TWO_32;
+            let b = (low & 0xffff_ffff) as f64;
+            let (s, e) = two_sum(hh, a);
+            let (s, f) = two_sum(s, b);
+            let (hi, lo) = quick_two_sum(s, e + f);
+            return Dd { hi, lo };
+        }
         let hi = n as f64;
         // `hi` is within 2^-53 relative of n, so n - hi fits an i128 and, being
         // below 2^75, converts to f64 with one rounding that `renorm` absorbs.
@@ -370,6 +391,44 @@ impl fmt::Display for Dd {
 
 #[cfg(test)]
 mod tests {
+
+    /// The general conversion (n as f64, then the exact remainder), the
+    /// reference of the fast path.
+    fn from_i128_reference(n: i128) -> Dd {
+        let hi = n as f64;
+        let rest = n - hi as i128;
+        let (hi, lo) = quick_two_sum(hi, rest as f64);
+        Dd { hi, lo }
+    }
+
+    #[test]
+    fn the_fast_integer_conversion_is_the_general_one_bit_for_bit() {
+        // Seeded xorshift over every magnitude up to 2^105, both signs,
+        // and the edges of the split.
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let mut cases: Vec<i128> = vec![0, 1, -1, 1 << 32, -(1 << 32), 1 << 64, -(1 << 64)];
+        cases.extend([(1i128 << 64) - 1, -(1i128 << 64) + 1, (1i128 << 105) - 1]);
+        for _ in 0..200_000 {
+            let bits = next() % 106;
+            let v = ((i128::from(next()) << 64) | i128::from(next())) & ((1i128 << bits) - 1);
+            cases.push(if next() % 2 == 0 { v } else { -v });
+        }
+        for n in cases {
+            let (a, b) = (Dd::from_i128(n), from_i128_reference(n));
+            assert_eq!(
+                (a.hi.to_bits(), a.lo.to_bits()),
+                (b.hi.to_bits(), b.lo.to_bits()),
+                "{n}"
+            );
+        }
+    }
+
     use super::*;
 
     #[test]

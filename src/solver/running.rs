@@ -122,7 +122,7 @@ impl WindowSums {
     }
 
     fn seconds_dd(&self, d: ClockDuration) -> Dd {
-        dd_from_attos(d.attos()) * self.s_per_as
+        Dd::from_i128(d.attos()) * self.s_per_as
     }
 
     /// The phase estimate of `solver`'s window at `epoch` from history `h`
@@ -369,25 +369,13 @@ impl WindowSums {
     }
 }
 
-/// `x as f64`, without the software i128 conversion when x fits an i64
-/// (intervals under 9.2 s: the pulses entering a window).
+/// `x as f64` (correctly rounded, as the cast) without the software i128
+/// conversion.
 #[inline]
 fn f64_from_attos(x: i128) -> f64 {
     match i64::try_from(x) {
         Ok(v) => v as f64,
-        Err(_) => x as f64,
-    }
-}
-
-/// [`Dd::from_i128`], with the same fast path.
-#[inline]
-fn dd_from_attos(x: i128) -> Dd {
-    match i64::try_from(x) {
-        Ok(v) if v.unsigned_abs() < 1 << 62 => {
-            let hi = v as f64;
-            Dd::sum(hi, (v - hi as i64) as f64)
-        }
-        _ => Dd::from_i128(x),
+        Err(_) => Dd::from_i128(x).hi,
     }
 }
 
