@@ -248,7 +248,7 @@ impl BagReader {
             buf: self.bytes(),
             pos: MAGIC.len(),
             schemas: HashMap::new(),
-            channel_ids: HashMap::new(),
+            channel_ids: Vec::new(),
             channels: Vec::new(),
             pending: VecDeque::new(),
             unsorted: false,
@@ -389,8 +389,10 @@ pub struct Messages<'a> {
     buf: &'a [u8],
     pos: usize,
     schemas: HashMap<u16, SchemaInfo>,
-    /// Channel id → index into `channels` (a redefinition appends).
-    channel_ids: HashMap<u16, u32>,
+    /// Channel id → index into `channels` (a redefinition appends), by
+    /// id: every message looks its channel up, and a hash per message was
+    /// 2 % of a solve.
+    channel_ids: Vec<Option<u32>>,
     channels: Vec<Arc<ChannelInfo>>,
     /// Messages read but not yielded, in (log time, file order) order
     /// unless `unsorted` (then sorted before the next one is taken).
@@ -498,7 +500,12 @@ impl Messages<'_> {
                     })?;
                     (s.name.clone(), s.encoding.clone(), s.text.clone())
                 };
-                self.channel_ids.insert(c.id, self.channels.len() as u32);
+                let slot = usize::from(c.id);
+                if self.channel_ids.len() <= slot {
+                    // At most 65 536 entries (u16 ids).
+                    self.channel_ids.resize(slot + 1, None);
+                }
+                self.channel_ids[slot] = Some(self.channels.len() as u32);
                 self.channels.push(Arc::new(ChannelInfo {
                     id: c.id,
                     topic: c.topic,
@@ -511,7 +518,12 @@ impl Messages<'_> {
             }
             op::MESSAGE => {
                 let m = records::message(body).map_err(|e| bad(self, e))?;
-                let channel = *self.channel_ids.get(&m.channel_id).ok_or_else(|| {
+                let known = self
+                    .channel_ids
+                    .get(usize::from(m.channel_id))
+                    .copied()
+                    .flatten();
+                let channel = known.ok_or_else(|| {
                     self.corrupt(
                         offset,
                         format!(
