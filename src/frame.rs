@@ -19,6 +19,7 @@ use thiserror::Error;
 
 use crate::dd::Dd;
 use crate::dd_matrix::Dd4;
+use crate::name_key::{self, NameKey};
 use crate::source::{Source, SourceId};
 
 /// Minimum number of sources for a 4-D fix.
@@ -111,6 +112,8 @@ pub struct Dops {
 #[derive(Clone, Debug)]
 pub struct NullFrame {
     sources: Vec<Source>,
+    /// The sources' name keys ([`NullFrame::id_of`] runs per arrival).
+    keys: Vec<NameKey>,
     /// Unit rows h_N = (1, nhat_N).
     rows: Vec<[f64; 4]>,
     /// Wavelengths c/f0, m.
@@ -137,8 +140,13 @@ impl NullFrame {
             })
             .collect();
         let wavelengths = sources.iter().map(Source::wavelength_m).collect();
+        let keys = sources
+            .iter()
+            .map(|s| NameKey::of(s.name.as_bytes()))
+            .collect();
         let frame = NullFrame {
             sources,
+            keys,
             rows,
             wavelengths,
         };
@@ -161,6 +169,7 @@ impl NullFrame {
         debug_assert_eq!(rows.len(), self.sources.len());
         NullFrame {
             sources: self.sources.clone(),
+            keys: self.keys.clone(),
             rows,
             wavelengths: self.wavelengths.clone(),
         }
@@ -188,10 +197,8 @@ impl NullFrame {
 
     /// Looks a source up by name.
     pub fn id_of(&self, name: &str) -> Option<SourceId> {
-        self.sources
-            .iter()
-            .position(|s| s.name == name)
-            .map(SourceId)
+        let names = self.sources.iter().map(|s| s.name.as_bytes());
+        name_key::position(&self.keys, names, name.as_bytes()).map(SourceId)
     }
 
     /// Wavelength c/f0 of a source, m.

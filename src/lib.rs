@@ -28,6 +28,7 @@ pub mod filter;
 pub mod frame;
 pub mod gravity;
 pub mod msg;
+pub mod name_key;
 pub mod names;
 pub mod offline;
 pub mod params;

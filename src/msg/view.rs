@@ -9,6 +9,7 @@
 //! times, so each name is validated once and later payloads are compared
 //! byte for byte with the names already known ([`KnownNames`]).
 
+use crate::name_key::{self, NameKey};
 use std::borrow::Cow;
 
 use super::{from_cdr, ClockReading, MsgError, PulseArrival};
@@ -37,30 +38,8 @@ pub const MAX_KNOWN_NAMES: usize = 64;
 #[derive(Clone, Debug, Default)]
 pub struct KnownNames {
     names: Vec<Box<str>>,
-    /// Each name's length and its first and last eight bytes: compared
-    /// before the bytes, so that looking a name up costs integer compares
-    /// per other name instead of a `memcmp` (pulsar names share a length),
-    /// and none at all for names of up to 16 bytes.
+    /// Their [`NameKey`]s, compared before any bytes.
     keys: Vec<NameKey>,
-}
-
-/// The length and the first and last eight bytes (zero-padded) of a name:
-/// equal keys are equal names up to 16 bytes.
-type NameKey = (usize, u64, u64);
-
-#[inline]
-fn name_key(bytes: &[u8]) -> NameKey {
-    let word = |b: &[u8]| {
-        let mut w = [0u8; 8];
-        w[..b.len()].copy_from_slice(b);
-        u64::from_le_bytes(w)
-    };
-    let n = bytes.len();
-    if n >= 8 {
-        (n, word(&bytes[..8]), word(&bytes[n - 8..]))
-    } else {
-        (n, word(bytes), 0)
-    }
 }
 
 /// A string of a payload: a known name, or text checked in place.
@@ -88,19 +67,14 @@ impl KnownNames {
     /// `bytes` as a known name (learning it if it is new, valid UTF-8 and
     /// there is room), or checked in place; `None` if not UTF-8.
     fn text<'a>(&mut self, bytes: &'a [u8]) -> Option<Text<'a>> {
-        let key = name_key(bytes);
-        let found = self
-            .keys
-            .iter()
-            .zip(&self.names)
-            .position(|(k, n)| *k == key && (key.0 <= 16 || n.as_bytes() == bytes));
+        let found = name_key::position(&self.keys, self.names.iter().map(|n| n.as_bytes()), bytes);
         if let Some(k) = found {
             return Some(Text::Known(k));
         }
         let text = std::str::from_utf8(bytes).ok()?;
         if self.names.len() < MAX_KNOWN_NAMES {
             self.names.push(text.into());
-            self.keys.push(key);
+            self.keys.push(NameKey::of(bytes));
             return Some(Text::Known(self.names.len() - 1));
         }
         Some(Text::Checked(text))
