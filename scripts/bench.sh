@@ -8,8 +8,9 @@
 # is free and CPU time never does), and the peak RssAnon of each process
 # (sampled every 5 ms from /proc/PID/status).
 #
-# Each is run REPEAT times (default 3) and the least CPU and wall time are
-# kept: on a shared machine the other jobs only ever add time.
+# REPEAT rounds (default 3), each running all of them in turn; the least
+# CPU and wall time of each are kept: on a shared machine the other jobs
+# only ever add time, and interleaving spreads a slow spell over all.
 #
 # Usage: [REPEAT=N] scripts/bench.sh [DURATION_S] [SAMPLE_S]
 #   default: 7200 s of Parkes with six MSPs, one pulse per source every
@@ -33,19 +34,6 @@ if [[ ! -s $BAG ]]; then
 fi
 
 
-# Runs "$@" REPEAT times; sets WALL (s) and SECS (CPU s, user + sys), the
-# least of the runs, and PEAK_KB (max RssAnon seen in any run).
-measure() {
-  local w=1e9 s=1e9 p=0 k
-  for ((k = 0; k < REPEAT; k++)); do
-    measure_once "$@"
-    w=$(awk -v a="$WALL" -v b="$w" 'BEGIN { print (a < b) ? a : b }')
-    s=$(awk -v a="$SECS" -v b="$s" 'BEGIN { print (a < b) ? a : b }')
-    ((PEAK_KB > p)) && p=$PEAK_KB
-  done
-  WALL=$w SECS=$s PEAK_KB=$p
-}
-
 measure_once() {
   local pid child="" kb
   PEAK_KB=0
@@ -65,30 +53,38 @@ measure_once() {
 }
 
 echo "bag: $BAG ($(du -h "$BAG" | cut -f1)); load average: $(cut -d' ' -f1-3 /proc/loadavg); $(nproc) cores"
-measure $RAW "$BAG"
-RAW_S=$SECS
-RAW_W=$WALL
 N=$($RAW "$BAG" | awk '{print $1}')
-row() {
-  printf "%-30s %7.2f %7.2f %11.0f %9.2f %10.2f %10.1f\n" "$1" "$WALL" "$SECS" \
-    "$(echo "$N / $SECS" | bc -l)" "$(echo "$RAW_S / $SECS" | bc -l)" \
-    "$(echo "$RAW_W / $WALL" | bc -l)" "$(echo "$PEAK_KB / 1024" | bc -l)"
-}
+NAMES=("raw read (mcap MessageStream)" "solve octet" "solve window 10 s deg 2"
+  "solve window 600 s deg 2" "solve window 3600 s deg 2")
+ARGS=("" "--method octet" "--method window --window-s 10 --degree 2"
+  "--method window --window-s 600 --degree 2" "--method window --window-s 3600 --degree 2")
+# Rounds interleave the raw read and every solver, so that a slow spell of
+# a shared machine hits them all alike; each keeps its least wall and CPU
+# time over the rounds (other jobs only ever add time) and its peak RssAnon.
+declare -a T W P
+for ((r = 0; r < REPEAT; r++)); do
+  for i in "${!NAMES[@]}"; do
+    if ((i == 0)); then
+      measure_once $RAW "$BAG"
+    else
+      # shellcheck disable=SC2086
+      measure_once $BIN solve "$BAG" -o target/bench/out.mcap --fix-interval-s 1 ${ARGS[$i]}
+    fi
+    if ((r == 0)); then
+      T[$i]=$SECS W[$i]=$WALL P[$i]=$PEAK_KB
+    else
+      T[$i]=$(awk -v a="$SECS" -v b="${T[$i]}" 'BEGIN { print (a < b) ? a : b }')
+      W[$i]=$(awk -v a="$WALL" -v b="${W[$i]}" 'BEGIN { print (a < b) ? a : b }')
+      ((PEAK_KB > P[$i])) && P[$i]=$PEAK_KB
+    fi
+  done
+done
 printf "%-30s %7s %7s %11s %9s %10s %10s\n" "what" "wall s" "CPU s" "msgs/CPU s" "ratio CPU" "ratio wall" "RssAnon MB"
-row "raw read (mcap MessageStream)"
-declare -A T W
-run() {
-  local name=$1; shift
-  measure $BIN solve "$BAG" -o target/bench/out.mcap --fix-interval-s 1 "$@"
-  T[$name]=$SECS
-  W[$name]=$WALL
-  row "$name"
-}
-run "solve octet" --method octet
-run "solve window 10 s deg 2" --method window --window-s 10 --degree 2
-run "solve window 600 s deg 2" --method window --window-s 600 --degree 2
-run "solve window 3600 s deg 2" --method window --window-s 3600 --degree 2
+for i in "${!NAMES[@]}"; do
+  printf "%-30s %7.2f %7.2f %11.0f %9.2f %10.2f %10.1f\n" "${NAMES[$i]}" "${W[$i]}" "${T[$i]}" \
+    "$(echo "$N / ${T[$i]}" | bc -l)" "$(echo "${T[0]} / ${T[$i]}" | bc -l)" \
+    "$(echo "${W[0]} / ${W[$i]}" | bc -l)" "$(echo "${P[$i]} / 1024" | bc -l)"
+done
 printf "window 3600 s / window 10 s: CPU time %.2f, wall time %.2f\n" \
-  "$(echo "${T[solve window 3600 s deg 2]} / ${T[solve window 10 s deg 2]}" | bc -l)" \
-  "$(echo "${W[solve window 3600 s deg 2]} / ${W[solve window 10 s deg 2]}" | bc -l)"
+  "$(echo "${T[4]} / ${T[2]}" | bc -l)" "$(echo "${W[4]} / ${W[2]}" | bc -l)"
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
