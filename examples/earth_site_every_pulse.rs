@@ -59,12 +59,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut f = FilterConfig {
             process_model: ProcessModel::EarthSite,
             step_s: 60.0,
-            noise: ProcessNoise {
-                acceleration_psd: 1e-18,
-                clock_phase_psd: 0.0,
-                clock_rate_psd: 0.0,
-                clock_drift_psd: 0.0,
-            },
+            noise: ProcessNoise::perfect_clock(1e-18),
             ..FilterConfig::default()
         };
         // ~780 000 arrivals per 600-s fix: a per-arrival false-alarm rate

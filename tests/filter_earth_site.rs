@@ -84,12 +84,7 @@ fn earth_site_filter(sim: &Simulation, seed: u64) -> FilterConfig {
         step_s: 60.0,
         // The simulator's clock is perfect and its Earth exactly Keplerian:
         // no process noise but a token acceleration noise.
-        noise: ProcessNoise {
-            acceleration_psd: 1e-18,
-            clock_phase_psd: 0.0,
-            clock_rate_psd: 0.0,
-            clock_drift_psd: 0.0,
-        },
+        noise: ProcessNoise::perfect_clock(1e-18),
         ..FilterConfig::default()
     };
     // Each fix follows hundreds of arrivals (every pulse: ~6500): a

@@ -115,12 +115,7 @@ fn filter(set: &PintSet, seed: u64, with_sun: bool) -> FilterConfig {
         // A perfect UTC clock and DE421's Earth: a token acceleration noise
         // for what the integrated path leaves out (relativity, asteroids:
         // ≤ 1e-9 m/s²).
-        noise: ProcessNoise {
-            acceleration_psd: 1e-18,
-            clock_phase_psd: 0.0,
-            clock_rate_psd: 0.0,
-            clock_drift_psd: 0.0,
-        },
+        noise: ProcessNoise::perfect_clock(1e-18),
         ..FilterConfig::default()
     };
     f.nis.alpha = 1e-6;

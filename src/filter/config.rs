@@ -113,6 +113,19 @@ pub struct ProcessNoise {
     pub clock_drift_psd: f64,
 }
 
+impl ProcessNoise {
+    /// White-noise acceleration of `acceleration_psd` (m²/s³) and a perfect
+    /// clock: the simulator's, or a UTC-steered observatory's over days.
+    pub fn perfect_clock(acceleration_psd: f64) -> ProcessNoise {
+        ProcessNoise {
+            acceleration_psd,
+            clock_phase_psd: 0.0,
+            clock_rate_psd: 0.0,
+            clock_drift_psd: 0.0,
+        }
+    }
+}
+
 /// Fault detection on the normalised innovation squared.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NisConfig {

@@ -558,12 +558,7 @@ mod tests {
     fn the_cubature_update_carries_a_linear_model_exactly() {
         // Kinematic: the covariance of constant velocity over 100 s.
         let cfg = FilterConfig {
-            noise: crate::filter::ProcessNoise {
-                acceleration_psd: 0.0,
-                clock_phase_psd: 0.0,
-                clock_rate_psd: 0.0,
-                clock_drift_psd: 0.0,
-            },
+            noise: crate::filter::ProcessNoise::perfect_clock(0.0),
             ..FilterConfig::default()
         };
         let d = Dynamics::new(
