@@ -173,6 +173,14 @@ impl Tdb {
         Tdb(self.0.add_f64(s))
     }
 
+    /// The instant's MJD in UTC and in TT (hifitime's leap seconds and
+    /// TDB − TT; f64 days, ~1 µs): the arguments of the Earth's rotation
+    /// angle and of the precession-nutation series.
+    pub fn mjd_utc_and_tt(self) -> (f64, f64) {
+        let e = Epoch::from_tdb_duration(dd_to_duration(self.0));
+        (e.to_mjd_utc_days(), e.to_mjd_tt_days())
+    }
+
     /// The instant as a hifitime epoch in NAIF's ET scale (= TDB seconds
     /// past J2000, the SPK time argument), rounded to 1 ns.
     pub fn to_et_epoch(self) -> Epoch {

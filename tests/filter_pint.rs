@@ -100,9 +100,19 @@ fn clock_rate(set: &PintSet, with_sun: bool) -> f64 {
     dtdb / (1.0 + l / (C_M_PER_S * C_M_PER_S)) - 1.0
 }
 
+/// Where the filter's Earth rotation and site prior come from.
+#[derive(Clone, Copy, PartialEq)]
+enum Rotation {
+    /// [`EARTH`] and [`SITE_M`] (astropy, by the script).
+    Script,
+    /// `filter.earth.of_date` with UT1 − UTC 0.0302825 s (IERS-B), and the
+    /// site's ITRF coordinates, polar motion (~14 m) left to the estimate.
+    OfDate,
+}
+
 /// The earth-site filter from the truth at clock 0 moved by an error drawn
 /// from the prior (seeded).
-fn filter(set: &PintSet, seed: u64, with_sun: bool) -> FilterConfig {
+fn filter_with(set: &PintSet, seed: u64, with_sun: bool, rotation: Rotation) -> FilterConfig {
     let mut rng = ChaCha8Rng::seed_from_u64(4000 + seed);
     let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
     let mut draw = |sigma: f64| Vector3::new(normal(), normal(), normal()) * sigma;
@@ -123,7 +133,14 @@ fn filter(set: &PintSet, seed: u64, with_sun: bool) -> FilterConfig {
     f.initial.time_s = t0.tdb_since_pepoch_s.to_f64() + dt;
     f.initial.position_m = (t0.event.pos_m + dx).into();
     f.initial.velocity_mps = (t0.vel_mps + dv).into();
-    f.initial.site_m = (Vector3::from(SITE_M) + dsite).into();
+    let site = match rotation {
+        Rotation::Script => Vector3::from(SITE_M),
+        Rotation::OfDate => {
+            f.earth_of_date = Some(0.030_282_5);
+            Vector3::from(set.info.site_itrf_m)
+        }
+    };
+    f.initial.site_m = (site + dsite).into();
     f.initial.clock_rate = clock_rate(set, with_sun) + SIG_RATE * normal();
     f.initial.sigma_time_s = SIG_T;
     f.initial.sigma_position_m = SIG_X;
@@ -200,6 +217,10 @@ impl std::fmt::Display for Score {
 /// The filter on `variant` of the six-hour set (the Sun's delay modelled
 /// for `pint_*`, none for `flat_*`), from prior draw `seed`.
 fn solve(variant: &str, pulsars: &[&str], seed: u64) -> Score {
+    solve_with(variant, pulsars, seed, Rotation::Script)
+}
+
+fn solve_with(variant: &str, pulsars: &[&str], seed: u64, rotation: Rotation) -> Score {
     let set = load("gbt_6h_10s", variant, pulsars);
     let with_sun = variant.starts_with("pint");
     let model = if with_sun {
@@ -207,7 +228,8 @@ fn solve(variant: &str, pulsars: &[&str], seed: u64) -> Score {
     } else {
         PropagationModel::Flat
     };
-    let fixes = run(&set, filter(&set, seed, with_sun), propagation(&set, model));
+    let f = filter_with(&set, seed, with_sun, rotation);
+    let fixes = run(&set, f, propagation(&set, model));
     // 300 s .. 21 300 s: the data end at 21 590 s.
     assert_eq!(fixes.len(), 71, "a fix every 300 s for 6 h");
     let s = score(&set, &fixes);
@@ -262,4 +284,35 @@ fn on_noise_free_pint_toas_the_earth_site_filter_is_within_a_metre() {
     // The flat model's clock has no solar potential: its change over the
     // six hours (~1e-13 in rate) is left to the rate state.
     assert!(f.worst_m < 0.6, "flat noise-free worst {} m", f.worst_m);
+}
+
+/// The filter's own Earth rotation of date (`filter.earth.of_date`: SOFA's
+/// IAU 2006/2000A pole and Earth rotation angle) and the site's ITRF
+/// coordinates do as well as astropy's rotation by the script.
+#[test]
+fn on_pint_toas_the_rotation_of_date_does_as_well_as_astropys() {
+    for variant in ["pint_1us", "pint_noisefree"] {
+        let a = solve_with(variant, &[], 1, Rotation::Script);
+        let b = solve_with(variant, &[], 1, Rotation::OfDate);
+        println!("{variant}: of date / script RMS {:.4}", b.rms_m / a.rms_m);
+        assert_eq!(b.ok, 1.0, "every fix ok");
+        if variant == "pint_1us" {
+            let q = b.rms_m / a.rms_m;
+            assert!((0.95..=1.05).contains(&q), "of date / script {q}");
+        } else {
+            assert!(b.worst_m < 0.25, "noise-free worst {} m", b.worst_m);
+        }
+    }
+}
+
+/// Without a date there is no rotation of date: a typed error that says
+/// what to give, not a guess.
+#[test]
+fn the_rotation_of_date_needs_a_dated_time_origin() {
+    let set = load("gbt_6h_10s", "flat_1us", &[]);
+    let f = filter_with(&set, 1, false, Rotation::OfDate);
+    let frame = pulsar_nav::frame::NullFrame::new(set.sources().to_vec()).unwrap();
+    let e = pulsar_nav::filter::Ekf::new(f, frame, Propagation::flat()).unwrap_err();
+    assert_eq!(e, pulsar_nav::filter::FilterError::EarthOfDateUndated);
+    assert!(e.to_string().contains("time_origin_mjd"), "{e}");
 }

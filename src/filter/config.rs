@@ -167,6 +167,10 @@ pub struct FilterConfig {
     pub step_s: f64,
     /// The Earth's rotation (`earth-site`).
     pub earth: EarthSpin,
+    /// `earth-site`: `Some(UT1 − UTC, s)` to take `earth` of date instead
+    /// (IAU 2006/2000A pole and Earth rotation angle at the initial epoch,
+    /// [`EarthSpin::of_date`]; `filter.earth.of_date`).
+    pub earth_of_date: Option<f64>,
     /// The initial state.
     pub initial: InitialState,
     /// Process noise.
@@ -198,6 +202,7 @@ impl Default for FilterConfig {
             pole_of_date: true,
             step_s: 10.0,
             earth: EarthSpin::default(),
+            earth_of_date: None,
             initial: InitialState {
                 clock_s: 0.0,
                 time_s: 0.0,

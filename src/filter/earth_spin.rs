@@ -8,6 +8,7 @@ use nalgebra::{Matrix3, Vector3};
 use super::config_error;
 use super::FilterError;
 use crate::dd::Dd;
+use crate::timescale::Tdb;
 
 /// The rotation angle of the Earth at J2000.0, rad (IERS: 2π × 0.7790572732640).
 pub const ERA_J2000_RAD: f64 = std::f64::consts::TAU * 0.779_057_273_264;
@@ -63,7 +64,52 @@ impl SpinState {
     }
 }
 
+/// MJD 0 as a Julian date.
+const MJD_ZERO_JD: f64 = 2_400_000.5;
+
 impl EarthSpin {
+    /// The Earth's rotation of date about its celestial intermediate pole
+    /// (IAU 2006/2000A, SOFA's `xys06a` and `era00` by the `sofars`
+    /// crate), for the filter's model near coordinate time `at_t_s`
+    /// (seconds since `origin`, TDB): the pole of that instant, θ the Earth
+    /// rotation angle (UT1 = UTC + `ut1_minus_utc_s`, IERS Bulletin A; 0 if
+    /// unknown, |UT1 − UTC| < 0.9 s, which moves the site's longitude by up
+    /// to 320 m at the equator) and ω its rate per TDB second there. Over
+    /// hours the fixed pole is the real rotation to well below a metre
+    /// (`tests/filter_pint.rs`); polar motion (~10 m) is left to the site
+    /// estimate.
+    pub fn of_date(
+        origin: Tdb,
+        at_t_s: f64,
+        ut1_minus_utc_s: f64,
+    ) -> Result<EarthSpin, FilterError> {
+        if !(at_t_s.is_finite() && ut1_minus_utc_s.is_finite() && ut1_minus_utc_s.abs() < 1.0) {
+            return Err(config_error(
+                "filter.earth.ut1_minus_utc_s",
+                ut1_minus_utc_s,
+                "must be finite and below 1 s in magnitude (IERS Bulletin A's DUT1)",
+            ));
+        }
+        let era = |t_s: f64| {
+            let (utc, _) = origin.add_seconds(t_s).mjd_utc_and_tt();
+            sofars::erst::era00(MJD_ZERO_JD, utc + ut1_minus_utc_s / 86_400.0)
+        };
+        let (_, tt) = origin.add_seconds(at_t_s).mjd_utc_and_tt();
+        let (x, y, _) = sofars::pnp::xys06a(MJD_ZERO_JD, tt);
+        // The rate over ±1 h (UT1 runs at TDB's rate to ~1e-8, the length
+        // of day's excess: 1e-12 rad/s).
+        let h = 3_600.0;
+        let mut d = era(at_t_s + h) - era(at_t_s - h);
+        d -= std::f64::consts::TAU * (d / std::f64::consts::TAU).floor();
+        let rate = d / (2.0 * h);
+        let angle = (era(at_t_s) - rate * at_t_s).rem_euclid(std::f64::consts::TAU);
+        Ok(EarthSpin {
+            angle_at_t0_rad: angle,
+            rate_rad_s: rate,
+            pole: [x, y, (1.0 - x * x - y * y).sqrt()],
+        })
+    }
+
     /// Checks the settings (names the parameter).
     pub fn validate(&self) -> Result<(), FilterError> {
         if !self.angle_at_t0_rad.is_finite() {
@@ -164,5 +210,38 @@ mod tests {
             ..EarthSpin::default()
         };
         assert!(bad.validate().is_err());
+    }
+
+    /// Of date at GBT on MJD 60800 (UT1 − UTC 0.0302825 s, IERS-B): the
+    /// pole and angle that `scripts/earth_orientation.py` got from astropy
+    /// (`tests/filter_pint.rs`), here from SOFA in Rust.
+    #[test]
+    fn the_rotation_of_date_is_astropys() {
+        let origin = Tdb::from_mjd(60_795, Dd::ZERO);
+        let start = 432_069.185_4;
+        let mid = start + 3.0 * 3600.0;
+        let spin = EarthSpin::of_date(origin, mid, 0.030_282_5).unwrap();
+        let astropy = EarthSpin {
+            angle_at_t0_rad: 3.797_455_261_989_565,
+            rate_rad_s: 7.292_115_125_715_611e-5,
+            pole: [
+                2.463_563_739_178_169e-3,
+                3.710_084_523_850_243e-5,
+                0.999_996_964_734_008_8,
+            ],
+        };
+        let dp = (Vector3::from(spin.pole) - Vector3::from(astropy.pole)).norm();
+        println!("pole {dp:.2e} rad from astropy's");
+        assert!(dp < 1e-11, "pole {dp} rad apart");
+        for t in [start, mid, start + 6.0 * 3600.0] {
+            let a = spin.angle_at_t0_rad + spin.rate_rad_s * t;
+            let b = astropy.angle_at_t0_rad + astropy.rate_rad_s * t;
+            let d = (a - b + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            println!("angle {d:.2e} rad from astropy's at {t} s");
+            // 1e-8 rad is 0.05 m at the site.
+            assert!(d.abs() < 1e-8, "angle {d} rad apart at {t} s");
+        }
+        assert!(EarthSpin::of_date(origin, mid, 1.5).is_err());
     }
 }

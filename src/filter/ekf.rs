@@ -9,6 +9,7 @@ use super::batch::{position_sigma, BatchArc, MAX_ARRIVALS};
 use super::bodies::{BodyPaths, Environment};
 use super::config::{FilterConfig, InitialState, ProcessModel};
 use super::dynamics::Dynamics;
+use super::earth_spin::EarthSpin;
 use super::kepler_reference::KeplerReference;
 use super::measurement::{innovation, Innovation, PulseObservation};
 use super::nis::{NisGate, Verdict};
@@ -320,6 +321,13 @@ impl Ekf {
         start: &Start,
     ) -> Result<Ekf, FilterError> {
         cfg.validate()?;
+        let mut cfg = cfg;
+        if let (ProcessModel::EarthSite, Some(dut1)) = (cfg.process_model, cfg.earth_of_date) {
+            let origin = propagation
+                .tdb_at(Dd::ZERO)
+                .ok_or(FilterError::EarthOfDateUndated)?;
+            cfg.earth = EarthSpin::of_date(origin, start.t_s.to_f64(), dut1)?;
+        }
         let i = cfg.initial;
         let clock = start.clock;
         let epoch0 = Epoch0 {

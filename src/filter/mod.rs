@@ -58,6 +58,9 @@ pub enum FilterError {
     /// The orbit model needs an ephemeris and the TDB of coordinate time 0.
     #[error("filter.process_model orbit needs the ephemeris and the TDB of coordinate time 0: use absolute pulse numbers from a SourceSet with time_origin_mjd and a propagation model with an ephemeris (propagation.model sun or planets)")]
     NoEphemeris,
+    /// `filter.earth.of_date` without a date.
+    #[error("filter.earth.of_date needs the TDB of coordinate time 0 to date the Earth's rotation: use a SourceSet with time_origin_mjd, or give filter.earth.rotation_angle_rad, rotation_rate_rad_s and pole instead")]
+    EarthOfDateUndated,
     /// The ephemeris could not answer.
     #[error("filter: {0}")]
     Ephemeris(String),

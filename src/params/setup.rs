@@ -373,6 +373,23 @@ fn filter_config(g: &Get) -> Result<crate::filter::FilterConfig, ParamError> {
     if g.map.contains_key("filter.earth.pole") {
         f.earth.pole = triple("filter.earth.pole")?;
     }
+    if g.boolean("filter.earth.of_date") {
+        let given: Vec<&str> = [
+            "filter.earth.rotation_angle_rad",
+            "filter.earth.rotation_rate_rad_s",
+            "filter.earth.pole",
+        ]
+        .into_iter()
+        .filter(|k| g.map.contains_key(*k))
+        .collect();
+        if !given.is_empty() {
+            return Err(ParamError::Inconsistent(format!(
+                "filter.earth.of_date computes the Earth's rotation, but {} is also given: drop one or the other",
+                given.join(", ")
+            )));
+        }
+        f.earth_of_date = Some(g.double("filter.earth.ut1_minus_utc_s")?);
+    }
     f.noise.acceleration_psd = g.double("filter.noise.acceleration_psd")?;
     f.noise.clock_phase_psd = g.double("filter.noise.clock_phase_psd")?;
     f.noise.clock_rate_psd = g.double("filter.noise.clock_rate_psd")?;
@@ -848,6 +865,25 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("filter.earth.pole"), "{e}");
+        // Of date: computed at the start, so the three may not be given.
+        let site = "    filter.initial.site_m: [1.0, 2.0, 3.0]\n";
+        let s = setup(&format!(
+            "{base}{site}    filter.earth.of_date: true\n    filter.earth.ut1_minus_utc_s: 0.03\n"
+        ))
+        .unwrap();
+        let Method::Filter(f) = s.cfg.method else {
+            panic!("{:?}", s.cfg.method);
+        };
+        assert_eq!(f.earth_of_date, Some(0.03));
+        let e = setup(&format!(
+            "{base}{site}    filter.earth.of_date: true\n    filter.earth.rotation_angle_rad: 1.25\n"
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("filter.earth.of_date computes") && e.contains("rotation_angle_rad"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -92,6 +92,8 @@ pub struct DatasetInfo {
     pub clock_epoch_mjd: i64,
     /// PEPOCH (TDB MJD).
     pub pepoch_tdb_mjd: i64,
+    /// The site's ITRF x, y, z, m (PINT's `gbt`).
+    pub site_itrf_m: [f64; 3],
     /// Pulsars in the README table's order.
     pub pulsars: Vec<PulsarInfo>,
 }
@@ -130,6 +132,10 @@ impl DatasetInfo {
         DatasetInfo {
             clock_epoch_mjd: int(&v, "clock_epoch_mjd"),
             pepoch_tdb_mjd: int(&v, "pepoch_tdb_mjd"),
+            site_itrf_m: {
+                let x = v["site"]["itrf_xyz_m"].as_array().expect("site.itrf_xyz_m");
+                [num(&x[0]), num(&x[1]), num(&x[2])]
+            },
             pulsars,
         }
     }
