@@ -316,3 +316,26 @@ fn the_rotation_of_date_needs_a_dated_time_origin() {
     assert_eq!(e, pulsar_nav::filter::FilterError::EarthOfDateUndated);
     assert!(e.to_string().contains("time_origin_mjd"), "{e}");
 }
+
+/// `filter.earth.of_date` at GBT on MJD 60800 (UT1 − UTC 0.0302825 s,
+/// IERS-B): SOFA in Rust gives astropy's pole and angle ([`EARTH`], from
+/// `scripts/earth_orientation.py`) over the six hours.
+#[test]
+fn the_rotation_of_date_is_astropys() {
+    let origin = Tdb::from_mjd(60_795, Dd::ZERO);
+    let start = 432_069.185_4;
+    let mid = start + 3.0 * 3600.0;
+    let spin = EarthSpin::of_date(origin, mid, 0.030_282_5).unwrap();
+    let dp = (Vector3::from(spin.pole) - Vector3::from(EARTH.pole)).norm();
+    println!("pole {dp:.2e} rad from astropy's");
+    assert!(dp < 1e-11, "pole {dp} rad apart");
+    for t in [start, mid, start + 6.0 * 3600.0] {
+        let a = spin.angle_at_t0_rad + spin.rate_rad_s * t;
+        let b = EARTH.angle_at_t0_rad + EARTH.rate_rad_s * t;
+        let d =
+            (a - b + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        println!("angle {d:.2e} rad from astropy's at {t} s");
+        // 1e-8 rad is 0.05 m at the site.
+        assert!(d.abs() < 1e-8, "angle {d} rad apart at {t} s");
+    }
+}

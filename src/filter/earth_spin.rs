@@ -212,36 +212,14 @@ mod tests {
         assert!(bad.validate().is_err());
     }
 
-    /// Of date at GBT on MJD 60800 (UT1 − UTC 0.0302825 s, IERS-B): the
-    /// pole and angle that `scripts/earth_orientation.py` got from astropy
-    /// (`tests/filter_pint.rs`), here from SOFA in Rust.
     #[test]
-    fn the_rotation_of_date_is_astropys() {
+    fn the_rotation_of_date_refuses_a_dut1_of_a_second() {
         let origin = Tdb::from_mjd(60_795, Dd::ZERO);
-        let start = 432_069.185_4;
-        let mid = start + 3.0 * 3600.0;
-        let spin = EarthSpin::of_date(origin, mid, 0.030_282_5).unwrap();
-        let astropy = EarthSpin {
-            angle_at_t0_rad: 3.797_455_261_989_565,
-            rate_rad_s: 7.292_115_125_715_611e-5,
-            pole: [
-                2.463_563_739_178_169e-3,
-                3.710_084_523_850_243e-5,
-                0.999_996_964_734_008_8,
-            ],
-        };
-        let dp = (Vector3::from(spin.pole) - Vector3::from(astropy.pole)).norm();
-        println!("pole {dp:.2e} rad from astropy's");
-        assert!(dp < 1e-11, "pole {dp} rad apart");
-        for t in [start, mid, start + 6.0 * 3600.0] {
-            let a = spin.angle_at_t0_rad + spin.rate_rad_s * t;
-            let b = astropy.angle_at_t0_rad + astropy.rate_rad_s * t;
-            let d = (a - b + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI;
-            println!("angle {d:.2e} rad from astropy's at {t} s");
-            // 1e-8 rad is 0.05 m at the site.
-            assert!(d.abs() < 1e-8, "angle {d} rad apart at {t} s");
-        }
-        assert!(EarthSpin::of_date(origin, mid, 1.5).is_err());
+        assert!(EarthSpin::of_date(origin, 0.0, 0.03).is_ok());
+        let e = EarthSpin::of_date(origin, 0.0, 1.5).unwrap_err();
+        assert!(
+            e.to_string().contains("filter.earth.ut1_minus_utc_s"),
+            "{e}"
+        );
     }
 }
