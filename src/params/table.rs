@@ -534,8 +534,8 @@ mod tests {
                 }
             }
         }
-        // 41 + 4 beacon rows (sources.*) + 33 filter.* rows.
-        assert_eq!(t.len(), 78);
+        // 41 + 4 beacon rows (sources.*) + 35 filter.* rows.
+        assert_eq!(t.len(), 80);
         let m = t.iter().find(|d| d.name == "solver.method").unwrap();
         assert_eq!(
             m.constraints(),
