@@ -29,6 +29,30 @@ pub struct PulseArrivalView<'a> {
     pub sigma_s: f64,
 }
 
+/// An arrival's source name: one of the [`KnownNames`] by index, or text of
+/// its own (past [`MAX_KNOWN_NAMES`], or decoded by serde).
+#[derive(Clone, Debug, PartialEq)]
+pub enum SourceName {
+    /// `KnownNames::get(index)`.
+    Known(usize),
+    /// A name not kept.
+    Text(Box<str>),
+}
+
+/// The fields of a `PulseArrival` the navigator reads, owning nothing but
+/// an unusual name: what a decoding thread hands to the engine's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ArrivalFields {
+    /// `SourceDef.name` of the sending source.
+    pub source: SourceName,
+    /// Reception time on the receiver clock.
+    pub clock: ClockReading,
+    /// The pulse number, if known.
+    pub pulse: Option<i64>,
+    /// One-sigma timing uncertainty, s.
+    pub sigma_s: f64,
+}
+
 /// Most names [`KnownNames`] keeps; past that, names are checked per
 /// payload as [`PulseArrivalView::decode`] does.
 pub const MAX_KNOWN_NAMES: usize = 64;
@@ -62,6 +86,11 @@ impl KnownNames {
     /// Whether no name is known yet.
     pub fn is_empty(&self) -> bool {
         self.names.is_empty()
+    }
+
+    /// Name `index`, in the order they were learnt.
+    pub fn get(&self, index: usize) -> Option<&str> {
+        self.names.get(index).map(|n| &**n)
     }
 
     /// `bytes` as a known name (learning it if it is new, valid UTF-8 and
@@ -119,6 +148,36 @@ impl<'a> PulseArrivalView<'a> {
         match view {
             Some(v) => Ok(v),
             None => Self::decode_serde(bytes),
+        }
+    }
+
+    /// [`PulseArrivalView::decode_with`], with the source as an index into
+    /// `names` where it is a known name: the same values and errors.
+    pub fn decode_fields(bytes: &[u8], names: &mut KnownNames) -> Result<ArrivalFields, MsgError> {
+        let fields = Raw::read(bytes).and_then(|raw| {
+            names.text(raw.frame_id)?;
+            let source = match names.text(raw.source_id)? {
+                Text::Known(k) => SourceName::Known(k),
+                Text::Checked(s) => SourceName::Text(s.into()),
+            };
+            Some(ArrivalFields {
+                source,
+                clock: raw.clock,
+                pulse: raw.pulse,
+                sigma_s: raw.sigma_s,
+            })
+        });
+        match fields {
+            Some(f) => Ok(f),
+            None => {
+                let v = Self::decode_serde(bytes)?;
+                Ok(ArrivalFields {
+                    source: SourceName::Text(v.source_id.into()),
+                    clock: v.clock,
+                    pulse: v.pulse,
+                    sigma_s: v.sigma_s,
+                })
+            }
         }
     }
 
@@ -320,6 +379,40 @@ mod tests {
         let mut fresh = KnownNames::new();
         assert!(PulseArrivalView::decode_with(&bad, &mut fresh).is_err());
         assert_eq!(fresh.len(), 1, "only the frame learnt");
+    }
+
+    #[test]
+    fn fields_read_what_decode_reads() {
+        let mut names = KnownNames::new();
+        let mut known = 0;
+        for k in 0..100 {
+            let m = arrival("rx".into(), format!("J{k:04}+00"), k, 5, Some(k), 1e-6);
+            let bytes = to_cdr(&m).unwrap();
+            for _ in 0..2 {
+                let want = PulseArrivalView::decode(&bytes).unwrap();
+                let f = PulseArrivalView::decode_fields(&bytes, &mut names).unwrap();
+                let name = match &f.source {
+                    SourceName::Known(i) => {
+                        known += 1;
+                        names.get(*i).unwrap().to_string()
+                    }
+                    SourceName::Text(t) => t.to_string(),
+                };
+                assert_eq!(name, want.source_id);
+                assert_eq!((f.clock, f.pulse), (want.clock, want.pulse));
+                assert_eq!(f.sigma_s.to_bits(), want.sigma_s.to_bits());
+            }
+        }
+        // The frame and 63 sources kept, each read twice.
+        assert_eq!((names.len(), known), (MAX_KNOWN_NAMES, 2 * 63));
+        // Not UTF-8: the same error as without names.
+        let m = arrival("rx".into(), "J0007+00".into(), 1, 2, None, 1e-6);
+        let mut bad = to_cdr(&m).unwrap();
+        let at = bad.windows(8).position(|w| w == b"J0007+00").unwrap();
+        bad[at + 1] = 0xff;
+        let plain = PulseArrivalView::decode(&bad).unwrap_err().to_string();
+        let fields = PulseArrivalView::decode_fields(&bad, &mut KnownNames::new());
+        assert_eq!(fields.unwrap_err().to_string(), plain);
     }
 
     #[test]

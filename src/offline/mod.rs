@@ -22,6 +22,7 @@ pub mod export;
 pub mod fixes;
 pub mod import;
 pub mod output;
+pub mod read_ahead;
 pub mod recover;
 pub mod report;
 pub mod report_beacons;

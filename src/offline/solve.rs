@@ -35,8 +35,8 @@ use crate::bag::{
 };
 use crate::engine::{Method, OriginMode};
 use crate::msg::convert::{fix_messages, header_at, source_set, sources_from_set, SourceSetInfo};
-use crate::msg::view::{KnownNames, PulseArrivalView};
-use crate::msg::{NavFix, PoseWithCovarianceStamped, PulseArrival, RosMessage, SourceSet, Truth};
+use super::read_ahead::{Input, ReadAhead};
+use crate::msg::{NavFix, PoseWithCovarianceStamped, SourceSet, Truth};
 use crate::params::{adopt_declared_propagation, NavSetup, Resolved};
 use crate::pipeline::{
     Admitted, ArrivalIn, Counters, FrameOffer, Output, Pipeline, Refusal, Tally,
@@ -177,59 +177,76 @@ pub fn solve_bag(
     let mut outputs = Vec::new();
     let mut last_ns = 0u64;
     let mut read = 0u64;
-    let mut messages = reader.messages().tolerate_unfinished();
-    let mut names = KnownNames::new();
-    while let Some(m) = messages.next_ref() {
-        let m = m?;
-        read += 1;
-        if read.is_multiple_of(4096) {
-            progress(read, total);
-        }
-        last_ns = last_ns.max(m.log_time_ns);
-        if m.channel.message_encoding == "cdr" && m.channel.schema_name == PulseArrival::TYPE_NAME {
-            // The bulk of a bag: read in place, no allocation per message.
-            let p = PulseArrivalView::decode_with(m.data, &mut names).map_err(|source| {
-                BagError::Decode {
-                    topic: m.channel.topic.clone(),
-                    log_time_ns: m.log_time_ns,
-                    source,
-                }
+    std::thread::scope(|scope| -> Result<(), OfflineError> {
+        let mut messages = ReadAhead::start(scope, input, reader.messages().tolerate_unfinished().single_threaded())
+            .map_err(|source| OfflineError::Io {
+                path: input.to_path_buf(),
+                what: "starting the bag reader thread",
+                source,
             })?;
-            sum.arrivals += 1;
-            on_arrival(input, &m, &p, &mut pipe, &mut sum, &mut outputs)?;
-            if pipe.frame().is_some() {
-                sink.write_set(m.log_time_ns)?;
+        while let Some(m) = messages.next_input() {
+            read += 1;
+            if read.is_multiple_of(4096) {
+                progress(read, total);
+            }
+            let m = match m? {
+                Input::Arrival {
+                    log_time_ns,
+                    channel,
+                    source,
+                    clock,
+                    pulse,
+                    sigma_s,
+                } => {
+                    // The bulk of a bag, decoded on the reader thread.
+                    last_ns = last_ns.max(log_time_ns);
+                    sum.arrivals += 1;
+                    let a = ArrivalIn {
+                        source,
+                        clock: clock.to_clock_time()?,
+                        pulse,
+                        sigma_s,
+                    };
+                    let at = (input, log_time_ns, channel.topic.as_str());
+                    on_arrival(at, a, &mut pipe, &mut sum, &mut outputs)?;
+                    if pipe.frame().is_some() {
+                        sink.write_set(log_time_ns)?;
+                    }
+                    sink.emit(&pipe, &mut outputs, log_time_ns)?;
+                    continue;
+                }
+                Input::Other(m) => m,
+            };
+            last_ns = last_ns.max(m.log_time_ns);
+            let decoded = match m.decode_known() {
+                Ok(d) => d,
+                Err(BagError::UnknownSchema { topic, .. }) if opts.skip_unknown => {
+                    if !sum.skipped_topics.contains(&topic) {
+                        sum.skipped_topics.push(topic);
+                    }
+                    continue;
+                }
+                Err(e @ BagError::UnknownSchema { .. }) => {
+                    return Err(OfflineError::Input(format!(
+                        "{e} (or run solve with --skip-unknown to ignore such topics)"
+                    )))
+                }
+                Err(e) => return Err(e.into()),
+            };
+            match decoded {
+                KnownMessage::SourceSet(s) => {
+                    on_source_set(input, &m, s, &mut pipe, &mut sink, &mut outputs)?;
+                }
+                KnownMessage::Truth(t) => {
+                    sink.w
+                        .write(&t_truth, m.log_time_ns, m.publish_time_ns, &t)?;
+                }
+                _ => {}
             }
             sink.emit(&pipe, &mut outputs, m.log_time_ns)?;
-            continue;
         }
-        let decoded = match m.decode_known() {
-            Ok(d) => d,
-            Err(BagError::UnknownSchema { topic, .. }) if opts.skip_unknown => {
-                if !sum.skipped_topics.contains(&topic) {
-                    sum.skipped_topics.push(topic);
-                }
-                continue;
-            }
-            Err(e @ BagError::UnknownSchema { .. }) => {
-                return Err(OfflineError::Input(format!(
-                    "{e} (or run solve with --skip-unknown to ignore such topics)"
-                )))
-            }
-            Err(e) => return Err(e.into()),
-        };
-        match decoded {
-            KnownMessage::SourceSet(s) => {
-                on_source_set(input, &m, s, &mut pipe, &mut sink, &mut outputs)?;
-            }
-            KnownMessage::Truth(t) => {
-                sink.w
-                    .write(&t_truth, m.log_time_ns, m.publish_time_ns, &t)?;
-            }
-            _ => {}
-        }
-        sink.emit(&pipe, &mut outputs, m.log_time_ns)?;
-    }
+        Ok(())
+    })?;
     progress(read, total.max(read));
     if pipe.frame().is_none() {
         return Err(OfflineError::Input(format!(
@@ -314,32 +331,24 @@ fn on_source_set(
     Ok(())
 }
 
-/// One `PulseArrival`: bad values and unknown sources are errors (a bag is
-/// data to be trusted or refused); late, duplicate and off-grid arrivals are
-/// counted, as the node counts them.
+/// One `PulseArrival` (`at`: the bag, its log time and topic): bad values
+/// and unknown sources are errors (a bag is data to be trusted or
+/// refused); late, duplicate and off-grid arrivals are counted, as the
+/// node counts them.
 fn on_arrival(
-    input: &Path,
-    m: &MessageRef,
-    p: &PulseArrivalView,
+    at: (&Path, u64, &str),
+    a: ArrivalIn,
     pipe: &mut Pipeline,
     sum: &mut SolveSummary,
     outputs: &mut Vec<Output>,
 ) -> Result<(), OfflineError> {
+    let (input, log_time_ns, topic) = at;
+    let source = a.source;
     let here = || {
         format!(
-            "{}: PulseArrival at log time {} ns (topic {}, source {:?})",
+            "{}: PulseArrival at log time {log_time_ns} ns (topic {topic}, source {source:?})",
             input.display(),
-            m.log_time_ns,
-            m.channel.topic,
-            p.source_id
         )
-    };
-    let clock = p.clock.to_clock_time()?;
-    let a = ArrivalIn {
-        source: &p.source_id,
-        clock,
-        pulse: p.pulse,
-        sigma_s: p.sigma_s,
     };
     match pipe.push(a, outputs) {
         Ok(Admitted::Tracked | Admitted::Slip(_) | Admitted::Held | Admitted::Excluded) => {
