@@ -232,6 +232,26 @@ impl Dd {
         Dd { hi, lo }
     }
 
+    /// Adds an f64 without renormalising: `lo` gathers the rounding errors
+    /// (7 flops instead of 10, for long sums); [`Dd::renormalized`] makes
+    /// the value a proper double-double again.
+    #[inline]
+    pub fn add_f64_loose(self, b: f64) -> Dd {
+        let (hi, e) = two_sum(self.hi, b);
+        Dd {
+            hi,
+            lo: self.lo + e,
+        }
+    }
+
+    /// The same value with `|lo| <= ulp(hi) / 2` (after
+    /// [`Dd::add_f64_loose`]).
+    #[inline]
+    pub fn renormalized(self) -> Dd {
+        let (hi, lo) = two_sum(self.hi, self.lo);
+        Dd { hi, lo }
+    }
+
     /// Parses decimal text such as `"123.1072263941893389141943"` or
     /// `"-1.5e-3"` to double-double, keeping ~32 significant digits (f64
     /// parsing keeps 17, which for a pulsar frequency is 1e-16 relative:

@@ -257,10 +257,7 @@ mod tests {
                 frame_id: "rx".into(),
             },
             source_id: source.into(),
-            clock: ClockReading {
-                sec: k,
-                attos: 17,
-            },
+            clock: ClockReading { sec: k, attos: 17 },
             has_pulse_number: k % 3 != 0,
             pulse_number: k,
             sigma_s: 1e-6,
@@ -279,7 +276,12 @@ mod tests {
                     match PulseArrivalView::decode_with(x.data, &mut names) {
                         Ok(v) => out.push(format!(
                             "{} {} {} {:?} {:?} {}",
-                            x.log_time_ns, x.channel.topic, v.source_id, v.clock, v.pulse, v.sigma_s
+                            x.log_time_ns,
+                            x.channel.topic,
+                            v.source_id,
+                            v.clock,
+                            v.pulse,
+                            v.sigma_s
                         )),
                         Err(source) => {
                             let e = BagError::Decode {

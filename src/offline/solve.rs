@@ -26,6 +26,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::output::PartialFile;
+use super::read_ahead::{Input, ReadAhead};
 use super::{
     OfflineError, Progress, SOLVE_METADATA, TOPIC_FIX, TOPIC_FIX_DETAIL, TOPIC_SOURCE_SET,
     TOPIC_TRUTH,
@@ -35,7 +36,6 @@ use crate::bag::{
 };
 use crate::engine::{Method, OriginMode};
 use crate::msg::convert::{fix_messages, header_at, source_set, sources_from_set, SourceSetInfo};
-use super::read_ahead::{Input, ReadAhead};
 use crate::msg::{NavFix, PoseWithCovarianceStamped, SourceSet, Truth};
 use crate::params::{adopt_declared_propagation, NavSetup, Resolved};
 use crate::pipeline::{
@@ -178,12 +178,16 @@ pub fn solve_bag(
     let mut last_ns = 0u64;
     let mut read = 0u64;
     std::thread::scope(|scope| -> Result<(), OfflineError> {
-        let mut messages = ReadAhead::start(scope, input, reader.messages().tolerate_unfinished().single_threaded())
-            .map_err(|source| OfflineError::Io {
-                path: input.to_path_buf(),
-                what: "starting the bag reader thread",
-                source,
-            })?;
+        let mut messages = ReadAhead::start(
+            scope,
+            input,
+            reader.messages().tolerate_unfinished().single_threaded(),
+        )
+        .map_err(|source| OfflineError::Io {
+            path: input.to_path_buf(),
+            what: "starting the bag reader thread",
+            source,
+        })?;
         while let Some(m) = messages.next_input() {
             read += 1;
             if read.is_multiple_of(4096) {

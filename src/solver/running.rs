@@ -77,6 +77,8 @@ pub struct WindowSums {
     removed_since_rebuild: usize,
     /// 1e-18 in double-double (attoseconds to seconds).
     s_per_as: Dd,
+    /// The line's rate per attosecond, `line.rate` · 1e-18.
+    rate_per_as: Dd,
     /// Rebuilds so far (for tests and diagnostics).
     rebuilds: u64,
 }
@@ -104,6 +106,7 @@ impl WindowSums {
             covered: None,
             removed_since_rebuild: 0,
             s_per_as: Dd::ONE / Dd::from_f64(AS_PER_S),
+            rate_per_as: Dd::ZERO,
             rebuilds: 0,
         }
     }
@@ -226,7 +229,7 @@ impl WindowSums {
                 self.ym = [Dd::ZERO; Y_MOMENTS];
                 self.yy = Dd::ZERO;
                 self.t_ref = epoch;
-                self.line = line;
+                self.set_line(line);
                 self.removed_since_rebuild = 0;
                 self.rebuilds += 1;
                 self.add(h.range(a..b), 1.0);
@@ -248,6 +251,7 @@ impl WindowSums {
             self.accumulate(&p, -1.0);
             k += 1;
         }
+        self.renormalize();
         self.removed_since_rebuild = before + k;
     }
 
@@ -255,28 +259,51 @@ impl WindowSums {
         for p in pulses {
             self.accumulate(&p, sign);
         }
+        self.renormalize();
     }
 
-    /// Adds (`sign` = 1) or removes (-1) one pulse's terms.
+    /// Adds (`sign` = 1) or removes (-1) one pulse's terms. The sums
+    /// gather rounding errors loosely ([`Dd::add_f64_loose`]) until
+    /// [`WindowSums::renormalize`] at the end of the run.
     #[inline]
     fn accumulate(&mut self, p: &TrackedPulse, sign: f64) {
-        let t = f64_from_attos((p.clock - self.t_ref).attos()) / AS_PER_S;
-        let since_line = self.seconds_dd(p.clock - self.line.clock);
-        let y = (Dd::from_i128(i128::from(p.count) - i128::from(self.line.count))
-            - since_line.mul_f64(self.line.rate))
-        .to_f64();
+        let t = seconds_approx((p.clock - self.t_ref).attos());
+        // rate · (τ - line clock), in double-double: it cancels against the
+        // count to leave y.
+        let along = Dd::from_i128((p.clock - self.line.clock).attos()) * self.rate_per_as;
+        let y = match p.count.checked_sub(self.line.count) {
+            // Nearly always: the count difference is exact in f64.
+            Some(d) if d.unsigned_abs() < 1 << 53 => (d as f64 - along.hi) - along.lo,
+            _ => {
+                (Dd::from_i128(i128::from(p.count) - i128::from(self.line.count)) - along).to_f64()
+            }
+        };
         let w = sign / (p.sigma_s * p.sigma_s);
         let wy = w * y;
-        self.yy = self.yy.add_f64(wy * y);
+        self.yy = self.yy.add_f64_loose(wy * y);
         let (n_t, n_y) = (self.n_t(), self.n_y());
         let mut tk = 1.0;
         for k in 0..n_t {
-            self.tm[k] = self.tm[k].add_f64(w * tk);
+            self.tm[k] = self.tm[k].add_f64_loose(w * tk);
             if k < n_y {
-                self.ym[k] = self.ym[k].add_f64(wy * tk);
+                self.ym[k] = self.ym[k].add_f64_loose(wy * tk);
             }
             tk *= t;
         }
+    }
+
+    /// Proper double-doubles again after a run of [`WindowSums::accumulate`].
+    fn renormalize(&mut self) {
+        self.yy = self.yy.renormalized();
+        for m in self.tm.iter_mut().chain(self.ym.iter_mut()) {
+            *m = m.renormalized();
+        }
+    }
+
+    /// Measures y from `line` (and keeps its rate per attosecond).
+    fn set_line(&mut self, line: Line) {
+        self.line = line;
+        self.rate_per_as = Dd::from_f64(line.rate) * self.s_per_as;
     }
 
     /// Moves the abscissa's zero to `epoch`: Σ w (t - s)^k from the Σ w t^j
@@ -336,7 +363,7 @@ impl WindowSums {
         for k in 0..self.n_y() {
             self.ym[k] = self.ym[k] - alpha * m[k] - beta * m[k + 1];
         }
-        self.line = line;
+        self.set_line(line);
     }
 
     /// The fit of z(u) = Σ c_j u^j, u = t / scale, weights 1/(ν0 σ)².
@@ -369,15 +396,19 @@ impl WindowSums {
     }
 }
 
-/// `x as f64` (correctly rounded, as the cast) without the software i128
-/// conversion.
+/// Attoseconds `x` in seconds, to an ulp or two (an abscissa: no
+/// cancellation follows), without the software i128 conversion.
 #[inline]
-fn f64_from_attos(x: i128) -> f64 {
-    match i64::try_from(x) {
+fn seconds_approx(x: i128) -> f64 {
+    let whole = match i64::try_from(x) {
         Ok(v) => v as f64,
-        Err(_) => Dd::from_i128(x).hi,
-    }
+        Err(_) => (x >> 64) as i64 as f64 * TWO_64 + x as u64 as f64,
+    };
+    whole / AS_PER_S
 }
+
+/// 2^64.
+const TWO_64: f64 = 18_446_744_073_709_551_616.0;
 
 /// Where the covered run sits in `h` now, `[ia, ie)`, if it is still there
 /// unchanged at both ends and in length (a re-count changes every count, a
