@@ -19,6 +19,10 @@ use crate::msg::{ClockReading, PulseArrival, RosMessage};
 
 /// Messages per batch (a batch of arrivals is ~100 kB).
 pub const BATCH: usize = 1024;
+/// A batch ends once the payloads it copies (messages other than
+/// arrivals, such as a robot bag's images) pass this many bytes, so that
+/// the batches in flight stay a few MB whatever the bag holds.
+pub const BATCH_BYTES: usize = 4 << 20;
 /// Batches decoded ahead of the engine.
 const AHEAD: usize = 4;
 
@@ -179,7 +183,8 @@ fn work(mut messages: Messages<'_>, tx: &SyncSender<Batch>, spare: &Receiver<Vec
         items.clear();
         let (names_before, channels_before) = (names.len(), channels.len());
         let mut last = false;
-        while items.len() < BATCH {
+        let mut copied = 0;
+        while items.len() < BATCH && copied < BATCH_BYTES {
             let m = match messages.next_ref() {
                 None => {
                     last = true;
@@ -195,6 +200,7 @@ fn work(mut messages: Messages<'_>, tx: &SyncSender<Batch>, spare: &Receiver<Vec
             if m.channel.message_encoding != "cdr"
                 || m.channel.schema_name != PulseArrival::TYPE_NAME
             {
+                copied += m.data.len();
                 items.push_back(Item::Other(m.to_owned_message()));
                 continue;
             }
@@ -390,6 +396,30 @@ mod tests {
         let want = direct(&r);
         assert_eq!(want.len(), 4);
         assert!(want[3].starts_with("error topic /raw"), "{:?}", want[3]);
+        assert_eq!(ahead(&r), want);
+        // Large messages of another type between arrivals: batches end by
+        // bytes (1 MB each, BATCH_BYTES 4 MB), the same messages in order.
+        let path = dir.join("c.mcap");
+        let mut w = BagWriter::create_with(&path, WriterOptions::deterministic()).unwrap();
+        let a = w.add_topic::<PulseArrival>("/a", Qos::DEFAULT).unwrap();
+        let image = ChannelInfo {
+            topic: "/camera".into(),
+            schema_name: "sensor_msgs/msg/Image".into(),
+            ..c.clone()
+        };
+        let id = w.add_raw_channel(&image).unwrap();
+        let big = vec![7u8; 1 << 20];
+        for k in 0..40i64 {
+            let log = 10 * k as u64;
+            w.write(&a, log, log, &arrival("S", k)).unwrap();
+            if k % 2 == 0 {
+                w.write_raw(id, k as u32, log + 1, log + 1, &big).unwrap();
+            }
+        }
+        w.finish().unwrap();
+        let r = BagReader::open(&path).unwrap();
+        let want = direct(&r);
+        assert_eq!(want.len(), 60);
         assert_eq!(ahead(&r), want);
         std::fs::remove_dir_all(&dir).unwrap();
     }
