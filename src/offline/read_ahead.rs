@@ -11,7 +11,7 @@ use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
 use std::sync::Arc;
-use std::thread::Scope;
+use std::thread::{Scope, ScopedJoinHandle};
 
 use crate::bag::{BagError, BagMessage, ChannelInfo, MessageRef, Messages};
 use crate::msg::view::{ArrivalFields, KnownNames, PulseArrivalView, SourceName};
@@ -68,8 +68,10 @@ struct Batch {
     last: bool,
 }
 
-/// The caller's end: the messages in order, then `None`.
-pub struct ReadAhead {
+/// The caller's end: the messages in order, then `None`. Dropping it stops
+/// the worker and waits for its thread to end.
+pub struct ReadAhead<'scope> {
+    worker: Option<ScopedJoinHandle<'scope, ()>>,
     /// The bag (for errors).
     path: PathBuf,
     rx: Receiver<Batch>,
@@ -83,20 +85,21 @@ pub struct ReadAhead {
     ended: bool,
 }
 
-impl ReadAhead {
+impl<'scope> ReadAhead<'scope> {
     /// Starts the worker on `messages` in `scope`; the error if no thread
     /// can be started.
-    pub fn start<'scope, 'env>(
+    pub fn start<'env>(
         scope: &'scope Scope<'scope, 'env>,
         path: &Path,
         messages: Messages<'env>,
-    ) -> std::io::Result<ReadAhead> {
+    ) -> std::io::Result<ReadAhead<'scope>> {
         let (tx, rx) = mpsc::sync_channel(AHEAD);
         let (recycle, spare) = mpsc::channel();
-        std::thread::Builder::new()
+        let worker = std::thread::Builder::new()
             .name("solve-read".into())
             .spawn_scoped(scope, move || work(messages, &tx, &spare))?;
         Ok(ReadAhead {
+            worker: Some(worker),
             path: path.to_path_buf(),
             rx,
             recycle,
@@ -167,6 +170,19 @@ impl ReadAhead {
                 Err(e)
             }
         })
+    }
+}
+
+impl Drop for ReadAhead<'_> {
+    fn drop(&mut self) {
+        // A closed channel makes the worker's next send fail: it stops.
+        // Joining (not only the scope's end) waits until its thread has
+        // exited, thread-local destructors included.
+        let (_, closed) = mpsc::sync_channel(0);
+        drop(std::mem::replace(&mut self.rx, closed));
+        if let Some(w) = self.worker.take() {
+            let _ = w.join();
+        }
     }
 }
 
