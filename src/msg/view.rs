@@ -329,6 +329,15 @@ mod tests {
         }
     }
 
+    /// An arrival whose `source_id` is not UTF-8.
+    fn source_not_utf8() -> Vec<u8> {
+        let m = arrival("rx".into(), "J0007+00".into(), 1, 2, None, 1e-6);
+        let mut bad = to_cdr(&m).unwrap();
+        let at = bad.windows(8).position(|w| w == b"J0007+00").unwrap();
+        bad[at + 1] = 0xff;
+        bad
+    }
+
     proptest! {
         /// Whatever the strings' lengths (every alignment), the view reads
         /// what serde reads.
@@ -366,10 +375,7 @@ mod tests {
         assert_eq!(names.len(), MAX_KNOWN_NAMES);
         // A name that is not UTF-8 fails as it does without names, known
         // names or not.
-        let m = arrival("rx".into(), "J0007+00".into(), 1, 2, None, 1e-6);
-        let mut bad = to_cdr(&m).unwrap();
-        let at = bad.windows(8).position(|w| w == b"J0007+00").unwrap();
-        bad[at + 1] = 0xff;
+        let bad = source_not_utf8();
         let plain = PulseArrivalView::decode(&bad).unwrap_err().to_string();
         let with = PulseArrivalView::decode_with(&bad, &mut names)
             .unwrap_err()
@@ -406,10 +412,7 @@ mod tests {
         // The frame and 63 sources kept, each read twice.
         assert_eq!((names.len(), known), (MAX_KNOWN_NAMES, 2 * 63));
         // Not UTF-8: the same error as without names.
-        let m = arrival("rx".into(), "J0007+00".into(), 1, 2, None, 1e-6);
-        let mut bad = to_cdr(&m).unwrap();
-        let at = bad.windows(8).position(|w| w == b"J0007+00").unwrap();
-        bad[at + 1] = 0xff;
+        let bad = source_not_utf8();
         let plain = PulseArrivalView::decode(&bad).unwrap_err().to_string();
         let fields = PulseArrivalView::decode_fields(&bad, &mut KnownNames::new());
         assert_eq!(fields.unwrap_err().to_string(), plain);

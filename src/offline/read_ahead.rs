@@ -266,6 +266,103 @@ fn work(mut messages: Messages<'_>, tx: &SyncSender<Batch>, spare: &Receiver<Vec
     }
 }
 
+/// Every message of `messages` as a line of text (log time, topic, and the
+/// arrival's fields, or another message's length and CRC), an error as a
+/// last line "error …": read on this thread, as `solve` read before it had
+/// a [`ReadAhead`]. The reference that tests and the `bag_reader` fuzz
+/// target compare [`listing_ahead`] with.
+pub fn listing_direct(mut messages: Messages<'_>) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut names = KnownNames::new();
+    while let Some(x) = messages.next_ref() {
+        let x = match x {
+            Ok(x) => x,
+            Err(e) => {
+                out.push(format!("error {e}"));
+                break;
+            }
+        };
+        if x.channel.message_encoding != "cdr" || x.channel.schema_name != PulseArrival::TYPE_NAME {
+            out.push(other_line(&x));
+            continue;
+        }
+        match PulseArrivalView::decode_with(x.data, &mut names) {
+            Ok(v) => out.push(arrival_line(
+                x.log_time_ns,
+                &x.channel.topic,
+                &v.source_id,
+                (v.clock, v.pulse, v.sigma_s),
+            )),
+            Err(source) => {
+                let e = BagError::Decode {
+                    topic: x.channel.topic.clone(),
+                    log_time_ns: x.log_time_ns,
+                    source,
+                };
+                out.push(format!("error {e}"));
+                break;
+            }
+        }
+    }
+    out
+}
+
+/// [`listing_direct`]'s lines, read through a [`ReadAhead`].
+pub fn listing_ahead(path: &Path, messages: Messages<'_>) -> Vec<String> {
+    std::thread::scope(|s| {
+        let mut out = Vec::new();
+        let mut a = match ReadAhead::start(s, path, messages) {
+            Ok(a) => a,
+            Err(e) => {
+                out.push(format!("error {e}"));
+                return out;
+            }
+        };
+        while let Some(x) = a.next_input() {
+            match x {
+                Ok(Input::Arrival {
+                    log_time_ns,
+                    channel,
+                    source,
+                    clock,
+                    pulse,
+                    sigma_s,
+                }) => out.push(arrival_line(
+                    log_time_ns,
+                    &channel.topic,
+                    source,
+                    (clock, pulse, sigma_s),
+                )),
+                Ok(Input::Other(m)) => out.push(other_line(&m)),
+                Err(e) => {
+                    out.push(format!("error {e}"));
+                    break;
+                }
+            }
+        }
+        out
+    })
+}
+
+fn arrival_line(
+    log_time_ns: u64,
+    topic: &str,
+    source: &str,
+    (clock, pulse, sigma_s): (ClockReading, Option<i64>, f64),
+) -> String {
+    format!("{log_time_ns} {topic} {source} {clock:?} {pulse:?} {sigma_s:e}")
+}
+
+fn other_line(m: &MessageRef<'_>) -> String {
+    format!(
+        "{} {} {} bytes, CRC {:08x}",
+        m.log_time_ns,
+        m.channel.topic,
+        m.data.len(),
+        crc32fast::hash(m.data)
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -286,66 +383,12 @@ mod tests {
         }
     }
 
-    /// Every message as (log time, topic, what it says), read on this
-    /// thread from `next_ref` and `decode_with` (as `solve` did before).
     fn direct(r: &BagReader) -> Vec<String> {
-        let mut out = Vec::new();
-        let mut names = KnownNames::new();
-        let mut m = r.messages();
-        while let Some(x) = m.next_ref() {
-            match x {
-                Ok(x) if x.channel.schema_name == PulseArrival::TYPE_NAME => {
-                    match PulseArrivalView::decode_with(x.data, &mut names) {
-                        Ok(v) => out.push(format!(
-                            "{} {} {} {:?} {:?} {}",
-                            x.log_time_ns,
-                            x.channel.topic,
-                            v.source_id,
-                            v.clock,
-                            v.pulse,
-                            v.sigma_s
-                        )),
-                        Err(source) => {
-                            let e = BagError::Decode {
-                                topic: x.channel.topic.clone(),
-                                log_time_ns: x.log_time_ns,
-                                source,
-                            };
-                            out.push(format!("error {e}"));
-                            break;
-                        }
-                    }
-                }
-                Ok(x) => out.push(format!("{} {} other", x.log_time_ns, x.channel.topic)),
-                Err(e) => out.push(format!("error {e}")),
-            }
-        }
-        out
+        listing_direct(r.messages())
     }
 
     fn ahead(r: &BagReader) -> Vec<String> {
-        std::thread::scope(|s| {
-            let mut a = ReadAhead::start(s, r.path(), r.messages()).unwrap();
-            let mut out = Vec::new();
-            while let Some(x) = a.next_input() {
-                out.push(match x {
-                    Ok(Input::Arrival {
-                        log_time_ns,
-                        channel,
-                        source,
-                        clock,
-                        pulse,
-                        sigma_s,
-                    }) => format!(
-                        "{log_time_ns} {} {source} {clock:?} {pulse:?} {sigma_s}",
-                        channel.topic
-                    ),
-                    Ok(Input::Other(m)) => format!("{} {} other", m.log_time_ns, m.channel.topic),
-                    Err(e) => format!("error {e}"),
-                });
-            }
-            out
-        })
+        listing_ahead(r.path(), r.messages())
     }
 
     /// Several batches, two arrival topics, 70 sources (past the names
@@ -386,7 +429,11 @@ mod tests {
         bytes[at] = 0xff;
         let r = BagReader::from_bytes("damaged", bytes).unwrap();
         let want = direct(&r);
-        assert!(want.last().unwrap().contains("CRC"), "{:?}", want.last());
+        let last = want.last().unwrap();
+        assert!(
+            last.starts_with("error ") && last.contains("CRC of its records"),
+            "{last}"
+        );
         assert!(want.len() > BATCH, "{}", want.len());
         assert_eq!(ahead(&r), want);
         // A payload that is no PulseArrival: its decoding error, once.
