@@ -30,22 +30,26 @@ const AHEAD: usize = 4;
 #[derive(Debug)]
 pub enum Input<'a> {
     /// A `PulseArrival` (CDR), decoded.
-    Arrival {
-        /// Its log time, ns.
-        log_time_ns: u64,
-        /// Its channel.
-        channel: &'a Arc<ChannelInfo>,
-        /// `source_id`.
-        source: &'a str,
-        /// Reception time on the receiver clock.
-        clock: ClockReading,
-        /// The pulse number, if known.
-        pulse: Option<i64>,
-        /// One-sigma timing uncertainty, s.
-        sigma_s: f64,
-    },
+    Arrival(ArrivalRef<'a>),
     /// Any other message, as read.
     Other(MessageRef<'a>),
+}
+
+/// A decoded `PulseArrival`, its names borrowed from the [`ReadAhead`].
+#[derive(Clone, Copy, Debug)]
+pub struct ArrivalRef<'a> {
+    /// Its log time, ns.
+    pub log_time_ns: u64,
+    /// Its channel.
+    pub channel: &'a Arc<ChannelInfo>,
+    /// `source_id`.
+    pub source: &'a str,
+    /// Reception time on the receiver clock.
+    pub clock: ClockReading,
+    /// The pulse number, if known.
+    pub pulse: Option<i64>,
+    /// One-sigma timing uncertainty, s.
+    pub sigma_s: f64,
 }
 
 enum Item {
@@ -154,14 +158,14 @@ impl<'scope> ReadAhead<'scope> {
                         source: std::io::Error::other("an arrival of an unknown channel"),
                     }));
                 };
-                Ok(Input::Arrival {
+                Ok(Input::Arrival(ArrivalRef {
                     log_time_ns,
                     channel,
                     source,
                     clock: fields.clock,
                     pulse: fields.pulse,
                     sigma_s: fields.sigma_s,
-                })
+                }))
             }
             Item::Other(m) => Ok(Input::Other(self.other.insert(m).as_ref())),
             Item::Failed(e) => {
@@ -320,18 +324,11 @@ pub fn listing_ahead(path: &Path, messages: Messages<'_>) -> Vec<String> {
         };
         while let Some(x) = a.next_input() {
             match x {
-                Ok(Input::Arrival {
-                    log_time_ns,
-                    channel,
-                    source,
-                    clock,
-                    pulse,
-                    sigma_s,
-                }) => out.push(arrival_line(
-                    log_time_ns,
-                    &channel.topic,
-                    source,
-                    (clock, pulse, sigma_s),
+                Ok(Input::Arrival(a)) => out.push(arrival_line(
+                    a.log_time_ns,
+                    &a.channel.topic,
+                    a.source,
+                    (a.clock, a.pulse, a.sigma_s),
                 )),
                 Ok(Input::Other(m)) => out.push(other_line(&m)),
                 Err(e) => {

@@ -194,29 +194,22 @@ pub fn solve_bag(
                 progress(read, total);
             }
             let m = match m? {
-                Input::Arrival {
-                    log_time_ns,
-                    channel,
-                    source,
-                    clock,
-                    pulse,
-                    sigma_s,
-                } => {
+                Input::Arrival(a) => {
                     // The bulk of a bag, decoded on the reader thread.
-                    last_ns = last_ns.max(log_time_ns);
+                    last_ns = last_ns.max(a.log_time_ns);
                     sum.arrivals += 1;
-                    let a = ArrivalIn {
-                        source,
-                        clock: clock.to_clock_time()?,
-                        pulse,
-                        sigma_s,
+                    let arrival = ArrivalIn {
+                        source: a.source,
+                        clock: a.clock.to_clock_time()?,
+                        pulse: a.pulse,
+                        sigma_s: a.sigma_s,
                     };
-                    let at = (input, log_time_ns, channel.topic.as_str());
-                    on_arrival(at, a, &mut pipe, &mut sum, &mut outputs)?;
+                    let at = (input, a.log_time_ns, a.channel.topic.as_str());
+                    on_arrival(at, arrival, &mut pipe, &mut sum, &mut outputs)?;
                     if pipe.frame().is_some() {
-                        sink.write_set(log_time_ns)?;
+                        sink.write_set(a.log_time_ns)?;
                     }
-                    sink.emit(&pipe, &mut outputs, log_time_ns)?;
+                    sink.emit(&pipe, &mut outputs, a.log_time_ns)?;
                     continue;
                 }
                 Input::Other(m) => m,
