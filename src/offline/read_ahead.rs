@@ -35,6 +35,16 @@ pub enum Input<'a> {
     Other(MessageRef<'a>),
 }
 
+impl Input<'_> {
+    /// The message's log time, ns.
+    pub fn log_time_ns(&self) -> u64 {
+        match self {
+            Input::Arrival(a) => a.log_time_ns,
+            Input::Other(m) => m.log_time_ns,
+        }
+    }
+}
+
 /// A decoded `PulseArrival`, its names borrowed from the [`ReadAhead`].
 #[derive(Clone, Copy, Debug)]
 pub struct ArrivalRef<'a> {
@@ -116,6 +126,15 @@ impl<'scope> ReadAhead<'scope> {
         })
     }
 
+    /// The tables of the two threads out of step (a bug, not bad data).
+    fn broken(&self, why: &str) -> BagError {
+        BagError::Io {
+            path: self.path.clone(),
+            what: "reading on the reader thread",
+            source: std::io::Error::other(why.to_string()),
+        }
+    }
+
     /// The next message (valid until the next call), then, if the bag is
     /// damaged, its error.
     pub fn next_input(&mut self) -> Option<Result<Input<'_>, BagError>> {
@@ -126,13 +145,9 @@ impl<'scope> ReadAhead<'scope> {
             let Ok(b) = self.rx.recv() else {
                 // Only a worker that panicked hangs up before its last batch.
                 self.ended = true;
-                return Some(Err(BagError::Io {
-                    path: self.path.clone(),
-                    what: "reading on the reader thread",
-                    source: std::io::Error::other(
-                        "the reader thread stopped before the end of the bag",
-                    ),
-                }));
+                return Some(Err(
+                    self.broken("the reader thread stopped before the end of the bag")
+                ));
             };
             let spent = std::mem::replace(&mut self.items, b.items);
             let _ = self.recycle.send(spent);
@@ -147,16 +162,16 @@ impl<'scope> ReadAhead<'scope> {
                 channel,
                 fields,
             } => {
-                let source: &str = match fields.source {
-                    SourceName::Known(k) => self.names.get(k).map_or("", |n| n),
-                    SourceName::Text(t) => self.text.insert(t),
+                let named = match &fields.source {
+                    SourceName::Known(k) => *k < self.names.len(),
+                    SourceName::Text(_) => true,
                 };
-                let Some(channel) = self.channels.get(channel) else {
-                    return Some(Err(BagError::Io {
-                        path: self.path.clone(),
-                        what: "reading on the reader thread",
-                        source: std::io::Error::other("an arrival of an unknown channel"),
-                    }));
+                let Some(channel) = self.channels.get(channel).filter(|_| named) else {
+                    return Some(Err(self.broken("an arrival of an unknown channel or name")));
+                };
+                let source: &str = match fields.source {
+                    SourceName::Known(k) => &self.names[k],
+                    SourceName::Text(t) => self.text.insert(t),
                 };
                 Ok(Input::Arrival(ArrivalRef {
                     log_time_ns,

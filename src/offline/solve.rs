@@ -193,10 +193,11 @@ pub fn solve_bag(
             if read.is_multiple_of(4096) {
                 progress(read, total);
             }
-            let m = match m? {
+            let m = m?;
+            last_ns = last_ns.max(m.log_time_ns());
+            let m = match m {
                 Input::Arrival(a) => {
                     // The bulk of a bag, decoded on the reader thread.
-                    last_ns = last_ns.max(a.log_time_ns);
                     sum.arrivals += 1;
                     let arrival = ArrivalIn {
                         source: a.source,
@@ -214,7 +215,6 @@ pub fn solve_bag(
                 }
                 Input::Other(m) => m,
             };
-            last_ns = last_ns.max(m.log_time_ns);
             let decoded = match m.decode_known() {
                 Ok(d) => d,
                 Err(BagError::UnknownSchema { topic, .. }) if opts.skip_unknown => {
